@@ -1,0 +1,1 @@
+"""The paper's baselines: TD3, DDPG (continuous); DQN, REINFORCE, actor-critic (discrete)."""

@@ -1,0 +1,1 @@
+"""Parts the algorithms share: networks, replay, targets, the off-policy agent skeleton."""

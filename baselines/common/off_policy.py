@@ -1,0 +1,161 @@
+"""The skeleton every deterministic-actor off-policy agent shares (DDPG, TD3, active multi-step TD).
+
+It owns acting with Gaussian exploration, the replay buffer, the training schedule and the state
+hand-over; a subclass only says how one gradient update goes (`update`).
+"""
+
+from __future__ import annotations
+
+import abc
+import copy
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import torch
+
+from baselines.common.networks import DeterministicActor, TwinCritic, adam
+from baselines.common.replay import ReplayBuffer
+from suite.agent import EnvInfo, Transition
+from suite.config import param
+from suite.seeding import derive_seed
+
+Schedule = Literal["per-episode", "per-step"]
+
+DEFAULT_SCHEDULE: Schedule = "per-episode"
+"""The one place the continuous algorithms' training schedule is chosen. Per-episode (at each episode
+end, as many updates as the episode had steps) is the 2018 TD3 reference loop that produced the
+numbers the paper's Table 1 quotes, and the loop the paper's method was built on."""
+
+
+@dataclass(frozen=True)
+class OffPolicyConfig:
+    actor_hidden: tuple[int, ...] = param((400, 300), "actor hidden layer sizes (TD3 paper)", low=1)
+    critic_hidden: tuple[int, ...] = param((400, 300), "critic hidden layer sizes (TD3 paper)", low=1)
+    actor_lr: float = param(1e-3, "Adam learning rate of the actor", low=0, low_open=True)
+    critic_lr: float = param(1e-3, "Adam learning rate of the critic(s)", low=0, low_open=True)
+    batch_size: int = param(100, "minibatch size per update", low=1)
+    gamma: float = param(0.99, "discount factor", low=0, high=1)
+    tau: float = param(0.005, "target network Polyak rate", low=0, high=1)
+    exploration_noise: float = param(0.1, "std of the Gaussian exploration noise, in units of the action half-range",
+                                     low=0)
+    buffer_size: int = param(1_000_000, "replay capacity in transitions", low=1)
+    schedule: Schedule = param(DEFAULT_SCHEDULE, "per-episode: at each episode end, one update per step of the "
+                               "episode (2018 TD3 code); per-step: one update after every step")
+
+
+class OffPolicyAgent(abc.ABC):
+    """Acts with μ(s) + N(0, σ²), stores transitions, and trains on the configured schedule."""
+
+    Config = OffPolicyConfig
+
+    def __init__(self, config: OffPolicyConfig, info: EnvInfo):
+        self.config = config
+        self.info = info
+        self.device = info.device
+        space = info.action_space
+        obs_dim, act_dim = int(np.prod(info.observation_space.shape)), int(np.prod(space.shape))
+        self.obs_dim, self.act_dim = obs_dim, act_dim
+        self.low = torch.as_tensor(space.low, dtype=torch.float32, device=self.device)
+        self.high = torch.as_tensor(space.high, dtype=torch.float32, device=self.device)
+        self.action_scale = (self.high - self.low) / 2
+        self._np_low, self._np_high = space.low.astype(np.float32), space.high.astype(np.float32)
+        self.actor = DeterministicActor(obs_dim, act_dim, config.actor_hidden, space.low, space.high).to(self.device)
+        self.actor_target = copy.deepcopy(self.actor)
+        self.actor_optimizer = adam(self.actor.parameters(), config.actor_lr)
+        self.critic = self.build_critic().to(self.device)
+        self.critic_target = copy.deepcopy(self.critic)
+        self.critic_optimizer = adam(self.critic.parameters(), config.critic_lr)
+        self.rng = np.random.default_rng(derive_seed(info.seed, "agent"))
+        self.buffer = self.build_buffer()
+        self.env_steps = 0
+        self.episode_steps = 0
+        self.updates = 0
+        self.pending_metrics: list[dict[str, torch.Tensor]] = []
+
+    # -- construction hooks ------------------------------------------------------------------
+    def build_critic(self) -> torch.nn.Module:
+        return TwinCritic(self.obs_dim, self.act_dim, self.config.critic_hidden)
+
+    def build_buffer(self) -> ReplayBuffer:
+        capacity = min(self.config.buffer_size, 10_000_000)
+        return ReplayBuffer(self.info.workdir / "replay", capacity, {
+            "obs": ((self.obs_dim,), np.float32), "action": ((self.act_dim,), np.float32),
+            "reward": ((), np.float32), "next_obs": ((self.obs_dim,), np.float32),
+            "terminated": ((), np.float32)})
+
+    # -- the agent protocol ------------------------------------------------------------------
+    @torch.no_grad()
+    def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
+        state = torch.as_tensor(obs, dtype=torch.float32, device=self.device).reshape(1, -1)
+        action = self.actor(state)[0].cpu().numpy()
+        if explore:
+            noise = self.rng.normal(0.0, self.config.exploration_noise, size=action.shape)
+            action = action + noise.astype(np.float32) * ((self._np_high - self._np_low) / 2)
+        return np.clip(action, self._np_low, self._np_high).astype(np.float32)
+
+    def observe(self, transition: Transition) -> None:
+        self.store(transition)
+        self.env_steps += 1
+        self.episode_steps += 1
+        if self.config.schedule == "per-step" and self.env_steps >= max(self.info.random_steps, self.config.batch_size):
+            self.pending_metrics.append(self.train(1))
+
+    def store(self, transition: Transition) -> None:
+        self.buffer.add(obs=transition.obs, action=transition.action, reward=transition.reward,
+                        next_obs=transition.next_obs, terminated=float(transition.terminated))
+
+    def end_episode(self) -> dict[str, float]:
+        steps, self.episode_steps = self.episode_steps, 0
+        if self.config.schedule == "per-episode" and self.buffer.size >= self.config.batch_size:
+            self.pending_metrics.append(self.train(self.updates_for_episode(steps)))
+        metrics = _mean_metrics(self.pending_metrics)
+        self.pending_metrics.clear()
+        metrics["updates"] = float(self.updates)
+        return metrics
+
+    def updates_for_episode(self, episode_steps: int) -> int:
+        return episode_steps
+
+    def train(self, iterations: int) -> dict[str, torch.Tensor]:
+        """`iterations` gradient updates; metrics summed as tensors so the loop never waits on the host."""
+        totals: dict[str, torch.Tensor] = {}
+        counts: dict[str, int] = {}
+        for _ in range(iterations):
+            batch = self.buffer.sample(self.config.batch_size, self.device)
+            for name, value in self.update(batch).items():
+                totals[name] = totals[name] + value if name in totals else value
+                counts[name] = counts.get(name, 0) + 1
+            self.updates += 1
+        return {name: totals[name] / counts[name] for name in totals}
+
+    @abc.abstractmethod
+    def update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """One gradient step on `batch`; returns loss tensors (not floats: no host sync here)."""
+
+    # -- state -------------------------------------------------------------------------------
+    def modules(self) -> dict[str, torch.nn.Module | torch.optim.Optimizer]:
+        return {"actor": self.actor, "actor_target": self.actor_target, "critic": self.critic,
+                "critic_target": self.critic_target, "actor_optimizer": self.actor_optimizer,
+                "critic_optimizer": self.critic_optimizer}
+
+    def state_dict(self) -> dict:
+        return {"modules": {name: m.state_dict() for name, m in self.modules().items()},
+                "rng": self.rng.bit_generator.state, "buffer": self.buffer.state_dict(),
+                "counters": {"env_steps": self.env_steps, "episode_steps": self.episode_steps,
+                             "updates": self.updates}}
+
+    def load_state_dict(self, state: dict) -> None:
+        for name, module in self.modules().items():
+            module.load_state_dict(state["modules"][name])
+        self.rng.bit_generator.state = state["rng"]
+        self.buffer.load_state_dict(state["buffer"])
+        for name, value in state["counters"].items():
+            setattr(self, name, value)
+
+
+def _mean_metrics(chunks: list[dict[str, torch.Tensor]]) -> dict[str, float]:
+    if not chunks:
+        return {}
+    names = chunks[0].keys()
+    return {name: float(torch.stack([c[name] for c in chunks if name in c]).mean()) for name in names}

@@ -1,0 +1,47 @@
+"""DDPG as the TD3 paper's "our DDPG": one critic, no smoothing, actor and targets updated every step.
+
+Same [400, 300] networks, Adam 1e-3, batch 100 and τ = 0.005 as TD3, so that TD3's three changes are
+the only difference between the two.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+
+from baselines.common.networks import Critic, soft_update
+from baselines.common.off_policy import OffPolicyAgent, OffPolicyConfig
+from baselines.common.targets import one_step_target
+
+
+@dataclass(frozen=True)
+class DDPGConfig(OffPolicyConfig):
+    pass
+
+
+class DDPG(OffPolicyAgent):
+    Config = DDPGConfig
+
+    def build_critic(self) -> torch.nn.Module:
+        return Critic(self.obs_dim, self.act_dim, self.config.critic_hidden)
+
+    def update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        with torch.no_grad():
+            next_obs = batch["next_obs"]
+            next_q = self.critic_target(next_obs, self.actor_target(next_obs)).squeeze(-1)
+            target = one_step_target(batch["reward"], batch["terminated"], next_q, self.config.gamma)
+        q = self.critic(batch["obs"], batch["action"]).squeeze(-1)
+        critic_loss = F.mse_loss(q, target)
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_optimizer.step()
+        actor_loss = -self.critic(batch["obs"], self.actor(batch["obs"])).mean()
+        self.actor_optimizer.zero_grad(set_to_none=True)
+        actor_loss.backward()
+        self.actor_optimizer.step()
+        soft_update(self.critic_target, self.critic, self.config.tau)
+        soft_update(self.actor_target, self.actor, self.config.tau)
+        return {"losses/critic": critic_loss.detach(), "losses/actor": actor_loss.detach(),
+                "values/q": q.detach().mean()}

@@ -1,0 +1,56 @@
+"""TD3: twin critics, target policy smoothing, delayed policy updates (Fujimoto et al., 2018)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+
+from baselines.common.networks import soft_update
+from baselines.common.off_policy import OffPolicyAgent, OffPolicyConfig
+from baselines.common.targets import clipped_double_q_target, smoothed_target_action
+from suite.config import param
+
+
+@dataclass(frozen=True)
+class TD3Config(OffPolicyConfig):
+    policy_noise: float = param(0.2, "std of the target policy smoothing noise (action half-range units)", low=0)
+    noise_clip: float = param(0.5, "clip of the target smoothing noise (action half-range units)", low=0)
+    policy_delay: int = param(2, "critic updates per actor and target update", low=1)
+
+
+class TD3(OffPolicyAgent):
+    Config = TD3Config
+
+    def target_action(self, next_obs: torch.Tensor) -> torch.Tensor:
+        """ã = μ'(s') plus clipped Gaussian smoothing noise, inside the action bounds."""
+        target_action = self.actor_target(next_obs)
+        noise = torch.randn_like(target_action) * self.config.policy_noise * self.action_scale
+        return smoothed_target_action(target_action, noise, self.config.noise_clip * self.action_scale,
+                                      self.low, self.high)
+
+    def critic_target_values(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        with torch.no_grad():
+            next_obs = batch["next_obs"]
+            next_q1, next_q2 = self.critic_target(next_obs, self.target_action(next_obs))
+            return clipped_double_q_target(batch["reward"], batch["terminated"], next_q1, next_q2,
+                                           self.config.gamma)
+
+    def update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        target = self.critic_target_values(batch)
+        q1, q2 = self.critic(batch["obs"], batch["action"])
+        critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
+        self.critic_optimizer.zero_grad(set_to_none=True)
+        critic_loss.backward()
+        self.critic_optimizer.step()
+        metrics = {"losses/critic": critic_loss.detach(), "values/q1": q1.detach().mean()}
+        if (self.updates + 1) % self.config.policy_delay == 0:
+            actor_loss = -self.critic.q1(batch["obs"], self.actor(batch["obs"])).mean()
+            self.actor_optimizer.zero_grad(set_to_none=True)
+            actor_loss.backward()
+            self.actor_optimizer.step()
+            soft_update(self.critic_target, self.critic, self.config.tau)
+            soft_update(self.actor_target, self.actor, self.config.tau)
+            metrics["losses/actor"] = actor_loss.detach()
+        return metrics

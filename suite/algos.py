@@ -1,0 +1,46 @@
+"""The algorithm registry: a name, the kind of action space it handles, and where its agent lives.
+
+A new algorithm joins the suite (CLI, matrix, tuning) by a row here; the runner never names one.
+The agent class carries its typed config as `Agent.Config`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass
+
+from suite.errors import UsageError, unknown
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    name: str
+    kind: str
+    target: str
+    summary: str
+
+    def agent_class(self):
+        module, _, attr = self.target.partition(":")
+        return getattr(importlib.import_module(module), attr)
+
+    def config_class(self):
+        return self.agent_class().Config
+
+
+ALGORITHMS = {a.name: a for a in (
+    Algorithm("td3", "continuous", "baselines.td3:TD3", "Twin Delayed DDPG (Fujimoto et al. 2018)"),
+    Algorithm("ddpg", "continuous", "baselines.ddpg:DDPG", "DDPG as the TD3 paper's 'our DDPG'"),
+)}
+
+
+def algorithm(name: str) -> Algorithm:
+    if name not in ALGORITHMS:
+        raise unknown("algorithm", name, ALGORITHMS)
+    return ALGORITHMS[name]
+
+
+def check_compatible(algo: Algorithm, env_id: str, env_kind: str) -> None:
+    if algo.kind != env_kind:
+        fitting = sorted(a.name for a in ALGORITHMS.values() if a.kind == env_kind)
+        raise UsageError(f"algorithm {algo.name!r} needs a {algo.kind} action space, but {env_id} is {env_kind}; "
+                         f"algorithms for {env_kind} environments: {', '.join(fitting)}")

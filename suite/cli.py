@@ -1,0 +1,176 @@
+"""The `suite` command line (argparse, as rl-baselines3-zoo users know it: `--set a=1 b=2` takes
+several assignments after one flag, which argparse's nargs supports and click's options do not).
+
+Exit status: 0 success, 1 a run failed, 2 bad input (nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from suite import config as cfg
+from suite import store
+from suite.errors import UsageError
+
+console = Console(stderr=False)
+errors = Console(stderr=True)
+
+
+def _seeds(text: str) -> list[int]:
+    """'0', '0,2,5' or '0-4' → a list of seeds."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        try:
+            if "-" in part:
+                first, last = (int(p) for p in part.split("-", 1))
+                if last < first:
+                    raise ValueError
+                seeds.extend(range(first, last + 1))
+            else:
+                seeds.append(int(part))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"invalid seeds {text!r}: use 0, 0,1,2 or 0-4") from None
+    if any(s < 0 for s in seeds):
+        raise argparse.ArgumentTypeError(f"invalid seeds {text!r}: seeds are >= 0")
+    return seeds
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="suite", description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    run = commands.add_parser("run", help="train one algorithm on one environment for one or more seeds")
+    run.add_argument("--algo", required=True, help="algorithm name (suite list algos)")
+    run.add_argument("--env", required=True, help="environment id (suite list envs, or any gymnasium id)")
+    run.add_argument("--seed", type=_seeds, nargs="+", default=[[0]], help="seeds: 0 1 2, 0,1,2 or 0-4")
+    run.add_argument("--profile", default="quick", help="smoke, quick or paper (suite list profiles)")
+    budget = run.add_mutually_exclusive_group()
+    budget.add_argument("--steps", type=int, help="budget in environment steps (continuous tasks)")
+    budget.add_argument("--episodes", type=int, help="budget in episodes (discrete tasks)")
+    run.add_argument("--results", type=Path, default=Path("results"), help="results directory (default ./results)")
+    run.add_argument("--device", default="auto", help="auto, cpu or cuda")
+    run.add_argument("--threads", type=int, default=1, help="torch threads per run (default 1)")
+    run.add_argument("--checkpoint-every", type=float, default=60.0, metavar="SECONDS",
+                     help="checkpoint at the first episode end after this many seconds (default 60)")
+    run.add_argument("--set", dest="overrides", nargs="+", action="extend", default=[], metavar="KEY=VALUE",
+                     help="override config fields, e.g. --set batch_size=256 actor_hidden=[256,256]")
+
+    listing = commands.add_parser("list", help="list environments, algorithms or profiles")
+    listing.add_argument("what", choices=("envs", "algos", "profiles"))
+
+    status = commands.add_parser("status", help="the state of every stored run")
+    status.add_argument("--results", type=Path, default=Path("results"))
+    status.add_argument("--format", choices=("table", "json"), default="table")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return {"run": cmd_run, "list": cmd_list, "status": cmd_status}[args.command](args)
+    except UsageError as error:
+        errors.print(f"[bold red]error:[/] {error}", highlight=False)
+        return 2
+
+
+def cmd_run(args) -> int:
+    from suite.runner import build_spec, execute
+    from suite.harness import resolved_config
+
+    seeds = [s for group in args.seed for s in group]
+    overrides = cfg.parse_assignments(args.overrides)
+    specs = [build_spec(args.algo, args.env, seed, args.profile, steps=args.steps, episodes=args.episodes,
+                        overrides=overrides, device=args.device, threads=args.threads,
+                        checkpoint_every_s=args.checkpoint_every) for seed in seeds]
+    from suite.runner import check_stored_config
+    for spec in specs:
+        check_stored_config(spec, args.results)
+    console.print("[bold]resolved configuration[/]")
+    console.print_json(json.dumps({**resolved_config(specs[0]), "seeds": seeds}))
+    failed = []
+    for spec in specs:
+        with _progress_bar() as bar:
+            task = bar.add_task(str(spec.key), total=spec.plan.budget, unit=spec.plan.unit)
+            state = execute(spec, args.results, on_progress=lambda done, total: bar.update(task, completed=done))
+        run_dir = spec.key.directory(args.results)
+        if state == "failed":
+            failed.append(spec.key)
+            reason = (store.read_status(run_dir) or {}).get("reason")
+            errors.print(f"[red]failed[/] {spec.key}: {reason}", highlight=False)
+        else:
+            status = store.read_status(run_dir) or {}
+            final = _last_eval(run_dir)
+            console.print(f"{state}: {spec.key}  final evaluation return {final}  "
+                          f"({status.get('steps_per_second') or 0:.0f} env steps/s)", highlight=False)
+    console.print(f"results in {args.results.resolve()}/{args.profile}/{args.env}/{args.algo}/")
+    return 1 if failed else 0
+
+
+def _last_eval(run_dir: Path) -> str:
+    path = run_dir / "eval.csv"
+    if not path.exists():
+        return "n/a"
+    import pandas as pd
+    frame = pd.read_csv(path)
+    return f"{frame['return_mean'].iloc[-1]:.2f}" if len(frame) else "n/a"
+
+
+def _progress_bar() -> Progress:
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TextColumn("{task.fields[unit]}"), TextColumn("{task.speed:>7.1f}/s" if False else ""),
+                    TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console,
+                    transient=False)
+
+
+def cmd_list(args) -> int:
+    if args.what == "envs":
+        from suite.registry import environments
+        table = Table("id", "paper name", "kind", "random steps", "eval every", "budget (smoke/quick/paper)")
+        for spec in environments().values():
+            unit = spec.budget_unit
+            budgets = "/".join(str(spec.budget.get(p, "-")) for p in ("smoke", "quick", "paper"))
+            table.add_row(spec.env_id, spec.display, spec.kind, str(spec.random_steps),
+                          f"{spec.eval_every} {unit}", f"{budgets} {unit}")
+    elif args.what == "algos":
+        from suite.algos import ALGORITHMS
+        table = Table("algorithm", "kind", "summary", "config (name=default)")
+        for entry in ALGORITHMS.values():
+            fields = ", ".join(f"{name}={default}" for name, _, default, _ in cfg.describe(entry.config_class()))
+            table.add_row(entry.name, entry.kind, entry.summary, fields)
+    else:
+        from suite.registry import profiles
+        table = Table("profile", "seeds", "description")
+        for prof in profiles().values():
+            table.add_row(prof.name, ",".join(map(str, prof.seeds)), prof.description)
+    console.print(table)
+    return 0
+
+
+def cmd_status(args) -> int:
+    runs = store.load_runs(args.results)
+    if args.format == "json":
+        print(runs.to_json(orient="records", indent=2))
+    elif runs.empty:
+        console.print(f"no runs under {args.results}")
+    else:
+        table = Table("profile", "env", "algo", "seed", "state", "progress", "steps/s", "reason")
+        for row in runs.itertuples():
+            done = row.episodes if row.unit == "episodes" else row.env_steps
+            table.add_row(row.profile, row.env, row.algo, str(row.seed), row.state or "new",
+                          f"{done or 0}/{row.budget} {row.unit}",
+                          f"{row.steps_per_second:.0f}" if row.steps_per_second == row.steps_per_second
+                          and row.steps_per_second else "-", str(row.reason or ""))
+        console.print(table)
+    return 1 if not runs.empty and (runs["state"] == "failed").any() else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

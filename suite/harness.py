@@ -1,0 +1,263 @@
+"""The training loop: environments, budget, evaluation, checkpoints and storage, for any agent.
+
+A run is deterministic given its seed (CPU, one thread): training episodes and evaluations restart
+from derived seeds, and every random number generator is saved at episode boundaries, so a run that
+is killed and started again ends with exactly the numbers of an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import resource
+import time
+import traceback
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+from suite import config as cfg
+from suite import store
+from suite.agent import EnvInfo, Transition
+from suite.registry import EnvPlan, make_env
+from suite.seeding import derive_seed
+from suite.store import RunKey
+
+
+class NonFiniteLoss(RuntimeError):
+    """A loss or metric became NaN or infinite: the run has diverged and is marked failed."""
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that decides what a run computes."""
+
+    key: RunKey
+    plan: EnvPlan
+    agent_class: type
+    config: Any
+    device: str = "cpu"
+    threads: int = 1
+    checkpoint_every_s: float = 60.0
+
+    @property
+    def discrete(self) -> bool:
+        return self.plan.spec.kind == "discrete"
+
+
+@dataclass
+class Progress:
+    """The state of the loop that a checkpoint saves beside the agent's."""
+
+    env_steps: int = 0
+    episodes: int = 0
+    wall_time_s: float = 0.0
+    evaluations: list[dict] = field(default_factory=list)
+    episode_log: list[dict] = field(default_factory=list)
+    episodes_to_max_return: int | None = None
+
+
+class StopRequested(Exception):
+    """Raised inside the loop when the caller asked to stop; the run is checkpointed first."""
+
+
+def _random_action(space, rng: np.random.Generator):
+    if hasattr(space, "n"):
+        return int(rng.integers(space.n))
+    return rng.uniform(space.low, space.high).astype(space.dtype)
+
+
+def evaluate(agent, env, episodes: int, seed: int, index: int) -> dict:
+    """Mean return of the exploration-free policy over `episodes`, from a seed of this evaluation's own."""
+    returns, lengths = [], []
+    for episode in range(episodes):
+        obs, _ = env.reset(seed=derive_seed(seed, "eval", index * 10_000 + episode))
+        total, length, done = 0.0, 0, False
+        while not done:
+            obs, reward, terminated, truncated, _ = env.step(agent.act(obs, explore=False))
+            total += float(reward)
+            length += 1
+            done = terminated or truncated
+        returns.append(total)
+        lengths.append(length)
+    values = np.asarray(returns)
+    return {"return_mean": float(values.mean()), "return_std": float(values.std()),
+            "return_min": float(values.min()), "return_max": float(values.max()),
+            "length_mean": float(np.mean(lengths))}
+
+
+def _check_finite(metrics: dict, where: str) -> None:
+    bad = {k: v for k, v in metrics.items() if isinstance(v, float) and not math.isfinite(v)}
+    if bad:
+        raise NonFiniteLoss(f"non-finite values {bad} {where}")
+
+
+def _peak_memory_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+class Run:
+    """One run of one agent on one environment with one seed, resumable from its directory."""
+
+    def __init__(self, spec: RunSpec, results: Path,
+                 on_progress: Callable[[int, int], None] | None = None,
+                 stop_requested: Callable[[], bool] | None = None):
+        self.spec = spec
+        self.dir = spec.key.directory(results)
+        self.checkpoint_dir = self.dir / "checkpoint"
+        self.on_progress = on_progress or (lambda done, total: None)
+        self.stop_requested = stop_requested or (lambda: False)
+
+    # -- storage -----------------------------------------------------------------------------
+    def _write_status(self, state: str, progress: Progress, **extra) -> None:
+        steps_per_second = progress.env_steps / progress.wall_time_s if progress.wall_time_s else None
+        store.write_json(self.dir / "status.json", {
+            "state": state, "env_steps": progress.env_steps, "episodes": progress.episodes,
+            "budget": self.spec.plan.budget, "unit": self.spec.plan.unit,
+            "wall_time_s": progress.wall_time_s, "steps_per_second": steps_per_second,
+            "peak_memory_mb": _peak_memory_mb(), "episodes_to_max_return": progress.episodes_to_max_return,
+            "pid": os.getpid(), "host": platform.node(), "updated": time.time(), **extra})
+
+    def _write_tables(self, progress: Progress) -> None:
+        store.write_table(self.dir / "eval.csv", progress.evaluations)
+        store.write_table(self.dir / "episodes.csv", progress.episode_log)
+
+    def _save_checkpoint(self, agent, progress: Progress, rng: np.random.Generator) -> None:
+        state = {"progress": progress.__dict__, "rng": rng.bit_generator.state, "agent": agent.state_dict(),
+                 "torch_rng": torch.get_rng_state()}
+        if torch.cuda.is_available():
+            state["cuda_rng"] = torch.cuda.get_rng_state_all()
+        path = self.checkpoint_dir / "state.pt"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(".state.pt.tmp")
+        torch.save(state, tmp)
+        os.replace(tmp, path)
+        self._write_tables(progress)
+        self._write_status("running", progress)
+
+    def _load_checkpoint(self, agent, rng: np.random.Generator) -> Progress | None:
+        path = self.checkpoint_dir / "state.pt"
+        if not path.exists():
+            return None
+        state = torch.load(path, weights_only=False)
+        agent.load_state_dict(state["agent"])
+        rng.bit_generator.state = state["rng"]
+        torch.set_rng_state(state["torch_rng"])
+        if "cuda_rng" in state and torch.cuda.is_available():
+            torch.cuda.set_rng_state_all(state["cuda_rng"])
+        return Progress(**state["progress"])
+
+    # -- the loop ----------------------------------------------------------------------------
+    def execute(self) -> str:
+        """Train to the budget (or until asked to stop); returns the final state."""
+        spec = self.spec
+        torch.set_num_threads(spec.threads)
+        progress = Progress()
+        try:
+            return self._train(progress)
+        except StopRequested:
+            return "stopped"
+        except Exception as error:
+            self._write_status("failed", progress, reason=f"{type(error).__name__}: {error}",
+                               traceback=traceback.format_exc())
+            return "failed"
+
+    def _train(self, progress: Progress) -> str:
+        spec, plan, seed = self.spec, self.spec.plan, self.spec.key.seed
+        torch.manual_seed(derive_seed(seed, "torch"))
+        rng = np.random.default_rng(derive_seed(seed, "harness"))
+        env, eval_env = make_env(plan.spec), make_env(plan.spec)
+        env.action_space.seed(derive_seed(seed, "harness", 1))
+        info = EnvInfo(observation_space=env.observation_space, action_space=env.action_space,
+                       random_steps=plan.random_steps, seed=seed, device=spec.device,
+                       workdir=self.checkpoint_dir / "agent")
+        agent = spec.agent_class(spec.config, info)
+        restored = self._load_checkpoint(agent, rng)
+        if restored is not None:
+            progress.__dict__.update(restored.__dict__)
+        self._write_status("running", progress)
+
+        def record_evaluation() -> None:
+            index = len(progress.evaluations)
+            result = evaluate(agent, eval_env, plan.eval_episodes, seed, index)
+            progress.evaluations.append({"step": progress.env_steps, "episode": progress.episodes, **result})
+            store.write_table(self.dir / "eval.csv", progress.evaluations)
+
+        if not progress.evaluations:
+            record_evaluation()
+        last_checkpoint = time.monotonic()
+        started = time.monotonic() - progress.wall_time_s
+        while not self._budget_spent(progress):
+            self._run_episode(agent, env, rng, progress, record_evaluation)
+            progress.wall_time_s = time.monotonic() - started
+            self.on_progress(self._spent(progress), plan.budget)
+            if self.stop_requested():
+                self._save_checkpoint(agent, progress, rng)
+                self._write_status("stopped", progress)
+                raise StopRequested
+            if time.monotonic() - last_checkpoint >= spec.checkpoint_every_s and not self._budget_spent(progress):
+                self._save_checkpoint(agent, progress, rng)
+                last_checkpoint = time.monotonic()
+        if spec.discrete is False and progress.evaluations[-1]["step"] != progress.env_steps:
+            record_evaluation()
+        progress.wall_time_s = time.monotonic() - started
+        self._write_tables(progress)
+        self._write_status("done", progress)
+        env.close()
+        eval_env.close()
+        return "done"
+
+    def _spent(self, progress: Progress) -> int:
+        return progress.episodes if self.spec.discrete else progress.env_steps
+
+    def _budget_spent(self, progress: Progress) -> bool:
+        return self._spent(progress) >= self.spec.plan.budget
+
+    def _run_episode(self, agent, env, rng, progress: Progress, record_evaluation) -> None:
+        plan, seed, discrete = self.spec.plan, self.spec.key.seed, self.spec.discrete
+        obs, _ = env.reset(seed=derive_seed(seed, "train-episode", progress.episodes))
+        episode_return, length = 0.0, 0
+        while True:
+            if progress.env_steps < plan.random_steps:
+                action = _random_action(env.action_space, rng)
+            else:
+                action = agent.act(obs, explore=True)
+            next_obs, reward, terminated, truncated, _ = env.step(action)
+            agent.observe(Transition(obs, action, float(reward), next_obs, bool(terminated), bool(truncated)))
+            progress.env_steps += 1
+            episode_return += float(reward)
+            length += 1
+            obs = next_obs
+            if not discrete and progress.env_steps % plan.eval_every == 0:
+                record_evaluation()
+            if terminated or truncated:
+                break
+            if not discrete and progress.env_steps >= plan.budget:
+                return
+        metrics = agent.end_episode()
+        _check_finite(metrics, f"after episode {progress.episodes}")
+        progress.episode_log.append({"episode": progress.episodes, "step": progress.env_steps,
+                                     "return": episode_return, "length": length,
+                                     "terminated": bool(terminated), **metrics})
+        max_return = plan.spec.max_return
+        if progress.episodes_to_max_return is None and max_return is not None and episode_return >= max_return:
+            progress.episodes_to_max_return = progress.episodes + 1
+        progress.episodes += 1
+        if discrete and progress.episodes % plan.eval_every == 0:
+            record_evaluation()
+
+
+def resolved_config(spec: RunSpec) -> dict:
+    """What decides the run's numbers (compared on resume) plus provenance (not compared)."""
+    plan = spec.plan
+    return {
+        "profile": spec.key.profile, "env": spec.key.env, "algo": spec.key.algo, "seed": spec.key.seed,
+        "budget": plan.budget, "unit": plan.unit, "eval_every": plan.eval_every,
+        "eval_episodes": plan.eval_episodes, "random_steps": plan.random_steps,
+        "max_episode_steps": plan.spec.max_episode_steps, "wrappers": list(plan.spec.wrappers),
+        "device": spec.device, "threads": spec.threads, "algo_config": cfg.to_dict(spec.config),
+    }

@@ -1,0 +1,147 @@
+"""Environments and profiles, read from the tables in suite/data (data, not branches)."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from functools import cache
+from importlib import resources
+
+import gymnasium as gym
+
+from suite.errors import UsageError, unknown
+from suite.wrappers import WRAPPERS
+
+KINDS = ("discrete", "continuous")
+
+
+@dataclass(frozen=True)
+class Profile:
+    name: str
+    description: str
+    seeds: tuple[int, ...]
+    default_steps: int
+    default_episodes: int
+    eval_every_steps: int | None = None
+    eval_every_episodes: int | None = None
+    eval_episodes: int | None = None
+    random_steps: int | None = None
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    env_id: str
+    kind: str
+    display: str
+    random_steps: int
+    eval_every: int
+    eval_episodes: int
+    budget: dict = field(default_factory=dict)
+    max_episode_steps: int | None = None
+    wrappers: tuple[str, ...] = ()
+    max_return: float | None = None
+    in_registry: bool = True
+
+    @property
+    def budget_unit(self) -> str:
+        return "episodes" if self.kind == "discrete" else "steps"
+
+
+@dataclass(frozen=True)
+class EnvPlan:
+    """An environment as one run of one profile sees it: budget and evaluation resolved."""
+
+    spec: EnvSpec
+    budget: int
+    eval_every: int
+    eval_episodes: int
+    random_steps: int
+
+    @property
+    def unit(self) -> str:
+        return self.spec.budget_unit
+
+
+def _read(name: str) -> dict:
+    return tomllib.loads(resources.files("suite.data").joinpath(name).read_text())
+
+
+@cache
+def profiles() -> dict[str, Profile]:
+    return {
+        name: Profile(name=name, seeds=tuple(row.pop("seeds")), **row)
+        for name, row in _read("profiles.toml").items()
+    }
+
+
+@cache
+def environments() -> dict[str, EnvSpec]:
+    specs = {}
+    for env_id, row in _read("envs.toml").items():
+        row = dict(row)
+        row["wrappers"] = tuple(row.get("wrappers", ()))
+        specs[env_id] = EnvSpec(env_id=env_id, **row)
+        if specs[env_id].kind not in KINDS:
+            raise ValueError(f"envs.toml: {env_id} has kind {specs[env_id].kind!r}, expected one of {KINDS}")
+    return specs
+
+
+def profile(name: str) -> Profile:
+    if name not in profiles():
+        raise unknown("profile", name, profiles())
+    return profiles()[name]
+
+
+def env_spec(env_id: str) -> EnvSpec:
+    """The registry's row, or one derived from gymnasium for any other registered id."""
+    if env_id in environments():
+        return environments()[env_id]
+    if env_id not in gym.registry:
+        raise unknown("environment", env_id, environments())
+    env = gym.make(env_id)
+    try:
+        space = env.action_space
+    finally:
+        env.close()
+    if isinstance(space, gym.spaces.Discrete):
+        kind = "discrete"
+    elif isinstance(space, gym.spaces.Box):
+        kind = "continuous"
+    else:
+        raise UsageError(f"environment {env_id!r} has action space {space}; the suite supports Discrete and Box")
+    return EnvSpec(
+        env_id=env_id,
+        kind=kind,
+        display=env_id,
+        random_steps=1000 if kind == "continuous" else 0,
+        eval_every=5000 if kind == "continuous" else 10,
+        eval_episodes=10,
+        in_registry=False,
+    )
+
+
+def plan_env(env_id: str, profile_name: str, budget: int | None = None) -> EnvPlan:
+    """Resolve budget, evaluation schedule and random-start steps for one env under one profile."""
+    spec = env_spec(env_id)
+    prof = profile(profile_name)
+    discrete = spec.kind == "discrete"
+    if budget is None:
+        budget = spec.budget.get(prof.name, prof.default_episodes if discrete else prof.default_steps)
+    if budget <= 0:
+        raise UsageError(f"the budget must be a positive number of {spec.budget_unit}, got {budget}")
+    eval_every = (prof.eval_every_episodes if discrete else prof.eval_every_steps) or spec.eval_every
+    eval_episodes = prof.eval_episodes or spec.eval_episodes
+    random_steps = spec.random_steps if prof.random_steps is None else min(spec.random_steps, prof.random_steps)
+    return EnvPlan(spec, budget, eval_every, eval_episodes, random_steps)
+
+
+def make_env(spec: EnvSpec, render_mode: str | None = None) -> gym.Env:
+    kwargs = {"render_mode": render_mode} if render_mode else {}
+    if spec.max_episode_steps is not None:
+        kwargs["max_episode_steps"] = spec.max_episode_steps
+    env = gym.make(spec.env_id, **kwargs)
+    for name in spec.wrappers:
+        if name not in WRAPPERS:
+            raise unknown("wrapper", name, WRAPPERS)
+        env = WRAPPERS[name](env)
+    return env

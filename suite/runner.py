@@ -1,0 +1,104 @@
+"""From what a user asked for to a validated run on disk: resolve, check, record, execute.
+
+Everything is validated before anything is written, and a stored run is never overwritten by a run
+with a different configuration.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import torch
+
+from suite import config as cfg
+from suite import store
+from suite.algos import algorithm, check_compatible
+from suite.errors import UsageError
+from suite.harness import Run, RunSpec, resolved_config
+from suite.provenance import provenance
+from suite.registry import plan_env, profile
+from suite.store import RunKey
+
+DEVICES = ("auto", "cpu", "cuda")
+
+
+def resolve_device(device: str) -> str:
+    if device not in DEVICES:
+        raise UsageError(f"unknown device {device!r}; valid choices: {', '.join(DEVICES)}")
+    if device == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if device == "cuda" and not torch.cuda.is_available():
+        raise UsageError("--device cuda was asked for, but torch sees no CUDA device; use --device cpu or auto")
+    return device
+
+
+def build_spec(algo: str, env: str, seed: int, profile_name: str = "quick", *, steps: int | None = None,
+               episodes: int | None = None, overrides: dict | None = None, device: str = "cpu",
+               threads: int = 1, checkpoint_every_s: float = 60.0) -> RunSpec:
+    """Validate every input and return the run it describes (writes nothing)."""
+    entry = algorithm(algo)
+    profile(profile_name)
+    if seed < 0:
+        raise UsageError(f"seed must be >= 0, got {seed}")
+    if threads < 1:
+        raise UsageError(f"threads must be >= 1, got {threads}")
+    plan = plan_env(env, profile_name)
+    check_compatible(entry, env, plan.spec.kind)
+    budget = None
+    if steps is not None:
+        if plan.spec.kind == "discrete":
+            raise UsageError(f"{env} is discrete and budgets in episodes: use --episodes, not --steps")
+        budget = steps
+    if episodes is not None:
+        if plan.spec.kind == "continuous":
+            raise UsageError(f"{env} is continuous and budgets in steps: use --steps, not --episodes")
+        budget = episodes
+    if budget is not None:
+        plan = plan_env(env, profile_name, budget)
+    agent_class = entry.agent_class()
+    config = cfg.with_overrides(agent_class.Config(), overrides or {})
+    return RunSpec(key=RunKey(profile_name, env, algo, seed), plan=plan, agent_class=agent_class, config=config,
+                   device=resolve_device(device), threads=threads, checkpoint_every_s=checkpoint_every_s)
+
+
+def stored_state(spec: RunSpec, results: Path) -> str:
+    """new / partial / done / failed / ...: what the store holds for this run (reads only)."""
+    run_dir = spec.key.directory(results)
+    if not (run_dir / "config.json").exists():
+        return "new"
+    status = store.read_status(run_dir) or {}
+    state = status.get("state", "new")
+    if state in ("running", "stopped"):
+        return "partial" if (run_dir / "checkpoint" / "state.pt").exists() else "new"
+    return state
+
+
+def check_stored_config(spec: RunSpec, results: Path) -> None:
+    """Refuse to touch a stored run whose configuration differs from the one asked for."""
+    path = spec.key.directory(results) / "config.json"
+    if not path.exists():
+        return
+    stored = store.read_json(path)["run"]
+    wanted = store.read_json_text(store.dumps(resolved_config(spec)))
+    differing = sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
+    if differing:
+        raise UsageError(f"{path.parent} already holds this run with a different configuration "
+                         f"(differs in: {', '.join(differing)}); choose another --results directory, "
+                         "or remove that run directory to start it afresh")
+
+
+def record_config(spec: RunSpec, results: Path) -> None:
+    path = spec.key.directory(results) / "config.json"
+    if not path.exists():
+        store.write_json(path, {"run": resolved_config(spec), "provenance": provenance()})
+
+
+def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None] | None = None,
+            stop_requested: Callable[[], bool] | None = None) -> str:
+    """Run (or resume) `spec` into `results`; returns the final state. Done runs are not redone."""
+    check_stored_config(spec, results)
+    if stored_state(spec, results) == "done":
+        return "done"
+    record_config(spec, results)
+    return Run(spec, results, on_progress, stop_requested).execute()
