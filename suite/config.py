@@ -65,7 +65,10 @@ def _coerce(key: str, hint: Any, value: Any) -> Any:
         if isinstance(value, bool):
             raise UsageError(f"{key}={value!r} must be an integer")
         if isinstance(value, str):
-            value = _literal(key, value.replace("_", ""))
+            try:
+                value = float(value.replace("_", "")) if any(c in value for c in ".eE") else int(value)
+            except ValueError:
+                raise UsageError(f"{key}={value!r} must be an integer") from None
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         if not isinstance(value, int):

@@ -24,3 +24,9 @@ def one_step_target(reward: torch.Tensor, terminated: torch.Tensor, next_q: torc
                     gamma: float) -> torch.Tensor:
     """DDPG's target y = r + γ (1 − terminated) Q'(s', μ'(s'))."""
     return reward + gamma * (1.0 - terminated) * next_q
+
+
+def q_learning_target(reward: torch.Tensor, terminated: torch.Tensor, next_q_values: torch.Tensor,
+                      gamma: float) -> torch.Tensor:
+    """DQN's target y = r + γ (1 − terminated) max_a Q'(s', a); a truncated s' is still bootstrapped."""
+    return reward + gamma * (1.0 - terminated) * next_q_values.max(dim=-1).values

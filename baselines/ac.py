@@ -1,0 +1,120 @@
+"""One-step TD(0) actor-critic: the paper's "vanilla actor-critic" for discrete actions.
+
+A softmax actor and a state-value critic, one hidden layer of 20 units each, Adam 1e-3 (actor) and
+1e-2 (critic), batch 100, a critic target network with τ = 0.001: the paper's discrete setup, which it
+runs "in an off-policy setting". So transitions go to a replay buffer, and at each episode end the
+agent makes as many updates as the episode had steps, each on 100 transitions sampled from it (the
+same schedule as the continuous agents). `transitions_to_learn_from` is where the active variant
+(`active-ac`) keeps only the selected step of each interval; with every step kept it is this agent.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from baselines.common.episode import EpisodeBuffer
+from baselines.common.networks import adam, soft_update
+from baselines.common.replay import ReplayBuffer
+from baselines.common.policies import SoftmaxPolicy, StateValue, td0_target
+from suite.agent import EnvInfo, Transition
+from suite.config import param
+
+
+@dataclass(frozen=True)
+class ACConfig:
+    hidden: tuple[int, ...] = param((20,), "hidden layers of actor and critic (paper: one layer of 20)", low=1)
+    actor_lr: float = param(1e-3, "Adam learning rate of the actor (paper)", low=0, low_open=True)
+    critic_lr: float = param(1e-2, "Adam learning rate of the critic (paper)", low=0, low_open=True)
+    batch_size: int = param(100, "transitions per gradient step (paper)", low=1)
+    buffer_size: int = param(100_000, "replay capacity in transitions", low=1)
+    updates_per_step: float = param(1.0, "updates at each episode end per step of the episode", low=0, low_open=True)
+    gamma: float = param(0.99, "discount factor", low=0, high=1)
+    tau: float = param(0.001, "Polyak rate of the critic's target network (paper)", low=0, high=1)
+    entropy_coef: float = param(0.0, "weight of the entropy bonus in the actor loss", low=0)
+
+
+class ActorCriticNets(torch.nn.Module):
+    def __init__(self, obs_dim: int, n_actions: int, hidden: tuple[int, ...]):
+        super().__init__()
+        self.actor = SoftmaxPolicy(obs_dim, n_actions, hidden)
+        self.critic = StateValue(obs_dim, hidden)
+        self.critic_target = copy.deepcopy(self.critic)
+
+
+def actor_critic_update(nets: ActorCriticNets, actor_optimizer, critic_optimizer, batch: dict[str, torch.Tensor],
+                        config: ACConfig) -> dict[str, torch.Tensor]:
+    """One TD(0) step on a batch of transitions: critic to r + γ(1−term)V'(s′), actor along δ·∇log π."""
+    with torch.no_grad():
+        target = td0_target(batch["reward"], batch["terminated"], nets.critic_target(batch["next_obs"]), config.gamma)
+    value = nets.critic(batch["obs"])
+    critic_loss = F.mse_loss(value, target)
+    advantage = (target - value).detach()
+    distribution = nets.actor.distribution(batch["obs"])
+    entropy = distribution.entropy().mean()
+    actor_loss = -(distribution.log_prob(batch["action"]) * advantage).mean() - config.entropy_coef * entropy
+    critic_optimizer.zero_grad(set_to_none=True)
+    critic_loss.backward()
+    critic_optimizer.step()
+    actor_optimizer.zero_grad(set_to_none=True)
+    actor_loss.backward()
+    actor_optimizer.step()
+    soft_update(nets.critic_target, nets.critic, config.tau)
+    return {"losses/critic": critic_loss.detach(), "losses/actor": actor_loss.detach(),
+            "policy/entropy": entropy.detach(), "td/abs_error": advantage.abs().mean()}
+
+
+class ActorCritic:
+    Config = ACConfig
+
+    def __init__(self, config: ACConfig, info: EnvInfo):
+        self.config = config
+        self.device = info.device
+        obs_dim = int(np.prod(info.observation_space.shape))
+        self.nets = ActorCriticNets(obs_dim, int(info.action_space.n), config.hidden).to(self.device)
+        self.actor_optimizer = adam(self.nets.actor.parameters(), config.actor_lr)
+        self.critic_optimizer = adam(self.nets.critic.parameters(), config.critic_lr)
+        self.episode = EpisodeBuffer()
+        self.buffer = ReplayBuffer(info.workdir / "replay", config.buffer_size, {
+            "obs": ((obs_dim,), np.float32), "action": ((), np.int64), "reward": ((), np.float32),
+            "next_obs": ((obs_dim,), np.float32), "terminated": ((), np.float32)})
+
+    def act(self, obs: np.ndarray, explore: bool) -> int:
+        return self.nets.actor.act(torch.as_tensor(obs, dtype=torch.float32, device=self.device), explore)
+
+    def observe(self, transition: Transition) -> None:
+        self.episode.add(transition)
+
+    def transitions_to_learn_from(self, episode: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], dict]:
+        """The transitions an episode contributes (all of them here) and diagnostics about the choice."""
+        return episode, {}
+
+    def end_episode(self) -> dict[str, float]:
+        episode = self.episode.tensors(self.device)
+        self.episode.clear()
+        kept, diagnostics = self.transitions_to_learn_from(episode)
+        for i in range(kept["reward"].shape[0]):
+            self.buffer.add(obs=kept["obs"][i], action=kept["action"][i], reward=kept["reward"][i],
+                            next_obs=kept["next_obs"][i], terminated=kept["terminated"][i])
+        metrics: dict[str, list[torch.Tensor]] = {}
+        updates = max(1, round(self.config.updates_per_step * episode["reward"].shape[0]))
+        for _ in range(updates):
+            batch = self.buffer.sample(self.config.batch_size, self.device)
+            for name, value in actor_critic_update(self.nets, self.actor_optimizer, self.critic_optimizer,
+                                                   batch, self.config).items():
+                metrics.setdefault(name, []).append(value)
+        return {**{name: float(torch.stack(values).mean()) for name, values in metrics.items()}, **diagnostics}
+
+    def state_dict(self) -> dict:
+        return {"nets": self.nets.state_dict(), "actor_optimizer": self.actor_optimizer.state_dict(),
+                "critic_optimizer": self.critic_optimizer.state_dict(), "buffer": self.buffer.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.nets.load_state_dict(state["nets"])
+        self.actor_optimizer.load_state_dict(state["actor_optimizer"])
+        self.critic_optimizer.load_state_dict(state["critic_optimizer"])
+        self.buffer.load_state_dict(state["buffer"])

@@ -1,0 +1,114 @@
+"""DQN (Mnih et al. 2015) with a replay buffer, a periodically copied target network, ε-greedy
+exploration with a linear decay, the Huber loss and gradient-norm clipping.
+
+Defaults are rl-baselines3-zoo's tuned CartPole-v1 DQN (their `dqn.yml`): [256, 256], Adam 2.3e-3,
+batch 64, 10⁵ buffer, learning from step 1,000, 128 gradient steps every 256 environment steps, target
+copied every 10 steps, ε from 1 to 0.04 over the first 8,000 steps (16% of their 5·10⁴).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from baselines.common.networks import adam, mlp
+from baselines.common.replay import ReplayBuffer
+from baselines.common.targets import q_learning_target
+from suite.agent import EnvInfo, Transition
+from suite.config import param
+from suite.seeding import derive_seed
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    hidden: tuple[int, ...] = param((256, 256), "hidden layers of the Q-network", low=1)
+    lr: float = param(2.3e-3, "Adam learning rate", low=0, low_open=True)
+    batch_size: int = param(64, "minibatch size", low=1)
+    buffer_size: int = param(100_000, "replay capacity in transitions", low=1)
+    learning_starts: int = param(1000, "environment steps before the first update", low=0)
+    train_every: int = param(256, "environment steps between training phases", low=1)
+    gradient_steps: int = param(128, "gradient steps per training phase", low=1)
+    target_update_every: int = param(10, "environment steps between copies of the target network", low=1)
+    gamma: float = param(0.99, "discount factor", low=0, high=1)
+    epsilon_start: float = param(1.0, "initial exploration rate", low=0, high=1)
+    epsilon_end: float = param(0.04, "final exploration rate", low=0, high=1)
+    epsilon_decay_steps: int = param(8000, "steps of the linear decay from start to end", low=1)
+    max_grad_norm: float = param(10.0, "gradient-norm clip", low=0, low_open=True)
+
+
+def epsilon_at(step: int, config: DQNConfig) -> float:
+    """Linear decay from epsilon_start to epsilon_end over epsilon_decay_steps, then constant."""
+    fraction = min(step / config.epsilon_decay_steps, 1.0)
+    return config.epsilon_start + fraction * (config.epsilon_end - config.epsilon_start)
+
+
+class DQN:
+    Config = DQNConfig
+
+    def __init__(self, config: DQNConfig, info: EnvInfo):
+        self.config = config
+        self.device = info.device
+        obs_dim = int(np.prod(info.observation_space.shape))
+        self.n_actions = int(info.action_space.n)
+        self.q = mlp(obs_dim, config.hidden, self.n_actions).to(self.device)
+        self.q_target = copy.deepcopy(self.q)
+        self.optimizer = adam(self.q.parameters(), config.lr)
+        self.buffer = ReplayBuffer(info.workdir / "replay", config.buffer_size, {
+            "obs": ((obs_dim,), np.float32), "action": ((), np.int64), "reward": ((), np.float32),
+            "next_obs": ((obs_dim,), np.float32), "terminated": ((), np.float32)})
+        self.rng = np.random.default_rng(derive_seed(info.seed, "agent"))
+        self.env_steps = 0
+        self.pending: list[dict[str, torch.Tensor]] = []
+
+    def act(self, obs: np.ndarray, explore: bool) -> int:
+        if explore and self.rng.random() < epsilon_at(self.env_steps, self.config):
+            return int(self.rng.integers(self.n_actions))
+        with torch.no_grad():
+            return int(self.q(torch.as_tensor(obs, dtype=torch.float32, device=self.device)).argmax())
+
+    def observe(self, transition: Transition) -> None:
+        self.buffer.add(obs=transition.obs, action=transition.action, reward=transition.reward,
+                        next_obs=transition.next_obs, terminated=float(transition.terminated))
+        self.env_steps += 1
+        if self.env_steps >= self.config.learning_starts and self.env_steps % self.config.train_every == 0:
+            for _ in range(self.config.gradient_steps):
+                self.pending.append(self.update(self.buffer.sample(self.config.batch_size, self.device)))
+        if self.env_steps % self.config.target_update_every == 0:
+            self.q_target.load_state_dict(self.q.state_dict())
+
+    def update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        with torch.no_grad():
+            target = q_learning_target(batch["reward"], batch["terminated"], self.q_target(batch["next_obs"]),
+                                       self.config.gamma)
+        q = self.q(batch["obs"]).gather(1, batch["action"].unsqueeze(1)).squeeze(1)
+        loss = F.smooth_l1_loss(q, target)
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.q.parameters(), self.config.max_grad_norm)
+        self.optimizer.step()
+        return {"losses/td": loss.detach(), "values/q": q.detach().mean()}
+
+    def end_episode(self) -> dict[str, float]:
+        metrics = {"explore/epsilon": epsilon_at(self.env_steps, self.config)}
+        if self.pending:
+            for name in self.pending[0]:
+                metrics[name] = float(torch.stack([m[name] for m in self.pending]).mean())
+            self.pending.clear()
+        return metrics
+
+    def state_dict(self) -> dict:
+        return {"q": self.q.state_dict(), "q_target": self.q_target.state_dict(),
+                "optimizer": self.optimizer.state_dict(), "rng": self.rng.bit_generator.state,
+                "buffer": self.buffer.state_dict(), "env_steps": self.env_steps}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.q.load_state_dict(state["q"])
+        self.q_target.load_state_dict(state["q_target"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.rng.bit_generator.state = state["rng"]
+        self.buffer.load_state_dict(state["buffer"])
+        self.env_steps = state["env_steps"]

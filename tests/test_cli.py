@@ -1,0 +1,75 @@
+"""The command line as a user meets it: listing, a stored run, and bad input refused with exit 2."""
+
+import json
+
+import pandas as pd
+import pytest
+
+from conftest import SMALL_NETS, suite_cli
+from suite.registry import environments
+
+PAPER_ENVS = ["CliffWalking-v1", "CartPole-v1", "Acrobot-v1", "MountainCar-v0", "HalfCheetah-v5", "Hopper-v5",
+              "Walker2d-v5", "Ant-v5", "Reacher-v5", "InvertedPendulum-v5", "BipedalWalker-v3"]
+
+
+def test_list_envs_names_all_eleven_paper_environments():
+    result = suite_cli("list", "envs", check=True)
+    for env_id in PAPER_ENVS:
+        assert env_id in result.stdout
+    assert sorted(environments()) == sorted(PAPER_ENVS)
+
+
+def test_list_algos_and_profiles():
+    assert "td3" in suite_cli("list", "algos", check=True).stdout
+    profiles = suite_cli("list", "profiles", check=True).stdout
+    assert all(name in profiles for name in ("smoke", "quick", "paper"))
+
+
+def test_smoke_run_is_reported_done_and_its_curve_loads(results):
+    run = suite_cli("run", "--algo", "td3", "--env", "InvertedPendulum-v5", "--seed", "0", "--profile", "smoke",
+                    "--results", str(results), check=True)
+    assert "resolved configuration" in run.stdout.splitlines()[0]
+    assert "results in" in run.stdout.strip().splitlines()[-1]
+    status = json.loads(suite_cli("status", "--results", str(results), "--format", "json", check=True).stdout)
+    assert [(s["env"], s["algo"], s["seed"], s["state"]) for s in status] == [
+        ("InvertedPendulum-v5", "td3", 0, "done")]
+    curve = pd.read_csv(results / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0" / "eval.csv")
+    assert list(curve["step"]) == [0, 500, 1000]
+    config = json.loads((results / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0" / "config.json").read_text())
+    assert config["run"]["algo_config"]["actor_hidden"] == [400, 300]
+    assert {"commit", "packages", "command", "host"} <= set(config["provenance"])
+
+
+def test_any_gymnasium_id_runs_with_a_budget_from_the_command_line(results):
+    suite_cli("run", "--algo", "ddpg", "--env", "Pendulum-v1", "--profile", "smoke", "--steps", "400",
+              "--results", str(results), "--set", *SMALL_NETS, check=True)
+    curve = pd.read_csv(results / "smoke" / "Pendulum-v1" / "ddpg" / "seed-0" / "eval.csv")
+    assert curve["step"].iloc[-1] == 400
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--algo", "sac", "--env", "Hopper-v5"], "unknown algorithm 'sac'"),
+    (["--algo", "td3", "--env", "Hopper-v99"], "unknown environment 'Hopper-v99'"),
+    (["--algo", "td3", "--env", "Hopper-v5", "--profile", "huge"], "unknown profile 'huge'"),
+    (["--algo", "td3", "--env", "Hopper-v5", "--set", "learning_rate=3"], "unknown config key"),
+    (["--algo", "td3", "--env", "Hopper-v5", "--set", "batch_size=many"], "must be an integer"),
+    (["--algo", "td3", "--env", "Hopper-v5", "--set", "gamma=2"], "out of range"),
+    (["--algo", "td3", "--env", "Hopper-v5", "--steps", "-5"], "positive"),
+    (["--algo", "td3", "--env", "Hopper-v5", "--episodes", "5"], "use --steps"),
+    (["--algo", "td3", "--env", "Hopper-v5", "--device", "tpu"], "unknown device"),
+])
+def test_bad_input_exits_2_names_the_problem_and_writes_nothing(args, message, results):
+    result = suite_cli("run", *args, "--results", str(results))
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert not results.exists()
+
+
+def test_a_stored_run_is_never_overwritten_by_a_different_configuration(results):
+    base = ["run", "--algo", "td3", "--env", "InvertedPendulum-v5", "--profile", "smoke", "--steps", "300",
+            "--results", str(results), "--set", *SMALL_NETS]
+    suite_cli(*base, check=True)
+    stored = (results / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0" / "eval.csv").read_text()
+    result = suite_cli(*base, "tau=0.1")
+    assert result.returncode == 2 and "different configuration" in result.stderr and "algo_config" in result.stderr
+    assert (results / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0" / "eval.csv").read_text() == stored

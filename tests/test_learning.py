@@ -1,0 +1,28 @@
+"""Short learning checks: an agent that should improve on an easy task does, within seconds.
+
+The full learning targets (InvertedPendulum at 30k steps, Hopper at 100k, CartPole within the quick
+budget) are run by scripts/learning_checks.sh, not here.
+"""
+
+import pandas as pd
+
+from conftest import suite_cli
+
+
+def curve(results, env, algo):
+    return pd.read_csv(results / "smoke" / env / algo / "seed-0" / "eval.csv")
+
+
+def test_td3_learns_to_balance_the_inverted_pendulum_for_a_while(results):
+    suite_cli("run", "--algo", "td3", "--env", "InvertedPendulum-v5", "--profile", "smoke", "--steps", "5000",
+              "--results", str(results), "--set", "actor_hidden=[64,64]", "critic_hidden=[64,64]", check=True)
+    returns = curve(results, "InvertedPendulum-v5", "td3")["return_mean"]
+    # The untrained policy falls within ~5-20 steps; the trained one balances several times longer.
+    assert returns.iloc[-4:].mean() >= 30 and returns.iloc[-4:].mean() >= 3 * returns.iloc[0]
+
+
+def test_dqn_improves_on_cartpole(results):
+    suite_cli("run", "--algo", "dqn", "--env", "CartPole-v1", "--profile", "smoke", "--episodes", "120",
+              "--results", str(results), "--set", "hidden=[64,64]", check=True)
+    returns = curve(results, "CartPole-v1", "dqn")["return_mean"]
+    assert returns.max() >= 100 > returns.iloc[0] * 2

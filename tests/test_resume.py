@@ -1,0 +1,102 @@
+"""Seeded determinism and exact resume after SIGKILL, through the CLI as a user runs it."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import torch
+
+from conftest import ROOT, SMALL_NETS, read_curve, suite_cli
+
+RUN = {
+    "td3": ("InvertedPendulum-v5", ["--steps", "3000"], SMALL_NETS),
+    "ddpg": ("InvertedPendulum-v5", ["--steps", "3000"], SMALL_NETS),
+    "dqn": ("CartPole-v1", ["--episodes", "120"], ["hidden=[32]", "learning_starts=200", "train_every=16",
+                                                   "gradient_steps=8"]),
+    "reinforce": ("CartPole-v1", ["--episodes", "150"], ["hidden=[16]"]),
+    "ac": ("CliffWalking-v1", ["--episodes", "120"], ["hidden=[20]"]),
+}
+
+
+def run_args(algo: str, results: Path, seed: int = 0) -> list[str]:
+    env, budget, sets = RUN[algo]
+    return ["run", "--algo", algo, "--env", env, "--seed", str(seed), "--profile", "smoke", *budget,
+            "--results", str(results), "--checkpoint-every", "0", "--set", *sets]
+
+
+def run_dir(results: Path, algo: str, seed: int = 0) -> Path:
+    return results / "smoke" / RUN[algo][0] / algo / f"seed-{seed}"
+
+
+def assert_every_file_loads(directory: Path) -> None:
+    for path in directory.rglob("*"):
+        if path.suffix == ".json":
+            json.loads(path.read_text())
+        elif path.suffix == ".csv" and path.stat().st_size:
+            pd.read_csv(path)
+        elif path.suffix == ".pt":
+            torch.load(path, weights_only=False)
+
+
+def kill_midway(args: list[str], directory: Path, min_episodes: int) -> None:
+    """Start the run, wait until it has checkpointed past `min_episodes`, then SIGKILL it."""
+    process = subprocess.Popen([sys.executable, "-m", "suite", *args], cwd=ROOT,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 300
+    try:
+        while time.monotonic() < deadline:
+            status_path = directory / "status.json"
+            if status_path.exists() and (directory / "checkpoint" / "state.pt").exists():
+                try:
+                    status = json.loads(status_path.read_text())
+                except json.JSONDecodeError:
+                    pytest.fail("status.json was readable only partly: a write was not atomic")
+                if status["episodes"] >= min_episodes:
+                    break
+            if process.poll() is not None:
+                pytest.fail("the run ended before it could be killed")
+            time.sleep(0.05)
+        else:
+            pytest.fail("the run never reached the kill point")
+        time.sleep(0.3)
+    finally:
+        os.kill(process.pid, signal.SIGKILL)
+        process.wait()
+
+
+@pytest.mark.parametrize("algo", sorted(RUN))
+def test_killed_run_resumes_to_exactly_the_uninterrupted_numbers(algo, tmp_path):
+    straight, killed = tmp_path / "straight", tmp_path / "killed"
+    suite_cli(*run_args(algo, straight), check=True)
+    kill_midway(run_args(algo, killed), run_dir(killed, algo), min_episodes=30)
+    assert_every_file_loads(run_dir(killed, algo))
+    assert json.loads((run_dir(killed, algo) / "status.json").read_text())["state"] == "running"
+    suite_cli(*run_args(algo, killed), check=True)
+    pd.testing.assert_frame_equal(read_curve(run_dir(killed, algo)), read_curve(run_dir(straight, algo)))
+    train_columns = ["episode", "step", "return", "length"]
+    pd.testing.assert_frame_equal(pd.read_csv(run_dir(killed, algo) / "episodes.csv")[train_columns],
+                                  pd.read_csv(run_dir(straight, algo) / "episodes.csv")[train_columns])
+
+
+def test_same_seed_gives_identical_curves_and_another_seed_a_different_one(tmp_path):
+    first, second = tmp_path / "a", tmp_path / "b"
+    suite_cli(*run_args("td3", first), check=True)
+    suite_cli(*run_args("td3", second), check=True)
+    suite_cli(*run_args("td3", second, seed=1), check=True)
+    pd.testing.assert_frame_equal(read_curve(run_dir(first, "td3")), read_curve(run_dir(second, "td3")))
+    other = read_curve(run_dir(second, "td3", seed=1))
+    assert not other["return_mean"].equals(read_curve(run_dir(first, "td3"))["return_mean"])
+
+
+def test_finished_run_is_not_redone(tmp_path):
+    suite_cli(*run_args("td3", tmp_path), check=True)
+    before = (run_dir(tmp_path, "td3") / "status.json").read_text()
+    result = suite_cli(*run_args("td3", tmp_path), check=True)
+    assert (run_dir(tmp_path, "td3") / "status.json").read_text() == before
+    assert "done" in result.stdout
