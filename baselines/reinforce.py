@@ -59,7 +59,7 @@ class Reinforce:
             value_loss.backward()
             self.value_optimizer.step()
             advantage = returns - value.detach()
-            metrics["losses/value"] = float(value_loss)
+            metrics["losses/value"] = float(value_loss.detach())
         if self.config.normalize_advantages and advantage.numel() > 1:
             advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-8)
         distribution = self.policy.distribution(batch["obs"])
@@ -68,7 +68,7 @@ class Reinforce:
         self.policy_optimizer.zero_grad(set_to_none=True)
         policy_loss.backward()
         self.policy_optimizer.step()
-        return {**metrics, "losses/policy": float(policy_loss), "policy/entropy": float(entropy)}
+        return {**metrics, "losses/policy": float(policy_loss.detach()), "policy/entropy": float(entropy.detach())}
 
     def state_dict(self) -> dict:
         return {"policy": self.policy.state_dict(), "value": self.value.state_dict(),

@@ -12,15 +12,18 @@ import sys
 from pathlib import Path
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn, TimeElapsedColumn,
+                           TimeRemainingColumn)
 from rich.table import Table
+from rich.text import Text
 
 from suite import config as cfg
 from suite import store
 from suite.errors import UsageError
 
-console = Console(stderr=False)
-errors = Console(stderr=True)
+# Wide enough for the tables and the progress line when writing to a log file instead of a terminal.
+console = Console(width=None if sys.stdout.isatty() else 160)
+errors = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
 
 
 def _seeds(text: str) -> list[int]:
@@ -82,15 +85,14 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def cmd_run(args) -> int:
-    from suite.runner import build_spec, execute
     from suite.harness import resolved_config
+    from suite.runner import build_spec, check_stored_config, execute
 
     seeds = [s for group in args.seed for s in group]
     overrides = cfg.parse_assignments(args.overrides)
     specs = [build_spec(args.algo, args.env, seed, args.profile, steps=args.steps, episodes=args.episodes,
                         overrides=overrides, device=args.device, threads=args.threads,
                         checkpoint_every_s=args.checkpoint_every) for seed in seeds]
-    from suite.runner import check_stored_config
     for spec in specs:
         check_stored_config(spec, args.results)
     console.print("[bold]resolved configuration[/]")
@@ -123,11 +125,17 @@ def _last_eval(run_dir: Path) -> str:
     return f"{frame['return_mean'].iloc[-1]:.2f}" if len(frame) else "n/a"
 
 
+class RateColumn(ProgressColumn):
+    """Units per second of a task (steps/s or episodes/s)."""
+
+    def render(self, task) -> Text:
+        speed = task.finished_speed or task.speed
+        return Text(f"{speed:,.1f} {task.fields['unit']}/s" if speed else "-")
+
+
 def _progress_bar() -> Progress:
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TextColumn("{task.fields[unit]}"), TextColumn("{task.speed:>7.1f}/s" if False else ""),
-                    TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console,
-                    transient=False)
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), RateColumn(),
+                    TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console)
 
 
 def cmd_list(args) -> int:
