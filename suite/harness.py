@@ -171,7 +171,6 @@ class Run:
         torch.manual_seed(derive_seed(seed, "torch"))
         rng = np.random.default_rng(derive_seed(seed, "harness"))
         env, eval_env = make_env(plan.spec), make_env(plan.spec)
-        env.action_space.seed(derive_seed(seed, "harness", 1))
         info = EnvInfo(observation_space=env.observation_space, action_space=env.action_space,
                        random_steps=plan.random_steps, seed=seed, device=spec.device,
                        workdir=self.checkpoint_dir / "agent")
@@ -202,7 +201,7 @@ class Run:
             if time.monotonic() - last_checkpoint >= spec.checkpoint_every_s and not self._budget_spent(progress):
                 self._save_checkpoint(agent, progress, rng)
                 last_checkpoint = time.monotonic()
-        if spec.discrete is False and progress.evaluations[-1]["step"] != progress.env_steps:
+        if not spec.discrete and progress.evaluations[-1]["step"] != progress.env_steps:
             record_evaluation()
         progress.wall_time_s = time.monotonic() - started
         self._write_tables(progress)
@@ -237,7 +236,8 @@ class Run:
             if terminated or truncated:
                 break
             if not discrete and progress.env_steps >= plan.budget:
-                return
+                return  # the budget ends mid-episode: nothing is learnt after the last evaluation
+
         metrics = agent.end_episode()
         _check_finite(metrics, f"after episode {progress.episodes}")
         progress.episode_log.append({"episode": progress.episodes, "step": progress.env_steps,

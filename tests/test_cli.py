@@ -57,6 +57,9 @@ def test_any_gymnasium_id_runs_with_a_budget_from_the_command_line(results):
     (["--algo", "td3", "--env", "Hopper-v5", "--steps", "-5"], "positive"),
     (["--algo", "td3", "--env", "Hopper-v5", "--episodes", "5"], "use --steps"),
     (["--algo", "td3", "--env", "Hopper-v5", "--device", "tpu"], "unknown device"),
+    (["--algo", "td3", "--env", "CartPole-v1"], "needs a continuous action space"),
+    (["--algo", "dqn", "--env", "Hopper-v5"], "needs a discrete action space"),
+    (["--algo", "ac", "--env", "CliffWalking-v1", "--set", "hidden=[20,-1]"], "out of range"),
 ])
 def test_bad_input_exits_2_names_the_problem_and_writes_nothing(args, message, results):
     result = suite_cli("run", *args, "--results", str(results))
@@ -73,3 +76,27 @@ def test_a_stored_run_is_never_overwritten_by_a_different_configuration(results)
     result = suite_cli(*base, "tau=0.1")
     assert result.returncode == 2 and "different configuration" in result.stderr and "algo_config" in result.stderr
     assert (results / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0" / "eval.csv").read_text() == stored
+
+
+@pytest.mark.parametrize("algo", ["dqn", "reinforce", "ac"])
+@pytest.mark.parametrize("env", ["CartPole-v1", "CliffWalking-v1"])
+def test_discrete_baselines_run_on_the_smoke_profile(algo, env, results):
+    suite_cli("run", "--algo", algo, "--env", env, "--profile", "smoke", "--episodes", "6",
+              "--results", str(results), check=True)
+    episodes = pd.read_csv(results / "smoke" / env / algo / "seed-0" / "episodes.csv")
+    assert list(episodes["episode"]) == list(range(6))
+    status = json.loads((results / "smoke" / env / algo / "seed-0" / "status.json").read_text())
+    assert status["state"] == "done" and "episodes_to_max_return" in status
+
+
+def test_cliffwalking_observations_are_one_hot_and_episodes_time_limited():
+    from suite.registry import env_spec, make_env
+    env = make_env(env_spec("CliffWalking-v1"))
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (48,) and obs.sum() == 1.0 and obs[36] == 1.0   # the start state, row 3 column 0
+    steps, truncated = 0, False
+    while not truncated:
+        obs, _, terminated, truncated, _ = env.step(0)                     # "up" forever never reaches the goal
+        steps += 1
+        assert not terminated
+    assert steps == 200
