@@ -1,0 +1,54 @@
+"""Active sample selection (Algorithm 1): keep the most significant step of every interval of K steps.
+
+Pure functions over one episode's per-step tensors, so that the scores of a whole episode are computed
+in one batched pass at its end (the same choice as the per-step loop of Algorithm 1).
+"""
+
+from __future__ import annotations
+
+import torch
+
+
+def interval_for_episode(intervals: tuple[int, ...], episode: int) -> int:
+    """K for episode e is K_{e mod M} of the schedule 𝒦 = [K₁ … K_M] (Algorithm 1)."""
+    return intervals[episode % len(intervals)]
+
+
+def interval_starts(length: int, interval: int) -> torch.Tensor:
+    """The first step of each interval of `interval` steps; the last interval may be shorter."""
+    return torch.arange(0, length, interval)
+
+
+def argmax_in_intervals(scores: torch.Tensor, interval: int) -> torch.Tensor:
+    """The step of highest score inside each interval (`eq:selection`, `eq:selection2`).
+
+    Ties go to the earliest step. The tail of a short last interval is padded with −inf, so it never wins.
+    """
+    length = scores.shape[0]
+    count = -(-length // interval)
+    padded = torch.full((count * interval,), -torch.inf, dtype=scores.dtype)
+    padded[:length] = scores
+    return interval_starts(length, interval) + padded.view(count, interval).argmax(dim=1)
+
+
+def random_in_intervals(length: int, interval: int, generator: torch.Generator | None = None) -> torch.Tensor:
+    """One uniformly random step inside each interval (the ablation that shows whether the score matters)."""
+    starts = interval_starts(length, interval)
+    sizes = torch.clamp(length - starts, max=interval)
+    offsets = (torch.rand(starts.shape[0], generator=generator) * sizes).long()
+    return starts + offsets
+
+
+def first_in_intervals(length: int, interval: int) -> torch.Tensor:
+    """Always the first step of each interval (fixed-stride thinning: the second ablation)."""
+    return interval_starts(length, interval)
+
+
+def discrete_scores(td_error: torch.Tensor, entropy: torch.Tensor, beta: float) -> torch.Tensor:
+    """L(t) = δ_t² + β · H(π(·|s_t)) (`eq:selection`)."""
+    return td_error.square() + beta * entropy
+
+
+def continuous_scores(td_error: torch.Tensor, policy_term: torch.Tensor, beta: float) -> torch.Tensor:
+    """L(t) = δ_t² + β · ‖∇_θ log π_θ(a_t|s_t)‖² (`eq:selection2`); `policy_term` is the squared norm."""
+    return td_error.square() + beta * policy_term

@@ -1,0 +1,46 @@
+"""Interval selection and thinned trajectories with hand-computed numbers."""
+
+import torch
+
+from algorithms.selection import (argmax_in_intervals, discrete_scores, first_in_intervals, interval_for_episode,
+                                  random_in_intervals)
+from algorithms.thinning import gaps_and_accumulated_rewards
+
+
+def test_argmax_per_interval_with_a_short_last_interval():
+    scores = torch.tensor([0.1, 0.9, 0.3, 0.2, 0.5, 0.8, 0.7, 0.6, 0.4, 1.0])
+    # K = 4: [0..3] → 1, [4..7] → 5, [8..9] (short) → 9
+    assert argmax_in_intervals(scores, 4).tolist() == [1, 5, 9]
+    assert argmax_in_intervals(scores, 1).tolist() == list(range(10))
+
+
+def test_ablations_pick_one_step_inside_each_interval():
+    assert first_in_intervals(10, 4).tolist() == [0, 4, 8]
+    picks = random_in_intervals(10, 4, torch.Generator().manual_seed(0))
+    assert [lo <= p < hi for p, (lo, hi) in zip(picks.tolist(), [(0, 4), (4, 8), (8, 10)])] == [True] * 3
+
+
+def test_schedule_cycles_through_the_interval_list():
+    assert [interval_for_episode((8, 4, 2, 1), e) for e in range(6)] == [8, 4, 2, 1, 8, 4]
+
+
+def test_discrete_score_is_squared_td_error_plus_beta_entropy():
+    scores = discrete_scores(torch.tensor([2.0, -1.0]), torch.tensor([0.5, 1.0]), beta=0.1)
+    torch.testing.assert_close(scores, torch.tensor([4.05, 1.1]))
+
+
+def test_gaps_and_accumulated_rewards_on_a_ten_step_trajectory():
+    rewards = torch.arange(1.0, 11.0)            # r_t = t + 1 for t = 0..9
+    selected = torch.tensor([1, 5, 9])
+    gaps, accumulated = gaps_and_accumulated_rewards(rewards, selected, gamma=0.9)
+    assert gaps.tolist() == [4, 4, 1]
+    # G₁ = r1 + .9 r2 + .81 r3 + .729 r4 = 2 + 2.7 + 3.24 + 3.645 = 11.585
+    # G₂ = r5 + .9 r6 + .81 r7 + .729 r8 = 6 + 6.3 + 6.48 + 6.561 = 25.341 ; G₃ = r9 = 10
+    torch.testing.assert_close(accumulated, torch.tensor([11.585, 25.341, 10.0]))
+
+
+def test_with_every_step_selected_the_accumulated_reward_is_the_reward():
+    rewards = torch.tensor([1.0, -2.0, 3.0])
+    gaps, accumulated = gaps_and_accumulated_rewards(rewards, torch.arange(3), gamma=0.99)
+    assert gaps.tolist() == [1, 1, 1]
+    torch.testing.assert_close(accumulated, rewards)
