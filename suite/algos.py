@@ -30,6 +30,8 @@ class Algorithm:
 ALGORITHMS = {a.name: a for a in (
     Algorithm("td3", "continuous", "baselines.td3:TD3", "Twin Delayed DDPG (Fujimoto et al. 2018)"),
     Algorithm("ddpg", "continuous", "baselines.ddpg:DDPG", "DDPG as the TD3 paper's 'our DDPG'"),
+    Algorithm("amtd", "continuous", "algorithms.amtd:AMTD",
+              "active multi-step TD on TD3: interval selection + adaptive multi-step target (the paper)"),
     Algorithm("dqn", "discrete", "baselines.dqn:DQN", "DQN with target network, epsilon-greedy, Huber loss"),
     Algorithm("reinforce", "discrete", "baselines.reinforce:Reinforce",
               "Monte-Carlo policy gradient with a learned baseline"),

@@ -26,8 +26,12 @@ class DeterministicActor(nn.Module):
         self.register_buffer("scale", (high - low) / 2)
         self.register_buffer("offset", (high + low) / 2)
 
+    def squash(self, pre_activation: torch.Tensor) -> torch.Tensor:
+        """The body's output mapped into the action bounds."""
+        return self.offset + self.scale * torch.tanh(pre_activation)
+
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.offset + self.scale * torch.tanh(self.body(obs))
+        return self.squash(self.body(obs))
 
 
 class Critic(nn.Module):

@@ -122,12 +122,15 @@ class OffPolicyAgent(abc.ABC):
         totals: dict[str, torch.Tensor] = {}
         counts: dict[str, int] = {}
         for _ in range(iterations):
-            batch = self.buffer.sample(self.config.batch_size, self.device)
+            batch = self.sample_batch()
             for name, value in self.update(batch).items():
                 totals[name] = totals[name] + value if name in totals else value
                 counts[name] = counts.get(name, 0) + 1
             self.updates += 1
         return {name: totals[name] / counts[name] for name in totals}
+
+    def sample_batch(self) -> dict[str, torch.Tensor]:
+        return self.buffer.sample(self.config.batch_size, self.device)
 
     @abc.abstractmethod
     def update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:

@@ -1,0 +1,202 @@
+"""Active multi-step TD (`amtd`): TD3 that keeps one step per interval of K (Algorithm 1) and learns
+from the adaptive multi-step target with context switches (Algorithm 2).
+
+What changes against TD3, and only that: at each episode end the episode's steps are scored with the
+current networks, the best of each interval is kept as a thinned trajectory, and the critics regress
+on R_avg over l lookahead backups instead of the one-step target; a context classifier f(s, a),
+trained on the sign of the advantage, switches backups off.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import torch
+import torch.nn.functional as F
+
+from algorithms.adaptive_target import adaptive_target, multi_step_backups
+from algorithms.policy_norms import deterministic_policy_gradient_sqnorm, gaussian_log_prob_sqnorm
+from algorithms.selection import (argmax_in_intervals, continuous_scores, first_in_intervals,
+                                  interval_for_episode, random_in_intervals)
+from algorithms.thinned_replay import ThinnedReplay
+from algorithms.thinning import gaps_and_accumulated_rewards
+from baselines.common.episode import EpisodeBuffer
+from baselines.common.networks import Critic, adam
+from baselines.common.targets import clipped_double_q_target
+from baselines.td3 import TD3, TD3Config
+from suite.agent import Transition
+from suite.config import param
+from suite.errors import UsageError
+
+
+@dataclass(frozen=True)
+class AMTDConfig(TD3Config):
+    intervals: tuple[int, ...] = param((4,), "interval schedule 𝒦: episode e uses K_{e mod M} "
+                                       "(e.g. [8,4,2,1] coarse-to-fine); paper: [4]", low=1)
+    beta: float = param(0.1, "weight β of the policy term in the selection score", low=0)
+    lookahead: int = param(3, "number l of backups averaged in the target (paper: 3; 1 = selection only)", low=1)
+    selection: Literal["score", "random", "first"] = param(
+        "score", "score: argmax of δ² + β·policy term per interval; random / first: the ablations")
+    policy_term: Literal["gaussian", "dpg"] = param(
+        "gaussian", "gaussian: ‖∇θ log π(a|s)‖² of the exploration Gaussian; dpg: ‖∇θ Q₁(s, μ(s))‖²")
+    context: Literal["on", "off"] = param("on", "on: backups switched by the classifier; off: b ≡ 1 (eq:tdaverage)")
+    updates: Literal["steps", "selected"] = param(
+        "steps", "updates per episode: steps = the episode's environment steps; selected = one per kept step")
+    classifier_lr: float = param(1e-3, "Adam learning rate of the context classifier", low=0, low_open=True)
+
+    def check(self) -> None:
+        if self.schedule != "per-episode":
+            raise UsageError("amtd selects its samples at each episode end, so schedule must be per-episode "
+                             f"(got schedule={self.schedule!r})")
+
+
+class AMTD(TD3):
+    Config = AMTDConfig
+
+    def __init__(self, config: AMTDConfig, info):
+        super().__init__(config, info)
+        self.episode = EpisodeBuffer()
+        self.episodes_seen = 0
+        self.uses_classifier = config.context == "on" and config.lookahead > 1
+        if self.uses_classifier:
+            self.classifier = Critic(self.obs_dim, self.act_dim, config.critic_hidden, out_dim=2).to(self.device)
+            self.classifier_optimizer = adam(self.classifier.parameters(), config.classifier_lr)
+        self.selection_generator = torch.Generator().manual_seed(info.seed)
+        self.exploration_sigma = self.config.exploration_noise * self.action_scale
+
+    def build_buffer(self) -> ThinnedReplay:
+        return ThinnedReplay(self.info.workdir / "replay", min(self.config.buffer_size, 10_000_000),
+                             self.obs_dim, self.act_dim)
+
+    # -- Algorithm 1: selection at the episode's end ------------------------------------------
+    def store(self, transition: Transition) -> None:
+        self.episode.add(transition)
+
+    def selection_scores(self, episode: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """δ_t² and the policy term for every step of the episode, in one batched pass (current networks)."""
+        obs, actions = episode["obs"], episode["action"]
+        with torch.no_grad():
+            q = self.critic.q1(obs, actions)
+            next_q = self.critic.q1(episode["next_obs"], self.actor(episode["next_obs"]))
+            td_error = episode["reward"] + self.config.gamma * (1.0 - episode["terminated"]) * next_q - q
+        if self.config.policy_term == "gaussian":
+            policy_term = gaussian_log_prob_sqnorm(self.actor, obs, actions, self.exploration_sigma)
+        else:
+            policy_term = deterministic_policy_gradient_sqnorm(self.actor, self.critic.q1, obs)
+        return td_error.square(), policy_term.detach(), continuous_scores(td_error, policy_term.detach(), self.config.beta)
+
+    def select(self, episode: dict[str, torch.Tensor], interval: int) -> tuple[torch.Tensor, dict[str, float]]:
+        length = episode["reward"].shape[0]
+        if interval == 1:
+            return torch.arange(length), {}
+        if self.config.selection == "random":
+            return random_in_intervals(length, interval, self.selection_generator), {}
+        if self.config.selection == "first":
+            return first_in_intervals(length, interval), {}
+        td_term, policy_term, scores = self.selection_scores(episode)
+        return argmax_in_intervals(scores, interval), {
+            "selection/td_term": float(td_term.mean()), "selection/policy_term": float(policy_term.mean())}
+
+    def end_episode(self) -> dict[str, float]:
+        episode = self.episode.tensors(self.device)
+        self.episode.clear()
+        interval = interval_for_episode(self.config.intervals, self.episodes_seen)
+        self.episodes_seen += 1
+        selected, diagnostics = self.select(episode, interval)
+        gaps, accumulated = gaps_and_accumulated_rewards(episode["reward"], selected, self.config.gamma)
+        ended_terminated = float(episode["terminated"][-1])
+        count = selected.shape[0]
+        for n, t in enumerate(selected.tolist()):
+            self.buffer.add(obs=episode["obs"][t], action=episode["action"][t], reward=episode["reward"][t],
+                            next_obs=episode["next_obs"][t], terminated=episode["terminated"][t],
+                            accumulated=accumulated[n], gap=gaps[n], episode=self.episodes_seen,
+                            episode_terminated=ended_terminated)
+        self.selected_in_episode = count
+        metrics = super().end_episode()
+        return {**metrics, **diagnostics, "selection/interval": float(interval), "selection/kept": float(count),
+                "selection/mean_gap": float(gaps.double().mean())}
+
+    def updates_for_episode(self, episode_steps: int) -> int:
+        return episode_steps if self.config.updates == "steps" else self.selected_in_episode
+
+    # -- Algorithm 2: the adaptive multi-step target -------------------------------------------
+    def sample_batch(self) -> dict[str, torch.Tensor]:
+        return self.buffer.sample_sequences(self.config.batch_size, self.config.lookahead, self.device)
+
+    def critic_target_values(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+        lookahead = self.config.lookahead
+        if lookahead == 1:
+            return super().critic_target_values(batch)
+        with torch.no_grad():
+            size = batch["reward"].shape[0]
+            # One pass of the target actor and twin target critics over every state bootstrapped from:
+            # s_{tᵢ+1} for R⁽¹⁾ and s_{t_{i+1}} … s_{t_{i+l−1}} for R⁽²⁾ … R⁽ˡ⁾.
+            states = torch.cat([batch["next_obs"], batch["seq_obs"][:, 1:].transpose(0, 1).reshape(-1, self.obs_dim)])
+            next_q1, next_q2 = self.critic_target(states, self.target_action(states))
+            one_step = clipped_double_q_target(batch["reward"], batch["terminated"], next_q1[:size], next_q2[:size],
+                                               self.config.gamma)
+            mean_q = ((next_q1[size:] + next_q2[size:]) / 2).view(lookahead - 1, size).transpose(0, 1)
+            # Column c is backup j = c + 2: it sums segments i..i+c and bootstraps from tuple i+c+1.
+            valid = batch["seq_valid"]                  # tuple i+m is stored and in tuple i's episode
+            segments_exist, bootstrap_exists = valid[:, :-1], valid[:, 1:]
+            # The episode ended inside segment i+c: past a termination the backup is the full return;
+            # past a truncation it is unavailable. Later columns lack their segments and are off too.
+            terminal = segments_exist & ~bootstrap_exists & (batch["seq_episode_terminated"][:, :-1] > 0)
+            available = segments_exist & (bootstrap_exists | terminal)
+            backups = multi_step_backups(batch["seq_accumulated"][:, :-1], batch["seq_gap"][:, :-1],
+                                         torch.where(bootstrap_exists, mean_q, torch.zeros_like(mean_q)),
+                                         terminal.to(mean_q.dtype), self.config.gamma)
+            switches = self.context_switches(batch, bootstrap_exists)
+            self.backup_on_fraction = (available & switches).to(mean_q.dtype).mean(dim=0)
+            return adaptive_target(one_step, backups, available, switches)
+
+    def context_switches(self, batch: dict[str, torch.Tensor], bootstrap_exists: torch.Tensor) -> torch.Tensor:
+        """b_j = [f(s_{tᵢ}, a_{tᵢ}) == f(s_{t_{i+j−1}}, a_{t_{i+j−1}})]; 1 where the context is off or the
+        episode has ended before tuple i+j−1."""
+        if not self.uses_classifier:
+            return torch.ones_like(bootstrap_exists)
+        size, lookahead = bootstrap_exists.shape[0], self.config.lookahead
+        obs = batch["seq_obs"].transpose(0, 1).reshape(-1, self.obs_dim)
+        actions = batch["seq_action"].transpose(0, 1).reshape(-1, self.act_dim)
+        labels = self.classifier(obs, actions).argmax(dim=-1).view(lookahead, size).transpose(0, 1)
+        same = labels[:, 1:] == labels[:, :1]
+        return same | ~bootstrap_exists
+
+    def update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        metrics = super().update(batch)
+        if self.uses_classifier:
+            metrics.update(self.train_classifier(batch))
+        if self.config.lookahead > 1:
+            for j, fraction in enumerate(self.backup_on_fraction, start=2):
+                metrics[f"context/b{j}_on"] = fraction
+        return metrics
+
+    def train_classifier(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        """Cross-entropy on y = 1[Q₁(s, a) − Q₁(s, μ(s)) > 0], the sign of the advantage (Algorithm 2)."""
+        obs, actions = batch["obs"], batch["action"]
+        with torch.no_grad():
+            label = (self.critic.q1(obs, actions) > self.critic.q1(obs, self.actor(obs))).long()
+        logits = self.classifier(obs, actions)
+        loss = F.cross_entropy(logits, label)
+        self.classifier_optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        self.classifier_optimizer.step()
+        return {"losses/classifier": loss.detach(),
+                "context/classifier_accuracy": (logits.argmax(dim=-1) == label).float().mean()}
+
+    # -- state ---------------------------------------------------------------------------------
+    def modules(self):
+        modules = super().modules()
+        if self.uses_classifier:
+            modules.update(classifier=self.classifier, classifier_optimizer=self.classifier_optimizer)
+        return modules
+
+    def state_dict(self) -> dict:
+        return {**super().state_dict(), "episodes_seen": self.episodes_seen,
+                "selection_generator": self.selection_generator.get_state()}
+
+    def load_state_dict(self, state: dict) -> None:
+        super().load_state_dict(state)
+        self.episodes_seen = state["episodes_seen"]
+        self.selection_generator.set_state(state["selection_generator"])

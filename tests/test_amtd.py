@@ -1,0 +1,105 @@
+"""Active multi-step TD: the target gathered from a thinned replay, by hand; and K = 1, l = 1, b ≡ 1
+reducing exactly to TD3."""
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from algorithms.amtd import AMTD, AMTDConfig
+from conftest import SMALL_NETS, suite_cli
+from suite.agent import EnvInfo
+
+GAMMA = 0.5
+
+
+def constant_critic(critic, value):
+    with torch.no_grad():
+        for p in critic.parameters():
+            p.zero_()
+        critic.body[-1].bias.fill_(value)
+
+
+def agent_with_two_episodes(tmp_path: Path, **overrides) -> AMTD:
+    """Q'₁ ≡ 2, Q'₂ ≡ 4 (min 2, mean 3); episode 1 (terminated): tuples 0-2; episode 2 (truncated): 3-4."""
+    info = EnvInfo(gym.spaces.Box(-1, 1, (2,)), gym.spaces.Box(-1, 1, (1,)), 0, 0, "cpu", tmp_path)
+    config = AMTDConfig(gamma=GAMMA, lookahead=3, critic_hidden=(1,), actor_hidden=(4,), **overrides)
+    agent = AMTD(config, info)
+    constant_critic(agent.critic_target.critic1, 2.0)
+    constant_critic(agent.critic_target.critic2, 4.0)
+    rows = [  # action, terminated, G, Δ, episode, episode terminated
+        (1.0, 0, 1.5, 2, 1, 1), (0.0, 0, 1.75, 3, 1, 1), (1.0, 1, 1.0, 1, 1, 1),
+        (0.0, 0, 1.5, 2, 2, 0), (0.0, 0, 1.5, 2, 2, 0)]
+    for action, terminated, g, gap, episode, episode_terminated in rows:
+        agent.buffer.add(obs=np.zeros(2), action=[action], reward=1.0, next_obs=np.zeros(2), terminated=terminated,
+                         accumulated=g, gap=gap, episode=episode, episode_terminated=episode_terminated)
+    return agent
+
+
+def targets(agent: AMTD) -> torch.Tensor:
+    return agent.critic_target_values(agent.buffer.sequences(torch.arange(5), agent.config.lookahead))
+
+
+def test_adaptive_target_with_termination_and_truncation_inside_the_lookahead(tmp_path):
+    agent = agent_with_two_episodes(tmp_path, context="off")
+    expected = torch.tensor([
+        # R1 = 1 + .5*2 = 2 ; R2 = 1.5 + .5²*3 = 2.25 ; R3 = 1.5 + .25*1.75 + .5⁵*3 = 2.03125
+        (2 + 0.5 * 2.25 + 0.25 * 2.03125) / 1.75,
+        # R2 = 1.75 + .5³*3 = 2.125 ; R3 ends in the terminated episode: 1.75 + .5³*1 = 1.875 (no bootstrap)
+        (2 + 0.5 * 2.125 + 0.25 * 1.875) / 1.75,
+        # the terminal tuple: R1 = 1, R2 = G = 1, R3 has no segment
+        (1 + 0.5 * 1) / 1.5,
+        # truncated episode: R3 would reach past the truncation and is off
+        (2 + 0.5 * 2.25) / 1.5,
+        # the last tuple before a truncation: only R1
+        2.0])
+    torch.testing.assert_close(targets(agent), expected)
+
+
+def test_context_switch_turns_a_backup_off(tmp_path):
+    agent = agent_with_two_episodes(tmp_path, context="on")
+    # a classifier f(s, a) = 1[a > 0.5], by hand-set weights of its critic-shaped body
+    with torch.no_grad():
+        first, last = agent.classifier.body[0], agent.classifier.body[-1]
+        first.weight.zero_()
+        first.bias.zero_()
+        first.weight[0, 2] = 1.0
+        last.weight.copy_(torch.tensor([[0.0], [1.0]]))
+        last.bias.copy_(torch.tensor([0.5, 0.0]))
+    # start 0: f = 1, tuple 1 f = 0 → b2 = 0 ; tuple 2 f = 1 → b3 = 1
+    torch.testing.assert_close(targets(agent)[0], torch.tensor((2 + 0.25 * 2.03125) / 1.25))
+
+
+def test_bad_method_settings_are_refused(results):
+    for setting, message in [("intervals=[4,0]", "out of range"), ("beta=-1", "out of range"),
+                             ("lookahead=0", "out of range"), ("selection=best", "valid choices"),
+                             ("schedule=per-step", "per-episode")]:
+        result = suite_cli("run", "--algo", "amtd", "--env", "Hopper-v5", "--results", str(results), "--set", setting)
+        assert result.returncode == 2 and message in result.stderr, setting
+    assert not results.exists()
+
+
+@pytest.mark.parametrize("selection", ["score", "random", "first"])
+def test_amtd_runs_and_logs_its_diagnostics(selection, results):
+    suite_cli("run", "--algo", "amtd", "--env", "InvertedPendulum-v5", "--profile", "smoke", "--steps", "600",
+              "--results", str(results), "--set", *SMALL_NETS, f"selection={selection}",
+              "intervals=[8,4,2,1]", check=True)
+    episodes = pd.read_csv(results / "smoke" / "InvertedPendulum-v5" / "amtd" / "seed-0" / "episodes.csv")
+    assert {"selection/kept", "selection/mean_gap", "context/b2_on", "context/b3_on",
+            "context/classifier_accuracy"} <= set(episodes.columns)
+    assert list(episodes["selection/interval"].iloc[:4]) == [8, 4, 2, 1]
+    kept = episodes["selection/kept"]
+    assert (kept == np.ceil(episodes["length"] / episodes["selection/interval"])).all()
+
+
+def test_with_every_step_kept_one_lookahead_and_no_switches_amtd_is_td3(tmp_path):
+    common = ["--env", "InvertedPendulum-v5", "--profile", "smoke", "--steps", "1500", "--set", *SMALL_NETS]
+    suite_cli("run", "--algo", "td3", *common, "--results", str(tmp_path / "td3"), check=True)
+    suite_cli("run", "--algo", "amtd", *common, "intervals=[1]", "lookahead=1", "context=off",
+              "--results", str(tmp_path / "amtd"), check=True)
+    td3 = pd.read_csv(tmp_path / "td3" / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0" / "eval.csv")
+    amtd = pd.read_csv(tmp_path / "amtd" / "smoke" / "InvertedPendulum-v5" / "amtd" / "seed-0" / "eval.csv")
+    pd.testing.assert_frame_equal(td3, amtd)
