@@ -35,6 +35,8 @@ ALGORITHMS = {a.name: a for a in (
     Algorithm("dqn", "discrete", "baselines.dqn:DQN", "DQN with target network, epsilon-greedy, Huber loss"),
     Algorithm("reinforce", "discrete", "baselines.reinforce:Reinforce",
               "Monte-Carlo policy gradient with a learned baseline"),
+    Algorithm("active-ac", "discrete", "algorithms.active_ac:ActiveActorCritic",
+              "active TD(0) actor-critic: one step per interval by δ² + β·entropy (the paper)"),
     Algorithm("ac", "discrete", "baselines.ac:ActorCritic", "one-step TD(0) actor-critic (the paper's vanilla AC)"),
 )}
 
