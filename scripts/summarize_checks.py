@@ -14,7 +14,8 @@ def main(root: Path) -> None:
         if runs.empty:
             continue
         for (env, algo), group in evals.groupby(["env", "algo"]):
-            print(f"\n{env} / {algo}  ({results.name}; commit {runs['commit'].iloc[0][:12]})")
+            commits = sorted(set(runs[(runs.env == env) & (runs.algo == algo)]["commit"]))
+            print(f"\n{env} / {algo}  ({results.name}; commit {', '.join(c[:12] for c in commits)})")
             for seed, curve in group.groupby("seed"):
                 run = runs[(runs.env == env) & (runs.algo == algo) & (runs.seed == seed)].iloc[0]
                 first_1000 = curve.loc[curve.return_mean >= 1000, "step"]
@@ -27,12 +28,19 @@ def main(root: Path) -> None:
                     reached = train.loc[train["return"] >= -13, "episode"]
                     line += f", episodes to reach -13: {int(reached.iloc[0]) + 1 if len(reached) else 'never'}"
                 print(line)
-            table = group.pivot_table(index="step", columns="seed", values="return_mean")
+            unit = runs[(runs.env == env) & (runs.algo == algo)]["unit"].iloc[0]
+            axis = "episode" if unit == "episodes" else "step"
+            table = group.pivot_table(index=axis, columns="seed", values="return_mean")
             mean = table.mean(axis=1).iloc[1:]
             if len(mean):
                 best = mean.idxmax()
-                print(f"  Max Average Return {mean.max():.1f} ± {table.loc[best].std(ddof=0):.1f} at step {best}"
+                print(f"  Max Average Return {mean.max():.1f} ± {table.loc[best].std(ddof=0):.1f} at {axis} {best}"
                       f" over {table.shape[1]} seeds")
+            if unit == "episodes" and not episodes.empty:
+                train = episodes[(episodes.env == env) & (episodes.algo == algo)]
+                smoothed = train.groupby("seed")["return"].apply(lambda r: r.rolling(10).mean().max())
+                print("  best training return, smoothed over 10 episodes, per seed: "
+                      + ", ".join(f"{v:.1f}" for v in smoothed))
 
 
 if __name__ == "__main__":

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -46,14 +47,19 @@ def _seeds(text: str) -> list[int]:
     return seeds
 
 
+def _names(text: str) -> list[str]:
+    return [name.strip() for name in text.split(",") if name.strip()]
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="suite", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
 
-    run = commands.add_parser("run", help="train one algorithm on one environment for one or more seeds")
-    run.add_argument("--algo", required=True, help="algorithm name (suite list algos)")
-    run.add_argument("--env", required=True, help="environment id (suite list envs, or any gymnasium id)")
-    run.add_argument("--seed", type=_seeds, nargs="+", default=[[0]], help="seeds: 0 1 2, 0,1,2 or 0-4")
+    run = commands.add_parser("run", help="train one algorithm on one environment, or the whole matrix (--all)")
+    run.add_argument("--algo", help="algorithm name (suite list algos)")
+    run.add_argument("--env", help="environment id (suite list envs, or any gymnasium id)")
+    run.add_argument("--seed", "--seeds", dest="seed", type=_seeds, nargs="+", default=None,
+                     help="seeds: 0 1 2, 0,1,2 or 0-4 (default: 0 for one run, the profile's seeds for --all)")
     run.add_argument("--profile", default="quick", help="smoke, quick or paper (suite list profiles)")
     budget = run.add_mutually_exclusive_group()
     budget.add_argument("--steps", type=int, help="budget in environment steps (continuous tasks)")
@@ -64,7 +70,18 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--checkpoint-every", type=float, default=60.0, metavar="SECONDS",
                      help="checkpoint at the first episode end after this many seconds (default 60)")
     run.add_argument("--set", dest="overrides", nargs="+", action="extend", default=[], metavar="KEY=VALUE",
-                     help="override config fields, e.g. --set batch_size=256 actor_hidden=[256,256]")
+                     help="override config fields, e.g. --set batch_size=256 actor_hidden=[256,256]; with --all "
+                          "a key applies to every selected algorithm that has it")
+    matrix = run.add_argument_group("the matrix (--all)")
+    matrix.add_argument("--all", action="store_true", help="every pairing of the paper x the profile's seeds")
+    matrix.add_argument("--algos", type=_names, help="only these algorithms, comma-separated")
+    matrix.add_argument("--envs", type=_names, help="only these environments, comma-separated")
+    matrix.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                        help="runs at once on this machine (default: the number of cores)")
+    matrix.add_argument("--executor", choices=("local", "ray"), default="local")
+    matrix.add_argument("--ray-address", default=None, help="auto or HOST:PORT (default: start a local Ray)")
+    matrix.add_argument("--retry-failed", action="store_true", help="run failed runs again")
+    matrix.add_argument("--dry-run", action="store_true", help="print the plan and its compute estimate, write nothing")
 
     listing = commands.add_parser("list", help="list environments, algorithms or profiles")
     listing.add_argument("what", choices=("envs", "algos", "profiles"))
@@ -88,7 +105,12 @@ def cmd_run(args) -> int:
     from suite.harness import resolved_config
     from suite.runner import build_spec, check_stored_config, execute
 
-    seeds = [s for group in args.seed for s in group]
+    if args.all:
+        from suite.cli_matrix import run_matrix
+        return run_matrix(args, console, errors)
+    if not args.algo or not args.env:
+        raise UsageError("suite run needs --algo and --env (or --all for the matrix)")
+    seeds = [s for group in args.seed or [[0]] for s in group]
     overrides = cfg.parse_assignments(args.overrides)
     specs = [build_spec(args.algo, args.env, seed, args.profile, steps=args.steps, episodes=args.episodes,
                         overrides=overrides, device=args.device, threads=args.threads,

@@ -28,6 +28,10 @@ from suite.seeding import derive_seed
 from suite.store import RunKey
 
 
+STATUS_EVERY_S = 2.0
+"""How often a running run refreshes status.json (its progress, read by `suite status` and the matrix display)."""
+
+
 class NonFiniteLoss(RuntimeError):
     """A loss or metric became NaN or infinite: the run has diverged and is marked failed."""
 
@@ -111,6 +115,7 @@ class Run:
         self.checkpoint_dir = self.dir / "checkpoint"
         self.on_progress = on_progress or (lambda done, total: None)
         self.stop_requested = stop_requested or (lambda: False)
+        self.starts = 0
 
     # -- storage -----------------------------------------------------------------------------
     def _write_status(self, state: str, progress: Progress, **extra) -> None:
@@ -120,7 +125,8 @@ class Run:
             "budget": self.spec.plan.budget, "unit": self.spec.plan.unit,
             "wall_time_s": progress.wall_time_s, "steps_per_second": steps_per_second,
             "peak_memory_mb": _peak_memory_mb(), "episodes_to_max_return": progress.episodes_to_max_return,
-            "pid": os.getpid(), "host": platform.node(), "updated": time.time(), **extra})
+            "starts": self.starts, "pid": os.getpid(), "host": platform.node(),
+            "updated": time.time(), **extra})
 
     def _write_tables(self, progress: Progress) -> None:
         store.write_table(self.dir / "eval.csv", progress.evaluations)
@@ -178,6 +184,7 @@ class Run:
         restored = self._load_checkpoint(agent, rng)
         if restored is not None:
             progress.__dict__.update(restored.__dict__)
+        self.starts = (store.read_status(self.dir) or {}).get("starts", 0) + 1
         self._write_status("running", progress)
 
         def record_evaluation() -> None:
@@ -188,12 +195,15 @@ class Run:
 
         if not progress.evaluations:
             record_evaluation()
-        last_checkpoint = time.monotonic()
+        last_checkpoint = last_status = time.monotonic()
         started = time.monotonic() - progress.wall_time_s
         while not self._budget_spent(progress):
             self._run_episode(agent, env, rng, progress, record_evaluation)
             progress.wall_time_s = time.monotonic() - started
             self.on_progress(self._spent(progress), plan.budget)
+            if time.monotonic() - last_status >= STATUS_EVERY_S:
+                self._write_status("running", progress)
+                last_status = time.monotonic()
             if self.stop_requested():
                 self._save_checkpoint(agent, progress, rng)
                 self._write_status("stopped", progress)

@@ -1,0 +1,102 @@
+"""`suite run --all`: plan the matrix, show it (--dry-run) or run what is left with a live display."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from suite import config as cfg
+from suite import store
+from suite.errors import UsageError
+from suite.executors import LocalExecutor, RayExecutor
+from suite.matrix import DEFAULT_RATES, estimate, plan
+
+
+def run_matrix(args, console: Console, errors: Console) -> int:
+    if args.algo or args.env:
+        raise UsageError("--all runs the matrix: filter it with --algos and --envs, not --algo and --env")
+    if args.steps is not None or args.episodes is not None:
+        raise UsageError("--all takes its budgets from the profile; --steps and --episodes are for single runs")
+    if args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    seeds = [s for group in args.seed for s in group] if args.seed else None
+    runs = plan(args.profile, args.results, args.algos, args.envs, seeds, cfg.parse_assignments(args.overrides),
+                device=args.device, checkpoint_every_s=args.checkpoint_every)
+    table = estimate(runs, args.results)
+    if args.dry_run:
+        print_plan(table, args, console)
+        return 0
+    todo = [r.spec for r in runs if r.state in ("new", "partial") or (r.state == "failed" and args.retry_failed)]
+    skipped_failed = [r for r in runs if r.state == "failed" and not args.retry_failed]
+    console.print(f"[bold]matrix[/] profile {args.profile}: {len(runs)} runs, {len(todo)} to run "
+                  f"({(table.state == 'done').sum()} done, {len(skipped_failed)} failed and skipped), "
+                  f"executor {args.executor}, workers {args.workers}, results {args.results.resolve()}")
+    executor = (RayExecutor(args.ray_address) if args.executor == "ray" else LocalExecutor(args.workers))
+    completed = _run_with_display(executor, todo, args.results, console)
+    return _summary(runs, args, console, errors, completed)
+
+
+def print_plan(table, args, console: Console) -> None:
+    view = Table("env", "algo", "seed", "budget", "state", "rate /s", "core-h left")
+    for row in table.itertuples():
+        view.add_row(row.env, row.algo, str(row.seed), f"{row.budget} {row.unit}", row.state,
+                     f"{row.rate:.1f} ({row.rate_source})", f"{row.core_seconds / 3600:.2f}")
+    console.print(view)
+    core_hours = table.core_seconds.sum() / 3600
+    console.print(f"{len(table)} runs; estimated compute left: {core_hours:.1f} core-hours "
+                  f"(about {core_hours / args.workers:.1f} h on {args.workers} workers). Rates are measured "
+                  f"from finished runs in {args.results} where they exist, else the defaults "
+                  f"{DEFAULT_RATES['continuous']:.0f} env steps/s (continuous) and "
+                  f"{DEFAULT_RATES['discrete']:.0f} episodes/s (discrete) per core. Nothing was written.")
+
+
+def _run_with_display(executor, todo, results: Path, console: Console) -> bool:
+    progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                        TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console)
+    overall = progress.add_task("all runs", total=len(todo))
+    tasks: dict = {}
+    finished_states = ("done", "failed", "stopped")
+
+    def tick(active) -> None:
+        active_keys = {spec.key for spec in active}
+        for spec in active:
+            status = store.read_status(spec.key.directory(results)) or {}
+            if status.get("state") != "running":
+                continue
+            done = status.get("episodes" if spec.plan.unit == "episodes" else "env_steps", 0)
+            if spec.key not in tasks:
+                tasks[spec.key] = progress.add_task(f"  {spec.key.env}/{spec.key.algo}/seed-{spec.key.seed}",
+                                                    total=spec.plan.budget)
+            progress.update(tasks[spec.key], completed=done)
+        for key in [k for k in tasks if k not in active_keys]:
+            progress.remove_task(tasks.pop(key))
+        finished = sum((store.read_status(s.key.directory(results)) or {}).get("state") in finished_states
+                       for s in todo)
+        progress.update(overall, completed=finished)
+
+    with progress:
+        completed = executor.run(todo, results, tick)
+        tick([])
+    return completed
+
+
+def _summary(runs, args, console: Console, errors: Console, completed: bool) -> int:
+    states = {}
+    failed = []
+    for run in runs:
+        status = store.read_status(run.key.directory(args.results)) or {}
+        state = status.get("state", "new")
+        states[state] = states.get(state, 0) + 1
+        if state == "failed":
+            failed.append((run.key, status.get("reason")))
+    console.print("states: " + ", ".join(f"{n} {s}" for s, n in sorted(states.items())))
+    for key, reason in failed:
+        errors.print(f"[red]failed[/] {key}: {reason}", highlight=False, soft_wrap=True)
+    if not completed:
+        console.print("stopped on request: every run is resumable; run the same command again to continue")
+    console.print(f"results in {args.results.resolve()}/{args.profile}/")
+    return 1 if failed else (0 if completed else 130)

@@ -1,0 +1,126 @@
+"""Executors of the matrix: local processes (default) or Ray tasks, through one worker function.
+
+Each run executes in a process of its own with one torch thread, so that a run that crashes its
+process (a segfault, the OOM killer) is marked failed while the others go on. Progress is read from
+the runs' status files, which is the same for a local process and a Ray task on another node.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+import time
+from pathlib import Path
+from typing import Callable
+
+from suite import store
+from suite.harness import RunSpec
+from suite.locks import RunLock
+from suite.runner import execute, stored_state
+
+POLL_S = 0.25
+
+
+def run_planned(spec: RunSpec, results: Path, stop_requested: Callable[[], bool] | None = None) -> str:
+    """The worker's whole job, local or remote: take the run's lock, re-check its state, run or resume it.
+
+    Returns the final state, or "locked" when another live process holds the run.
+    """
+    lock = RunLock(spec.key.directory(results))
+    if not lock.acquire():
+        return "locked"
+    try:
+        if stored_state(spec, results) == "done":
+            return "done"
+        return execute(spec, results, stop_requested=stop_requested)
+    finally:
+        lock.release()
+
+
+def _local_worker(spec: RunSpec, results: Path, stop_event) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C reaches the parent, which asks us to stop
+    signal.signal(signal.SIGTERM, lambda *_: stop_event.set())
+    run_planned(spec, results, stop_requested=stop_event.is_set)
+
+
+def mark_dead(spec: RunSpec, results: Path, exitcode: int) -> None:
+    """A worker process died without recording an outcome: record it as failed, with how it died."""
+    run_dir = spec.key.directory(results)
+    status = store.read_status(run_dir) or {}
+    if status.get("state") in ("done", "failed", "stopped"):
+        return
+    how = f"signal {-exitcode}" if exitcode < 0 else f"exit code {exitcode}"
+    store.write_json(run_dir / "status.json", {**status, "state": "failed",
+                                               "reason": f"the worker process died ({how})", "traceback": None})
+
+
+class LocalExecutor:
+    """Up to `workers` runs at once, each in a process started by a fork server that has the suite imported."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self.context = multiprocessing.get_context("forkserver")
+        self.context.set_forkserver_preload(["torch", "gymnasium", "suite.harness", "suite.algos"])
+
+    def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None]) -> bool:
+        """Run everything (or until SIGINT/SIGTERM); returns False if it was asked to stop."""
+        stop = self.context.Event()
+        previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+        pending, active = list(specs), {}
+        try:
+            while pending or active:
+                while pending and len(active) < self.workers and not stop.is_set():
+                    spec = pending.pop(0)
+                    process = self.context.Process(target=_local_worker, args=(spec, results, stop), daemon=False)
+                    process.start()
+                    active[spec.key] = (spec, process)
+                for key, (spec, process) in list(active.items()):
+                    if not process.is_alive():
+                        process.join()
+                        if process.exitcode != 0:
+                            mark_dead(spec, results, process.exitcode)
+                        del active[key]
+                on_tick([spec for spec, _ in active.values()])
+                if stop.is_set() and not active:
+                    break
+                time.sleep(POLL_S)
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        return not stop.is_set()
+
+
+class RayExecutor:
+    """Each run a Ray task with 1 CPU, calling the same `run_planned` as a local worker.
+
+    Storage assumption: the results directory is a path every node sees (a shared filesystem); runs
+    write there directly, exactly as local workers do.
+    """
+
+    def __init__(self, address: str | None):
+        self.address = address
+
+    def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None]) -> bool:
+        import ray
+
+        ray.init(address=self.address, ignore_reinit_error=True, log_to_driver=False,
+                 include_dashboard=False)
+        task = ray.remote(num_cpus=1, max_retries=0)(run_planned)
+        refs = {task.remote(spec, results.resolve()): spec for spec in specs}
+        try:
+            while refs:
+                done, _ = ray.wait(list(refs), timeout=POLL_S)
+                for ref in done:
+                    spec = refs.pop(ref)
+                    try:
+                        ray.get(ref)
+                    except Exception as error:   # the task's process died: Ray reports it here
+                        store.write_json(spec.key.directory(results) / "status.json", {
+                            **(store.read_status(spec.key.directory(results)) or {}), "state": "failed",
+                            "reason": f"the Ray task died: {type(error).__name__}: {error}", "traceback": None})
+                on_tick(list(refs.values()))
+        except KeyboardInterrupt:
+            for ref in refs:
+                ray.cancel(ref)
+            return False
+        return True

@@ -1,0 +1,104 @@
+"""`suite run --all`: the plan, idempotence, a kill of the whole matrix, two matrices at once, failures, Ray."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from conftest import ROOT, suite_cli
+
+SMALL = ["--set", "actor_hidden=[32,32]", "critic_hidden=[32,32]", "hidden=[16]"]  # keys apply where they exist
+MATRIX = ["run", "--all", "--profile", "smoke", "--algos", "td3,ac", "--envs", "InvertedPendulum-v5,CartPole-v1",
+          "--seeds", "0-1", "--workers", "2", "--checkpoint-every", "0", *SMALL]
+KEYS = [("InvertedPendulum-v5", "td3", 0), ("InvertedPendulum-v5", "td3", 1), ("CartPole-v1", "ac", 0),
+        ("CartPole-v1", "ac", 1)]
+
+
+def run_dir(results: Path, env: str, algo: str, seed: int) -> Path:
+    return results / "smoke" / env / algo / f"seed-{seed}"
+
+
+def status(results: Path, key) -> dict:
+    path = run_dir(results, *key) / "status.json"
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def test_dry_run_lists_the_37_pairings_and_writes_nothing(results):
+    result = suite_cli("run", "--all", "--profile", "smoke", "--dry-run", "--results", str(results), check=True)
+    assert "37 runs" in result.stdout and "core-hours" in result.stdout
+    assert result.stdout.count(" new ") == 37
+    assert not results.exists()
+
+
+def test_bad_matrix_filters_exit_2(results):
+    for args, message in [(["--algos", "sac"], "unknown algorithm"), (["--envs", "Pong-v5"], "unknown environment"),
+                          (["--algos", "td3", "--envs", "CartPole-v1"], "leave no run"),
+                          (["--set", "nonsense=1"], "unknown config key")]:
+        result = suite_cli("run", "--all", "--profile", "smoke", "--dry-run", "--results", str(results), *args)
+        assert result.returncode == 2 and message in result.stderr, args
+
+
+def test_killed_matrix_resumes_without_redoing_finished_runs_and_matches_an_uninterrupted_one(tmp_path):
+    straight, killed = tmp_path / "straight", tmp_path / "killed"
+    suite_cli(*MATRIX, "--results", str(straight), check=True)
+    process = subprocess.Popen([sys.executable, "-m", "suite", *MATRIX, "--results", str(killed)], cwd=ROOT,
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 600
+    while time.monotonic() < deadline:
+        states = [status(killed, key).get("state") for key in KEYS]
+        if "done" in states and "running" in states:
+            break
+        time.sleep(0.1)
+    else:
+        pytest.fail(f"the matrix never had one run done and another running: {states}")
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    finished = {key: status(killed, key)["updated"] for key in KEYS if status(killed, key).get("state") == "done"}
+    suite_cli(*MATRIX, "--results", str(killed), check=True)
+    for key in KEYS:
+        assert status(killed, key)["state"] == "done"
+        pd.testing.assert_frame_equal(pd.read_csv(run_dir(killed, *key) / "eval.csv"),
+                                      pd.read_csv(run_dir(straight, *key) / "eval.csv"))
+    for key, updated in finished.items():
+        assert status(killed, key)["updated"] == updated, f"{key} was done before the kill and was redone"
+
+
+def test_two_matrices_at_once_run_every_run_exactly_once(results):
+    args = [sys.executable, "-m", "suite", *MATRIX, "--results", str(results), "--workers", "1"]
+    first = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    second = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    assert first.wait(timeout=900) == 0 and second.wait(timeout=900) == 0
+    suite_cli(*MATRIX, "--results", str(results), check=True)   # picks up anything the two left
+    for key in KEYS:
+        assert status(results, key)["state"] == "done"
+        assert status(results, key)["starts"] == 1, f"{key} was started more than once"
+
+
+def test_a_failing_run_is_marked_failed_and_the_others_complete(results):
+    # critic_lr is a field of td3 only (dqn's is `lr`): td3 diverges to NaN, dqn is untouched
+    failing = ["run", "--all", "--profile", "smoke", "--algos", "td3,dqn", "--envs", "InvertedPendulum-v5,CartPole-v1",
+               "--seeds", "0", "--results", str(results), *SMALL, "critic_lr=1e30"]
+    result = suite_cli(*failing)
+    assert result.returncode == 1
+    failed = status(results, ("InvertedPendulum-v5", "td3", 0))
+    assert failed["state"] == "failed" and "NonFiniteLoss" in failed["reason"] and failed["traceback"]
+    assert status(results, ("CartPole-v1", "dqn", 0))["state"] == "done"
+    listing = suite_cli("status", "--results", str(results))
+    assert "failed" in listing.stdout and listing.returncode == 1
+    assert "failed" in suite_cli(*failing, "--dry-run").stdout
+    rerun = suite_cli(*failing)                                   # failed runs are not retried by default
+    assert rerun.returncode == 1 and status(results, ("InvertedPendulum-v5", "td3", 0))["starts"] == 1
+
+
+def test_the_ray_executor_runs_a_small_matrix(results):
+    pytest.importorskip("ray")
+    suite_cli("run", "--all", "--profile", "smoke", "--algos", "ac", "--envs", "CartPole-v1,CliffWalking-v1",
+              "--seeds", "0", "--executor", "ray", "--results", str(results), "--set", "hidden=[16]", check=True)
+    for env in ("CartPole-v1", "CliffWalking-v1"):
+        assert status(results, (env, "ac", 0))["state"] == "done"
