@@ -12,8 +12,7 @@ from typing import Literal
 
 import torch
 
-from algorithms.selection import (argmax_in_intervals, discrete_scores, first_in_intervals, interval_for_episode,
-                                  random_in_intervals)
+from algorithms.selection import IntervalSelector, discrete_scores
 from baselines.ac import ACConfig, ActorCritic
 from baselines.common.policies import td0_error
 from suite.config import param
@@ -33,38 +32,31 @@ class ActiveActorCritic(ActorCritic):
 
     def __init__(self, config: ActiveACConfig, info):
         super().__init__(config, info)
-        self.episodes_seen = 0
-        self.selection_generator = torch.Generator().manual_seed(info.seed)
+        self.selector = IntervalSelector(config.intervals, config.selection, info.seed)
 
     def transitions_to_learn_from(self, episode: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], dict]:
-        interval = interval_for_episode(self.config.intervals, self.episodes_seen)
-        self.episodes_seen += 1
-        length = episode["reward"].shape[0]
-        diagnostics = {"selection/interval": float(interval)}
-        if interval == 1:
-            selected = torch.arange(length)
-        elif self.config.selection == "random":
-            selected = random_in_intervals(length, interval, self.selection_generator)
-        elif self.config.selection == "first":
-            selected = first_in_intervals(length, interval)
-        else:
+        diagnostics: dict[str, float] = {}
+
+        def scores() -> torch.Tensor:
             with torch.no_grad():
                 critic = self.nets.critic
                 td_error = td0_error(episode["reward"], episode["terminated"], critic(episode["obs"]),
                                      critic(episode["next_obs"]), self.config.gamma)
                 entropy = self.nets.actor.distribution(episode["obs"]).entropy()
-            selected = argmax_in_intervals(discrete_scores(td_error, entropy, self.config.beta), interval)
             diagnostics.update({"selection/td_term": float(td_error.square().mean()),
                                 "selection/policy_term": float(entropy.mean())})
+            return discrete_scores(td_error, entropy, self.config.beta)
+
+        length = episode["reward"].shape[0]
+        selected, interval = self.selector.select(length, scores)
         gaps = torch.diff(torch.cat([selected, torch.tensor([length])]))
-        diagnostics.update({"selection/kept": float(selected.shape[0]), "selection/mean_gap": float(gaps.double().mean())})
+        diagnostics.update({"selection/interval": float(interval), "selection/kept": float(selected.shape[0]),
+                            "selection/mean_gap": float(gaps.double().mean())})
         return {name: values[selected] for name, values in episode.items()}, diagnostics
 
     def state_dict(self) -> dict:
-        return {**super().state_dict(), "episodes_seen": self.episodes_seen,
-                "selection_generator": self.selection_generator.get_state()}
+        return {**super().state_dict(), "selector": self.selector.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
         super().load_state_dict(state)
-        self.episodes_seen = state["episodes_seen"]
-        self.selection_generator.set_state(state["selection_generator"])
+        self.selector.load_state_dict(state["selector"])

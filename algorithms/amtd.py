@@ -17,8 +17,7 @@ import torch.nn.functional as F
 
 from algorithms.adaptive_target import adaptive_target, multi_step_backups
 from algorithms.policy_norms import deterministic_policy_gradient_sqnorm, gaussian_log_prob_sqnorm
-from algorithms.selection import (argmax_in_intervals, continuous_scores, first_in_intervals,
-                                  interval_for_episode, random_in_intervals)
+from algorithms.selection import IntervalSelector, continuous_scores
 from algorithms.thinned_replay import ThinnedReplay
 from algorithms.thinning import gaps_and_accumulated_rewards
 from baselines.common.episode import EpisodeBuffer
@@ -57,12 +56,12 @@ class AMTD(TD3):
     def __init__(self, config: AMTDConfig, info):
         super().__init__(config, info)
         self.episode = EpisodeBuffer()
-        self.episodes_seen = 0
+        self.selector = IntervalSelector(config.intervals, config.selection, info.seed)
+        self.selected_in_episode = 0
         self.uses_classifier = config.context == "on" and config.lookahead > 1
         if self.uses_classifier:
             self.classifier = Critic(self.obs_dim, self.act_dim, config.critic_hidden, out_dim=2).to(self.device)
             self.classifier_optimizer = adam(self.classifier.parameters(), config.classifier_lr)
-        self.selection_generator = torch.Generator().manual_seed(info.seed)
         self.exploration_sigma = self.config.exploration_noise * self.action_scale
 
     def build_buffer(self) -> ThinnedReplay:
@@ -86,31 +85,25 @@ class AMTD(TD3):
             policy_term = deterministic_policy_gradient_sqnorm(self.actor, self.critic.q1, obs)
         return td_error.square(), policy_term.detach(), continuous_scores(td_error, policy_term.detach(), self.config.beta)
 
-    def select(self, episode: dict[str, torch.Tensor], interval: int) -> tuple[torch.Tensor, dict[str, float]]:
-        length = episode["reward"].shape[0]
-        if interval == 1:
-            return torch.arange(length), {}
-        if self.config.selection == "random":
-            return random_in_intervals(length, interval, self.selection_generator), {}
-        if self.config.selection == "first":
-            return first_in_intervals(length, interval), {}
-        td_term, policy_term, scores = self.selection_scores(episode)
-        return argmax_in_intervals(scores, interval), {
-            "selection/td_term": float(td_term.mean()), "selection/policy_term": float(policy_term.mean())}
-
     def end_episode(self) -> dict[str, float]:
         episode = self.episode.tensors(self.device)
         self.episode.clear()
-        interval = interval_for_episode(self.config.intervals, self.episodes_seen)
-        self.episodes_seen += 1
-        selected, diagnostics = self.select(episode, interval)
+        diagnostics: dict[str, float] = {}
+
+        def scores() -> torch.Tensor:
+            td_term, policy_term, scores = self.selection_scores(episode)
+            diagnostics.update({"selection/td_term": float(td_term.mean()),
+                                "selection/policy_term": float(policy_term.mean())})
+            return scores
+
+        selected, interval = self.selector.select(episode["reward"].shape[0], scores)
         gaps, accumulated = gaps_and_accumulated_rewards(episode["reward"], selected, self.config.gamma)
         ended_terminated = float(episode["terminated"][-1])
         count = selected.shape[0]
         for n, t in enumerate(selected.tolist()):
             self.buffer.add(obs=episode["obs"][t], action=episode["action"][t], reward=episode["reward"][t],
                             next_obs=episode["next_obs"][t], terminated=episode["terminated"][t],
-                            accumulated=accumulated[n], gap=gaps[n], episode=self.episodes_seen,
+                            accumulated=accumulated[n], gap=gaps[n], episode=self.selector.episodes_seen,
                             episode_terminated=ended_terminated)
         self.selected_in_episode = count
         metrics = super().end_episode()
@@ -193,10 +186,8 @@ class AMTD(TD3):
         return modules
 
     def state_dict(self) -> dict:
-        return {**super().state_dict(), "episodes_seen": self.episodes_seen,
-                "selection_generator": self.selection_generator.get_state()}
+        return {**super().state_dict(), "selector": self.selector.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
         super().load_state_dict(state)
-        self.episodes_seen = state["episodes_seen"]
-        self.selection_generator.set_state(state["selection_generator"])
+        self.selector.load_state_dict(state["selector"])

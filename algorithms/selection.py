@@ -6,6 +6,8 @@ in one batched pass at its end (the same choice as the per-step loop of Algorith
 
 from __future__ import annotations
 
+from typing import Callable
+
 import torch
 
 
@@ -52,3 +54,35 @@ def discrete_scores(td_error: torch.Tensor, entropy: torch.Tensor, beta: float) 
 def continuous_scores(td_error: torch.Tensor, policy_term: torch.Tensor, beta: float) -> torch.Tensor:
     """L(t) = δ_t² + β · ‖∇_θ log π_θ(a_t|s_t)‖² (`eq:selection2`); `policy_term` is the squared norm."""
     return td_error.square() + beta * policy_term
+
+
+class IntervalSelector:
+    """Algorithm 1's outer loop for one agent: which K this episode uses, and which steps it keeps.
+
+    `scores` is called only when the steps are chosen by score and K > 1, so K = 1 (and the ablations)
+    cost nothing and draw no random numbers of the agent's.
+    """
+
+    def __init__(self, intervals: tuple[int, ...], selection: str, seed: int):
+        self.intervals = intervals
+        self.selection = selection
+        self.episodes_seen = 0
+        self.generator = torch.Generator().manual_seed(seed)
+
+    def select(self, length: int, scores: Callable[[], torch.Tensor]) -> tuple[torch.Tensor, int]:
+        interval = interval_for_episode(self.intervals, self.episodes_seen)
+        self.episodes_seen += 1
+        if interval == 1:
+            return torch.arange(length), interval
+        if self.selection == "random":
+            return random_in_intervals(length, interval, self.generator), interval
+        if self.selection == "first":
+            return first_in_intervals(length, interval), interval
+        return argmax_in_intervals(scores(), interval), interval
+
+    def state_dict(self) -> dict:
+        return {"episodes_seen": self.episodes_seen, "generator": self.generator.get_state()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.episodes_seen = state["episodes_seen"]
+        self.generator.set_state(state["generator"])

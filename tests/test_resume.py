@@ -21,6 +21,8 @@ RUN = {
                                                    "gradient_steps=8"]),
     "reinforce": ("CartPole-v1", ["--episodes", "150"], ["hidden=[16]"]),
     "ac": ("CliffWalking-v1", ["--episodes", "120"], ["hidden=[20]"]),
+    "amtd": ("InvertedPendulum-v5", ["--steps", "2500"], [*SMALL_NETS, "selection=random"]),
+    "active-ac": ("CartPole-v1", ["--episodes", "150"], ["hidden=[20]", "selection=random"]),
 }
 
 
