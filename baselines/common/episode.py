@@ -22,7 +22,8 @@ class EpisodeBuffer:
         """obs, action, reward, next_obs, terminated, truncated of the episode, in time order."""
         t = self.transitions
         as_float = lambda values: torch.as_tensor(np.asarray(values, dtype=np.float32), device=device)
-        return {"obs": as_float([x.obs for x in t]), "action": torch.as_tensor([x.action for x in t], device=device),
+        return {"obs": as_float([x.obs for x in t]), "action": torch.as_tensor(np.asarray([x.action for x in t]),
+                                                                                 device=device),
                 "reward": as_float([x.reward for x in t]), "next_obs": as_float([x.next_obs for x in t]),
                 "terminated": as_float([x.terminated for x in t]), "truncated": as_float([x.truncated for x in t])}
 
