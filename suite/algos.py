@@ -18,6 +18,8 @@ class Algorithm:
     kind: str
     target: str
     summary: str
+    display: str
+    """The name the paper's figures and table give the method."""
 
     def agent_class(self):
         module, _, attr = self.target.partition(":")
@@ -28,16 +30,18 @@ class Algorithm:
 
 
 ALGORITHMS = {a.name: a for a in (
-    Algorithm("td3", "continuous", "baselines.td3:TD3", "Twin Delayed DDPG (Fujimoto et al. 2018)"),
-    Algorithm("ddpg", "continuous", "baselines.ddpg:DDPG", "DDPG as the TD3 paper's 'our DDPG'"),
+    Algorithm("td3", "continuous", "baselines.td3:TD3", "Twin Delayed DDPG (Fujimoto et al. 2018)", "TD3"),
+    Algorithm("ddpg", "continuous", "baselines.ddpg:DDPG", "DDPG as the TD3 paper's 'our DDPG'", "DDPG"),
     Algorithm("amtd", "continuous", "algorithms.amtd:AMTD",
-              "active multi-step TD on TD3: interval selection + adaptive multi-step target (the paper)"),
-    Algorithm("dqn", "discrete", "baselines.dqn:DQN", "DQN with target network, epsilon-greedy, Huber loss"),
+              "active multi-step TD on TD3: interval selection + adaptive multi-step target (the paper)",
+              "Active Multi-step TD"),
+    Algorithm("dqn", "discrete", "baselines.dqn:DQN", "DQN with target network, epsilon-greedy, Huber loss", "DQN"),
     Algorithm("reinforce", "discrete", "baselines.reinforce:Reinforce",
-              "Monte-Carlo policy gradient with a learned baseline"),
+              "Monte-Carlo policy gradient with a learned baseline", "REINFORCE"),
     Algorithm("active-ac", "discrete", "algorithms.active_ac:ActiveActorCritic",
-              "active TD(0) actor-critic: one step per interval by δ² + β·entropy (the paper)"),
-    Algorithm("ac", "discrete", "baselines.ac:ActorCritic", "one-step TD(0) actor-critic (the paper's vanilla AC)"),
+              "active TD(0) actor-critic: one step per interval by δ² + β·entropy (the paper)", "Active TD"),
+    Algorithm("ac", "discrete", "baselines.ac:ActorCritic", "one-step TD(0) actor-critic (the paper's vanilla AC)",
+              "Actor-critic"),
 )}
 
 

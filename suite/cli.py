@@ -10,6 +10,7 @@ import argparse
 import json
 import os
 import sys
+import time
 from pathlib import Path
 
 from rich.console import Console
@@ -86,6 +87,11 @@ def build_parser() -> argparse.ArgumentParser:
     listing = commands.add_parser("list", help="list environments, algorithms or profiles")
     listing.add_argument("what", choices=("envs", "algos", "profiles"))
 
+    report = commands.add_parser("report", help="the paper's table and figures from stored runs")
+    report.add_argument("--results", type=Path, default=Path("results"))
+    report.add_argument("--profile", default="smoke", help="which profile's runs to report (default smoke)")
+    report.add_argument("--out", type=Path, default=None, help="output directory (default reports/<profile>/)")
+
     status = commands.add_parser("status", help="the state of every stored run")
     status.add_argument("--results", type=Path, default=Path("results"))
     status.add_argument("--format", choices=("table", "json"), default="table")
@@ -95,7 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return {"run": cmd_run, "list": cmd_list, "status": cmd_status}[args.command](args)
+        return {"run": cmd_run, "list": cmd_list, "status": cmd_status, "report": cmd_report}[args.command](args)
     except UsageError as error:
         errors.print(f"[bold red]error:[/] {error}", highlight=False, soft_wrap=True)
         return 2
@@ -181,6 +187,16 @@ def cmd_list(args) -> int:
         for prof in profiles().values():
             table.add_row(prof.name, ",".join(map(str, prof.seeds)), prof.description)
     console.print(table)
+    return 0
+
+
+def cmd_report(args) -> int:
+    from suite.report.build import build_report
+    out = args.out or Path("reports") / args.profile
+    console.print(f"report of profile {args.profile} from {args.results.resolve()}")
+    started = time.monotonic()
+    written = build_report(args.results, args.profile, out)
+    console.print(f"{len(written)} files in {time.monotonic() - started:.1f} s; the index is {(out / 'README.md').resolve()}")
     return 0
 
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
+import numpy as np
 import pandas as pd
 
 STATES = ("running", "done", "failed", "pruned")
@@ -112,15 +113,19 @@ def load_runs(results: Path) -> pd.DataFrame:
 
 
 def _load_table(results: Path, name: str) -> pd.DataFrame:
-    frames = []
+    frames, keys = [], []
     for key, run_dir in iter_run_dirs(results):
         path = run_dir / name
         if path.exists() and path.stat().st_size > 0:
-            frame = pd.read_csv(path)
-            for column, value in reversed(_key_columns(key).items()):
-                frame.insert(0, column, value)
-            frames.append(frame)
-    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+            frames.append(pd.read_csv(path))
+            keys.append(key)
+    if not frames:
+        return pd.DataFrame()
+    lengths = [len(f) for f in frames]
+    table = pd.concat(frames, ignore_index=True)
+    columns = {column: np.repeat([getattr(k, column) for k in keys], lengths)
+               for column in ("profile", "env", "algo", "seed")}
+    return pd.concat([pd.DataFrame(columns), table], axis=1)
 
 
 def load_evaluations(results: Path) -> pd.DataFrame:

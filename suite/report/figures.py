@@ -1,0 +1,118 @@
+"""The paper's figures from stored runs (matplotlib). A method without runs is marked missing on its
+panel, never silently left out."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+SMOOTHING = 10
+LETTERS = "abcdefgh"
+
+
+def _mean_and_std(frame: pd.DataFrame, x: str, y: str) -> pd.DataFrame:
+    """Mean and std over seeds at every x that all seeds reached."""
+    table = frame.pivot_table(index=x, columns="seed", values=y).sort_index().dropna()
+    return pd.DataFrame({"mean": table.mean(axis=1), "std": table.std(axis=1, ddof=0), "seeds": table.shape[1]})
+
+
+def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], x: str, y: str, title: str,
+          xlabel: str, ylabel: str) -> list[str]:
+    missing = []
+    for method, frame in curves.items():
+        if frame.empty:
+            missing.append(display[method])
+            continue
+        stats = _mean_and_std(frame, x, y)
+        line, = ax.plot(stats.index, stats["mean"], label=f"{display[method]} ({int(stats['seeds'].iloc[0])} seeds)")
+        ax.fill_between(stats.index, stats["mean"] - stats["std"], stats["mean"] + stats["std"],
+                        color=line.get_color(), alpha=0.2)
+    if missing:
+        ax.text(0.5, 0.5, "missing: " + ", ".join(missing), transform=ax.transAxes, ha="center", va="center",
+                color="crimson", fontsize=9, bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "crimson"})
+    ax.set_title(title)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if len(missing) < len(curves):
+        ax.legend(fontsize=8, loc="lower right")  # not "best": its search over every data point is slow
+    ax.grid(alpha=0.3)
+    return missing
+
+
+def smoothed_training(episodes: pd.DataFrame) -> pd.DataFrame:
+    frame = episodes.sort_values(["seed", "episode"]).copy()
+    frame["smoothed"] = frame.groupby("seed")["return"].transform(lambda r: r.rolling(SMOOTHING, min_periods=1).mean())
+    return frame
+
+
+def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.DataFrame]], display: dict[str, str],
+                  kind: str, suptitle: str, path: Path) -> dict[str, list[str]]:
+    """One row of panels (a), (b), (c): evaluation curves (continuous) or smoothed training returns (discrete)."""
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.0))
+    missing = {}
+    for letter, ax, (env, name) in zip(LETTERS, np.atleast_1d(axes), panels):
+        if kind == "continuous":
+            missing[env] = _draw(ax, data[env], display, "step", "return_mean", f"({letter}) {name}",
+                                 "environment steps", "average evaluation return")
+        else:
+            smoothed = {m: smoothed_training(f) if not f.empty else f for m, f in data[env].items()}
+            missing[env] = _draw(ax, smoothed, display, "episode", "smoothed", f"({letter}) {name}", "episode",
+                                 f"training return (smoothed over {SMOOTHING})")
+    fig.suptitle(suptitle)
+    fig.tight_layout()
+    _save(fig, path)
+    return missing
+
+
+def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame, display: dict[str, str],
+                        max_return: float, path: Path) -> list[str]:
+    """(a) episodes to reach the maximum return, mean ± std over seeds; (b) per seed; (c) smoothed return."""
+    fig, axes = plt.subplots(1, 3, figsize=(15.6, 4.0))
+    methods = list(episodes)
+    labels = [display[m] for m in methods]
+    ax = axes[0]
+    for i, method in enumerate(methods):
+        reached = to_max[to_max.algo == method]["episodes_to_max_return"].dropna()
+        total = int((to_max.algo == method).sum())
+        if len(reached):
+            ax.bar(i, reached.mean(), yerr=reached.std(ddof=0), capsize=4)
+        ax.text(i, 0, f"{len(reached)}/{total} seeds\nreached", ha="center", va="bottom", fontsize=8)
+    ax.set_xticks(range(len(methods)), labels, rotation=15)
+    ax.set_ylabel(f"episodes to a training return of {max_return:g}")
+    ax.set_title("(a) episodes to reach the maximum return")
+    if to_max["episodes_to_max_return"].isna().all():
+        for axis in axes[:2]:
+            axis.text(0.5, 0.6, f"no run reached {max_return:g}", transform=axis.transAxes, ha="center",
+                      color="crimson")
+    ax = axes[1]
+    for i, method in enumerate(methods):
+        values = to_max[to_max.algo == method]["episodes_to_max_return"]
+        ax.scatter(np.full(values.notna().sum(), i), values.dropna(), zorder=3)
+        never = int(values.isna().sum())
+        if never:
+            ax.text(i, ax.get_ylim()[1] * 0.95 if values.notna().any() else 0.5, f"{never} never", ha="center",
+                    color="crimson", fontsize=8)
+    ax.set_xticks(range(len(methods)), labels, rotation=15)
+    ax.set_ylabel("episodes, per seed")
+    ax.set_title("(b) per seed")
+    ax.grid(alpha=0.3)
+    smoothed = {m: smoothed_training(f) if not f.empty else f for m, f in episodes.items()}
+    missing = _draw(axes[2], smoothed, display, "episode", "smoothed", "(c) CliffWalking", "episode",
+                    f"training return (smoothed over {SMOOTHING})")
+    fig.suptitle("CliffWalking")
+    fig.tight_layout()
+    _save(fig, path)
+    return missing
+
+
+def _save(fig, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path.with_suffix(".png"), dpi=120)
+    fig.savefig(path.with_suffix(".pdf"))
+    plt.close(fig)

@@ -1,0 +1,132 @@
+"""Table 1 ("Max Average Return"), computed from stored evaluation curves, and its renderings.
+
+Max Average Return (method.md §3, the TD3 paper's protocol): average the seeds' evaluation curves point
+by point, take the maximum over evaluation points (the untrained point excluded), and report the
+standard deviation across seeds at that point. Only points that every seed reached are averaged, so a
+seed whose curve is shorter shortens the average instead of biasing it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+import pandas as pd
+
+PAPER_ENVS = ["HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5", "Reacher-v5", "InvertedPendulum-v5",
+              "BipedalWalker-v3"]
+PAPER_METHODS = ["ddpg", "td3", "amtd"]
+PAPER_SEEDS = 5
+
+
+@dataclass(frozen=True)
+class Cell:
+    value: float
+    std: float
+    at_step: int
+    seeds: int
+    budget: int
+
+
+def max_average_return(curves: pd.DataFrame) -> Cell | None:
+    """`curves`: one run's evaluations per row (seed, step, return_mean) of one env × method."""
+    if curves.empty:
+        return None
+    table = curves.pivot_table(index="step", columns="seed", values="return_mean").sort_index()
+    table = table[table.index > 0].dropna()
+    if table.empty:
+        return None
+    mean = table.mean(axis=1)
+    best = mean.idxmax()
+    return Cell(float(mean.loc[best]), float(table.loc[best].std(ddof=0)), int(best), table.shape[1],
+                int(curves["step"].max()))
+
+
+def table1(evaluations: pd.DataFrame, envs=PAPER_ENVS, methods=PAPER_METHODS) -> dict[tuple[str, str], Cell | None]:
+    cells = {}
+    for env in envs:
+        for method in methods:
+            rows = evaluations[(evaluations.env == env) & (evaluations.algo == method)] if not evaluations.empty \
+                else evaluations
+            cells[(env, method)] = max_average_return(rows)
+    return cells
+
+
+def best_per_env(cells: dict) -> dict[str, set[str]]:
+    """The methods with the highest value per environment (all of them when tied)."""
+    top: dict[str, float] = {}
+    for (env, _), cell in cells.items():
+        if cell is not None:
+            top[env] = max(top.get(env, -np.inf), cell.value)
+    return {env: {m for (e, m), c in cells.items() if e == env and c is not None and c.value == value}
+            for env, value in top.items()}
+
+
+def published() -> pd.DataFrame:
+    """The paper's Table 1, as published (a copy of shared/reference/published_results.csv)."""
+    with resources.files("suite.data").joinpath("published_results.csv").open() as handle:
+        return pd.read_csv(handle)
+
+
+def _cell_text(cell: Cell | None, paper_budget: int | None, bold: bool, latex: bool) -> str:
+    if cell is None:
+        return "missing"
+    number = f"{cell.value:.2f} ± {cell.std:.2f}" if not latex else f"{cell.value:.2f} \\pm {cell.std:.2f}"
+    notes = []
+    if cell.seeds != PAPER_SEEDS:
+        notes.append(f"{cell.seeds} seed" + ("s" if cell.seeds != 1 else ""))
+    if paper_budget is not None and cell.budget != paper_budget:
+        notes.append(f"{cell.budget:,} steps")
+    if latex:
+        number = f"$\\mathbf{{{number}}}$" if bold else f"${number}$"
+        return number + (f" \\scriptsize({', '.join(notes)})" if notes else "")
+    number = f"**{number}**" if bold else number
+    return number + (f" ({', '.join(notes)})" if notes else "")
+
+
+def render(cells: dict, display: dict[str, str], env_names: dict[str, str], fmt: str) -> str:
+    """Markdown or LaTeX (booktabs) in the paper's layout: methods as rows, environments as columns."""
+    envs = list(dict.fromkeys(env for env, _ in cells))
+    methods = list(dict.fromkeys(method for _, method in cells))
+    best = best_per_env(cells)
+    budgets = paper_budgets()
+    latex = fmt == "latex"
+    rows = [[display[m]] + [_cell_text(cells[(e, m)], budgets.get(env_names[e]), m in best.get(e, ()), latex)
+                            for e in envs] for m in methods]
+    header = ["Method"] + [env_names[e] for e in envs]
+    if latex:
+        lines = ["\\begin{tabular}{l" + "c" * len(envs) + "}", "\\toprule",
+                 " & ".join(header) + " \\\\", "\\midrule"]
+        lines += [" & ".join(r) + " \\\\" for r in rows]
+        return "\n".join(lines + ["\\bottomrule", "\\end{tabular}"]) + "\n"
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows]) + "\n"
+
+
+def paper_budgets() -> dict[str, int]:
+    frame = published()
+    return dict(zip(frame["env"], frame["budget_steps"]))
+
+
+def cells_frame(cells: dict, display: dict[str, str]) -> pd.DataFrame:
+    best = best_per_env(cells)
+    return pd.DataFrame([{"env": env, "method": display[method], "algo": method,
+                          "max_average_return": np.nan if c is None else c.value,
+                          "std": np.nan if c is None else c.std, "at_step": None if c is None else c.at_step,
+                          "seeds": 0 if c is None else c.seeds, "budget": None if c is None else c.budget,
+                          "best": method in best.get(env, ())} for (env, method), c in cells.items()])
+
+
+def render_published(fmt: str) -> str:
+    frame = published()
+    envs = list(dict.fromkeys(frame["env"]))
+    methods = list(dict.fromkeys(frame["method"]))
+    text = lambda r: f"{r['max_average_return']:g}" + ("" if pd.isna(r['std']) else f" ± {r['std']:g}")
+    rows = [[m] + [text(frame[(frame.method == m) & (frame.env == e)].iloc[0]) for e in envs] for m in methods]
+    if fmt == "latex":
+        lines = ["\\begin{tabular}{l" + "c" * len(envs) + "}", "\\toprule", " & ".join(["Method (published)"] + envs)
+                 + " \\\\", "\\midrule"] + [" & ".join(r).replace("±", "$\\pm$") + " \\\\" for r in rows]
+        return "\n".join(lines + ["\\bottomrule", "\\end{tabular}"]) + "\n"
+    lines = ["| Method (published) | " + " | ".join(envs) + " |", "|" + "---|" * (len(envs) + 1)]
+    return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in rows]) + "\n"

@@ -1,0 +1,77 @@
+"""`suite report` on a synthetic results store with hand-computed answers."""
+
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from conftest import suite_cli
+from suite import store
+from suite.report.tables import Cell, max_average_return
+
+# Hopper: td3 has seeds 0, 1, 2; amtd has seeds 0 and 1 only (a seed missing); amtd's seed 1 curve is shorter.
+CURVES = {
+    ("td3", 0): [0, 100, 300, 200],
+    ("td3", 1): [0, 200, 100, 400],
+    ("td3", 2): [0, 300, 200, 300],
+    ("amtd", 0): [0, 500, 600, 900],
+    ("amtd", 1): [0, 700, 800],
+    ("ddpg", 0): [0, 50, 60, 70],
+}
+
+
+def write_run(results: Path, env: str, algo: str, seed: int, returns: list[float], step: int = 5000) -> None:
+    run_dir = results / "quick" / env / algo / f"seed-{seed}"
+    budget = step * (len(returns) - 1)
+    store.write_json(run_dir / "config.json", {"run": {"budget": budget, "unit": "steps"},
+                                               "provenance": {"commit": "abc123"}})
+    store.write_json(run_dir / "status.json", {"state": "done", "env_steps": budget, "episodes": 10,
+                                               "wall_time_s": 1.0, "steps_per_second": budget})
+    store.write_table(run_dir / "eval.csv", [{"step": i * step, "episode": i, "return_mean": r}
+                                             for i, r in enumerate(returns)])
+
+
+@pytest.fixture
+def synthetic(tmp_path) -> Path:
+    results = tmp_path / "results"
+    for (algo, seed), returns in CURVES.items():
+        write_run(results, "Hopper-v5", algo, seed, returns)
+    return results
+
+
+def test_max_average_return_averages_seeds_point_by_point_excluding_the_untrained_point(synthetic):
+    curves = store.load_evaluations(synthetic)
+    td3 = max_average_return(curves[curves.algo == "td3"])
+    # means at 5000, 10000, 15000: 200, 200, 300 → max 300 at 15000; std of (200, 400, 300) = 81.65
+    assert td3 == Cell(300.0, pytest.approx(81.6496581), 15000, 3, 15000)
+
+
+def test_a_shorter_curve_limits_the_average_to_the_points_all_seeds_reached(synthetic):
+    curves = store.load_evaluations(synthetic)
+    amtd = max_average_return(curves[curves.algo == "amtd"])
+    # common points 5000, 10000: means 600, 700 → 700 at 10000, std of (600, 800) = 100; 2 seeds
+    assert (amtd.value, amtd.std, amtd.at_step, amtd.seeds) == (700.0, 100.0, 10000, 2)
+
+
+def test_report_marks_the_best_in_bold_and_labels_the_published_block(synthetic, tmp_path):
+    out = tmp_path / "report"
+    result = suite_cli("report", "--results", str(synthetic), "--profile", "quick", "--out", str(out), check=True)
+    assert "README.md" in result.stdout
+    table = (out / "table1.md").read_text()
+    hopper = {line.split("|")[1].strip(): line.split("|")[3].strip() for line in table.splitlines()[2:]}
+    assert hopper["Active Multi-step TD"].startswith("**700.00 ± 100.00**") and "2 seeds" in hopper["Active Multi-step TD"]
+    assert hopper["TD3"].startswith("300.00 ± 81.65") and "3 seeds" in hopper["TD3"]
+    assert "missing" in table                                  # no run of HalfCheetah etc.
+    frame = pd.read_csv(out / "table1.csv")
+    assert frame.loc[frame.best, "algo"].tolist() == ["amtd"]
+    assert "\\mathbf{700.00 \\pm 100.00}" in (out / "table1.tex").read_text()
+    readme = (out / "README.md").read_text()
+    assert "published" in readme and "3564.07 ± 114.74" in readme     # the paper's TD3 on Hopper, as published
+    assert "measured" in readme and "abc123" in readme
+    for name in ("fig_discrete", "fig_mujoco1", "fig_mujoco2", "fig_cliffwalking"):
+        assert (out / f"{name}.png").stat().st_size > 0 and (out / f"{name}.pdf").stat().st_size > 0
+
+
+def test_report_of_an_absent_profile_exits_2(synthetic, tmp_path):
+    result = suite_cli("report", "--results", str(synthetic), "--profile", "paper", "--out", str(tmp_path / "r"))
+    assert result.returncode == 2 and "no runs of profile 'paper'" in result.stderr and "quick" in result.stderr
