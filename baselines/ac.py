@@ -1,11 +1,14 @@
 """One-step TD(0) actor-critic: the paper's "vanilla actor-critic" for discrete actions.
 
 A softmax actor and a state-value critic, one hidden layer of 20 units each, Adam 1e-3 (actor) and
-1e-2 (critic), batch 100, a critic target network with τ = 0.001: the paper's discrete setup, which it
-runs "in an off-policy setting". So transitions go to a replay buffer, and at each episode end the
-agent makes as many updates as the episode had steps, each on 100 transitions sampled from it (the
-same schedule as the continuous agents). `transitions_to_learn_from` is where the active variant
-(`active-ac`) keeps only the selected step of each interval; with every step kept it is this agent.
+1e-2 (critic), batch 100: the paper's discrete setup; its critic target network runs at τ = 0.1, not the
+paper's 0.001 (see the config field). It learns
+on-policy, as the paper's "in the on-policy case, we can immediately update the model with TD(0)": at
+each episode end, from that episode's transitions, in consecutive batches of up to 100, `epochs` times.
+(Replaying old transitions without importance weights lets −log π(a|s)·δ of actions the policy has
+since abandoned grow without bound, and the softmax actor collapses; the suite's first version did so
+on CartPole.) `transitions_to_learn_from` is where the active variant (`active-ac`) keeps only the
+selected step of each interval; with every step kept it is this agent.
 """
 
 from __future__ import annotations
@@ -19,7 +22,6 @@ import torch.nn.functional as F
 
 from baselines.common.episode import EpisodeBuffer
 from baselines.common.networks import adam, soft_update
-from baselines.common.replay import ReplayBuffer
 from baselines.common.policies import SoftmaxPolicy, StateValue, td0_target
 from suite.agent import EnvInfo, Transition
 from suite.config import param
@@ -31,10 +33,12 @@ class ACConfig:
     actor_lr: float = param(1e-3, "Adam learning rate of the actor (paper)", low=0, low_open=True)
     critic_lr: float = param(1e-2, "Adam learning rate of the critic (paper)", low=0, low_open=True)
     batch_size: int = param(100, "transitions per gradient step (paper)", low=1)
-    buffer_size: int = param(100_000, "replay capacity in transitions", low=1)
-    updates_per_step: float = param(1.0, "updates at each episode end per step of the episode", low=0, low_open=True)
+    epochs: int = param(4, "passes over each episode's transitions at its end (measured: 1 barely learns CartPole "
+                           "in 500 episodes, 4 solves it)", low=1)
     gamma: float = param(0.99, "discount factor", low=0, high=1)
-    tau: float = param(0.001, "Polyak rate of the critic's target network (paper)", low=0, high=1)
+    tau: float = param(0.1, "Polyak rate of the critic's target network (the paper's 0.001 leaves the target "
+                          "critic still at this agent's few updates per episode; measured, see docs/method.md)",
+                       low=0, high=1)
     entropy_coef: float = param(0.0, "weight of the entropy bonus in the actor loss", low=0)
 
 
@@ -79,9 +83,6 @@ class ActorCritic:
         self.actor_optimizer = adam(self.nets.actor.parameters(), config.actor_lr)
         self.critic_optimizer = adam(self.nets.critic.parameters(), config.critic_lr)
         self.episode = EpisodeBuffer()
-        self.buffer = ReplayBuffer(info.workdir / "replay", config.buffer_size, {
-            "obs": ((obs_dim,), np.float32), "action": ((), np.int64), "reward": ((), np.float32),
-            "next_obs": ((obs_dim,), np.float32), "terminated": ((), np.float32)})
 
     def act(self, obs: np.ndarray, explore: bool) -> int:
         return self.nets.actor.act(torch.as_tensor(obs, dtype=torch.float32, device=self.device), explore)
@@ -97,24 +98,21 @@ class ActorCritic:
         episode = self.episode.tensors(self.device)
         self.episode.clear()
         kept, diagnostics = self.transitions_to_learn_from(episode)
-        for i in range(kept["reward"].shape[0]):
-            self.buffer.add(obs=kept["obs"][i], action=kept["action"][i], reward=kept["reward"][i],
-                            next_obs=kept["next_obs"][i], terminated=kept["terminated"][i])
         metrics: dict[str, list[torch.Tensor]] = {}
-        updates = max(1, round(self.config.updates_per_step * episode["reward"].shape[0]))
-        for _ in range(updates):
-            batch = self.buffer.sample(self.config.batch_size, self.device)
-            for name, value in actor_critic_update(self.nets, self.actor_optimizer, self.critic_optimizer,
-                                                   batch, self.config).items():
-                metrics.setdefault(name, []).append(value)
+        size = kept["reward"].shape[0]
+        for _ in range(self.config.epochs):
+            for start in range(0, size, self.config.batch_size):
+                batch = {name: values[start:start + self.config.batch_size] for name, values in kept.items()}
+                for name, value in actor_critic_update(self.nets, self.actor_optimizer, self.critic_optimizer,
+                                                       batch, self.config).items():
+                    metrics.setdefault(name, []).append(value)
         return {**{name: float(torch.stack(values).mean()) for name, values in metrics.items()}, **diagnostics}
 
     def state_dict(self) -> dict:
         return {"nets": self.nets.state_dict(), "actor_optimizer": self.actor_optimizer.state_dict(),
-                "critic_optimizer": self.critic_optimizer.state_dict(), "buffer": self.buffer.state_dict()}
+                "critic_optimizer": self.critic_optimizer.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
         self.nets.load_state_dict(state["nets"])
         self.actor_optimizer.load_state_dict(state["actor_optimizer"])
         self.critic_optimizer.load_state_dict(state["critic_optimizer"])
-        self.buffer.load_state_dict(state["buffer"])
