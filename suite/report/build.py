@@ -5,6 +5,7 @@ from __future__ import annotations
 import datetime
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
 from suite import store
@@ -12,7 +13,7 @@ from suite.algos import ALGORITHMS
 from suite.errors import UsageError
 from suite.provenance import git_commit
 from suite.registry import environments
-from suite.report import figures, tables
+from suite.report import aggregate, figures, tables
 
 DISCRETE_PANELS = [("CartPole-v1", "Cartpole"), ("Acrobot-v1", "Acrobot"), ("MountainCar-v0", "MountainCar")]
 MUJOCO1 = [("HalfCheetah-v5", "Halfcheetah"), ("Hopper-v5", "Hopper"), ("Walker2d-v5", "Walker2d")]
@@ -71,12 +72,44 @@ def build_report(results: Path, profile: str, out: Path) -> list[Path]:
                                                  display, environments()[cliff].max_return, out / "fig_cliffwalking")
     written += [out / f"{name}.{ext}" for name in ("fig_discrete", "fig_mujoco1", "fig_mujoco2", "fig_cliffwalking")
                 for ext in ("png", "pdf")]
-    (out / "README.md").write_text(_index(runs, profile, cells, display, env_names, missing, written, out))
+    beyond = _beyond_the_paper(evaluations, episodes, done, display, out)
+    written += beyond.pop("files")
+    (out / "README.md").write_text(_index(runs, profile, cells, display, env_names, missing, written, out, beyond))
     written.append(out / "README.md")
     return written
 
 
-def _index(runs, profile, cells, display, env_names, missing, written, out) -> str:
+def _beyond_the_paper(evaluations, episodes, done, display, out: Path) -> dict:
+    thresholds = np.linspace(0, 1, 51)
+    groups, improvements, frames = {}, {}, []
+    for name, methods, discrete, pair in (("continuous", CONTINUOUS_METHODS, False, ("amtd", "td3")),
+                                          ("discrete", DISCRETE_METHODS, True, ("active-ac", "ac"))):
+        chosen = evaluations[evaluations.algo.isin(methods)] if not evaluations.empty else evaluations
+        scores = aggregate.run_scores(chosen, episodes, discrete) if not chosen.empty else pd.DataFrame()
+        if scores.empty:
+            groups[name] = (pd.DataFrame(columns=["algo", "iqm", "ci_low", "ci_high"]), {})
+            continue
+        normalised = aggregate.normalise(scores)
+        summary = aggregate.summary(normalised)
+        summary.insert(0, "group", name)
+        frames.append(summary)
+        groups[name] = (summary, aggregate.performance_profile(normalised, thresholds))
+        improvements[f"P({display[pair[0]]} > {display[pair[1]]})"] = aggregate.probability_of_improvement(
+            normalised, *pair)
+    table = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    table.to_csv(out / "aggregate.csv", index=False)
+    figures.aggregate_figure(groups, display, thresholds, out / "fig_aggregate")
+    files = [out / "aggregate.csv", out / "fig_aggregate.png", out / "fig_aggregate.pdf"]
+    amtd_episodes = episodes[episodes.algo == "amtd"] if not episodes.empty else episodes
+    if figures.context_figure(amtd_episodes, out / "fig_context"):
+        files += [out / "fig_context.png", out / "fig_context.pdf"]
+    speed = done.groupby("algo")["steps_per_second"].median().rename("median env steps/s").reset_index()
+    speed.to_csv(out / "steps_per_second.csv", index=False)
+    files.append(out / "steps_per_second.csv")
+    return {"files": files, "aggregate": table, "improvements": improvements, "speed": speed}
+
+
+def _index(runs, profile, cells, display, env_names, missing, written, out, beyond) -> str:
     commits = sorted(set(runs["commit"]))
     budgets = runs.groupby(["env", "unit"])["budget"].max().reset_index()
     lines = [f"# Report: profile `{profile}`", "",
@@ -96,6 +129,21 @@ def _index(runs, profile, cells, display, env_names, missing, written, out) -> s
                           ("fig_mujoco1", "HalfCheetah, Hopper, Walker2d: mean evaluation return ± 1 std over seeds"),
                           ("fig_mujoco2", "Ant, Reacher, BipedalWalker: mean evaluation return ± 1 std over seeds")):
         lines += [f"### {caption}", "", f"![{name}]({name}.png) ([PDF]({name}.pdf))", ""]
+    lines += ["## Beyond the paper: aggregate scores", "", aggregate.__doc__.strip().replace("\n", " "), "",
+              "![aggregate](fig_aggregate.png) ([PDF](fig_aggregate.pdf))", ""]
+    if not beyond["aggregate"].empty:
+        lines += ["| group | method | runs | tasks | IQM | 95% CI |", "|---|---|---|---|---|---|"]
+        lines += [f"| {r.group} | {display[r.algo]} | {r.runs} | {r.tasks} | {r.iqm:.3f} | "
+                  f"[{r.ci_low:.3f}, {r.ci_high:.3f}] |" for r in beyond["aggregate"].itertuples()]
+        lines.append("")
+    lines += [f"- {name}: {'n/a (missing runs)' if p is None else f'{p:.3f}'}"
+              for name, p in beyond["improvements"].items()]
+    if (out / "fig_context.png").exists():
+        lines += ["", "### The context switches of Active Multi-step TD", "",
+                  "![context](fig_context.png) ([PDF](fig_context.pdf))"]
+    lines += ["", "### Speed", "", "| method | median env steps/s |", "|---|---|"]
+    lines += [f"| {display[r.algo]} | {r[2]:.1f} |" for r in beyond["speed"].itertuples()]
+    lines.append("")
     not_done = runs[runs.state != "done"]
     lines += ["## Missing and failed runs", ""]
     absent = [f"{env_names.get(env, env)}: {', '.join(methods)}" for env, methods in missing.items() if methods]

@@ -116,3 +116,55 @@ def _save(fig, path: Path) -> None:
     fig.savefig(path.with_suffix(".png"), dpi=120)
     fig.savefig(path.with_suffix(".pdf"))
     plt.close(fig)
+
+
+def aggregate_figure(groups: dict[str, tuple[pd.DataFrame, dict[str, np.ndarray]]], display: dict[str, str],
+                     thresholds: np.ndarray, path: Path) -> None:
+    """Per group of tasks: IQM of normalised scores with 95% CIs, and the performance profiles."""
+    fig, axes = plt.subplots(1, 2 * len(groups), figsize=(5.2 * 2 * len(groups), 4.0), squeeze=False)
+    for column, (name, (summary, profiles)) in enumerate(groups.items()):
+        ax = axes[0, 2 * column]
+        if summary.empty:
+            ax.text(0.5, 0.5, "missing: no finished runs", transform=ax.transAxes, ha="center", color="crimson")
+        for i, row in enumerate(summary.itertuples()):
+            ax.errorbar(row.iqm, i, xerr=[[row.iqm - row.ci_low], [row.ci_high - row.iqm]], fmt="o", capsize=4)
+        ax.set_yticks(range(len(summary)), [display[a] for a in summary["algo"]])
+        ax.set_xlabel("IQM of normalised score (95% stratified bootstrap CI)")
+        ax.set_title(f"({LETTERS[2 * column]}) {name}: interquartile mean")
+        ax.grid(alpha=0.3)
+        ax = axes[0, 2 * column + 1]
+        for algo, fractions in profiles.items():
+            ax.plot(thresholds, fractions, label=display[algo])
+        ax.set_xlabel("normalised score τ")
+        ax.set_ylabel("fraction of runs with score > τ")
+        ax.set_title(f"({LETTERS[2 * column + 1]}) {name}: performance profile")
+        if profiles:
+            ax.legend(fontsize=8, loc="lower left")
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def context_figure(episodes: pd.DataFrame, path: Path) -> bool:
+    """The fraction of each backup b_j switched on over training (amtd), mean over seeds per environment."""
+    columns = sorted(c for c in episodes.columns if c.startswith("context/b") and c.endswith("_on"))
+    if episodes.empty or not columns:
+        return False
+    envs = sorted(set(episodes["env"]))
+    fig, axes = plt.subplots(1, len(envs), figsize=(5.2 * len(envs), 4.0), squeeze=False)
+    for letter, ax, env in zip(LETTERS, axes[0], envs):
+        runs = episodes[episodes.env == env]
+        for column in columns:
+            series = runs.groupby("step")[column].mean().dropna()
+            ax.plot(series.index, series.rolling(SMOOTHING, min_periods=1).mean(),
+                    label=column.removeprefix("context/").replace("_on", " on"))
+        ax.set_ylim(0, 1.05)
+        ax.set_xlabel("environment steps")
+        ax.set_ylabel("fraction of sampled backups switched on")
+        ax.set_title(f"({letter}) {env}")
+        ax.legend(fontsize=8, loc="lower left")
+        ax.grid(alpha=0.3)
+    fig.suptitle("Active Multi-step TD: context switches b_j")
+    fig.tight_layout()
+    _save(fig, path)
+    return True
