@@ -58,6 +58,7 @@ class AMTD(TD3):
         self.episode = EpisodeBuffer()
         self.selector = IntervalSelector(config.intervals, config.selection, info.seed)
         self.selected_in_episode = 0
+        self.last_trace: list[dict] | None = None
         self.uses_classifier = config.context == "on" and config.lookahead > 1
         if self.uses_classifier:
             self.classifier = Critic(self.obs_dim, self.act_dim, config.critic_hidden, out_dim=2).to(self.device)
@@ -90,13 +91,16 @@ class AMTD(TD3):
         self.episode.clear()
         diagnostics: dict[str, float] = {}
 
+        terms: dict[str, torch.Tensor] = {}
+
         def scores() -> torch.Tensor:
-            td_term, policy_term, scores = self.selection_scores(episode)
-            diagnostics.update({"selection/td_term": float(td_term.mean()),
-                                "selection/policy_term": float(policy_term.mean())})
-            return scores
+            terms["td_term"], terms["policy_term"], terms["score"] = self.selection_scores(episode)
+            diagnostics.update({"selection/td_term": float(terms["td_term"].mean()),
+                                "selection/policy_term": float(terms["policy_term"].mean())})
+            return terms["score"]
 
         selected, interval = self.selector.select(episode["reward"].shape[0], scores)
+        self.last_trace = _trace(terms, selected, interval)
         gaps, accumulated = gaps_and_accumulated_rewards(episode["reward"], selected, self.config.gamma)
         ended_terminated = float(episode["terminated"][-1])
         count = selected.shape[0]
@@ -109,6 +113,11 @@ class AMTD(TD3):
         metrics = super().end_episode()
         return {**metrics, **diagnostics, "selection/interval": float(interval), "selection/kept": float(count),
                 "selection/mean_gap": float(gaps.double().mean())}
+
+    def episode_trace(self) -> list[dict] | None:
+        """Per step of the episode just ended: the score terms and whether the step was kept (the paper's
+        interval figure); None when the steps were not scored."""
+        return self.last_trace
 
     def updates_for_episode(self, episode_steps: int) -> int:
         return episode_steps if self.config.updates == "steps" else self.selected_in_episode
@@ -191,3 +200,13 @@ class AMTD(TD3):
     def load_state_dict(self, state: dict) -> None:
         super().load_state_dict(state)
         self.selector.load_state_dict(state["selector"])
+
+
+def _trace(terms: dict[str, torch.Tensor], selected: torch.Tensor, interval: int) -> list[dict] | None:
+    if not terms:
+        return None
+    kept = torch.zeros_like(terms["score"], dtype=torch.bool)
+    kept[selected] = True
+    return [{"t": t, "interval": interval, "td_term": float(terms["td_term"][t]),
+             "policy_term": float(terms["policy_term"][t]), "score": float(terms["score"][t]),
+             "selected": bool(kept[t])} for t in range(terms["score"].shape[0])]

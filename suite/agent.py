@@ -54,3 +54,11 @@ class Agent(Protocol):
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         ...
+
+
+class ExplainsEpisodes(Protocol):
+    """Optional: an agent that can say, per step, how it treated the episode that just ended (amtd's
+    selection scores). The harness stores the first episode after each evaluation."""
+
+    def episode_trace(self) -> list[dict] | None:
+        ...

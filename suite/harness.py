@@ -63,6 +63,8 @@ class Progress:
     evaluations: list[dict] = field(default_factory=list)
     episode_log: list[dict] = field(default_factory=list)
     episodes_to_max_return: int | None = None
+    episodes_traced: int = 0
+    """Evaluations so far that have had the next episode's trace stored."""
 
 
 class StopRequested(Exception):
@@ -131,6 +133,16 @@ class Run:
     def _write_tables(self, progress: Progress) -> None:
         store.write_table(self.dir / "eval.csv", progress.evaluations)
         store.write_table(self.dir / "episodes.csv", progress.episode_log)
+
+    def _store_trace(self, agent, progress: Progress) -> None:
+        """An agent that explains its episodes (`episode_trace`) has the first episode after every
+        evaluation stored as traces/episode-<n>.csv."""
+        if not hasattr(agent, "episode_trace") or progress.episodes_traced >= len(progress.evaluations):
+            return
+        trace = agent.episode_trace()
+        if trace:
+            store.write_table(self.dir / "traces" / f"episode-{progress.episodes}.csv", trace)
+            progress.episodes_traced = len(progress.evaluations)
 
     def _save_checkpoint(self, agent, progress: Progress, rng: np.random.Generator) -> None:
         state = {"progress": progress.__dict__, "rng": rng.bit_generator.state, "agent": agent.state_dict(),
@@ -250,6 +262,7 @@ class Run:
 
         metrics = agent.end_episode()
         _check_finite(metrics, f"after episode {progress.episodes}")
+        self._store_trace(agent, progress)
         progress.episode_log.append({"episode": progress.episodes, "step": progress.env_steps,
                                      "return": episode_return, "length": length,
                                      "terminated": bool(terminated), **metrics})
