@@ -90,7 +90,6 @@ class AMTD(TD3):
         episode = self.episode.tensors(self.device)
         self.episode.clear()
         diagnostics: dict[str, float] = {}
-
         terms: dict[str, torch.Tensor] = {}
 
         def scores() -> torch.Tensor:

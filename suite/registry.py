@@ -10,6 +10,7 @@ from importlib import resources
 import gymnasium as gym
 
 from suite.errors import UsageError, unknown
+from suite.simulator_warnings import route_mujoco_warnings
 from suite.wrappers import WRAPPERS
 
 KINDS = ("discrete", "continuous")
@@ -136,6 +137,7 @@ def plan_env(env_id: str, profile_name: str, budget: int | None = None) -> EnvPl
 
 
 def make_env(spec: EnvSpec, render_mode: str | None = None) -> gym.Env:
+    route_mujoco_warnings()
     kwargs = {"render_mode": render_mode} if render_mode else {}
     if spec.max_episode_steps is not None:
         kwargs["max_episode_steps"] = spec.max_episode_steps

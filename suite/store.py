@@ -136,3 +136,11 @@ def load_evaluations(results: Path) -> pd.DataFrame:
 def load_episodes(results: Path) -> pd.DataFrame:
     """Every training episode of every run as one tidy DataFrame."""
     return _load_table(results, "episodes.csv")
+
+
+def list_traces(results: Path) -> pd.DataFrame:
+    """One row per stored episode trace (traces/episode-<n>.csv): its run key, episode and path. Traces are
+    read one at a time, on demand, since a long run holds hundreds of them."""
+    rows = [{**_key_columns(key), "episode": int(path.stem.split("-", 1)[1]), "path": str(path)}
+            for key, run_dir in iter_run_dirs(results) for path in run_dir.glob("traces/episode-*.csv")]
+    return pd.DataFrame(rows, columns=["profile", "env", "algo", "seed", "episode", "path"])

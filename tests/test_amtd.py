@@ -93,6 +93,18 @@ def test_amtd_runs_and_logs_its_diagnostics(selection, results):
     assert list(episodes["selection/interval"].iloc[:4]) == [8, 4, 2, 1]
     kept = episodes["selection/kept"]
     assert (kept == np.ceil(episodes["length"] / episodes["selection/interval"])).all()
+    traces = sorted((results / "smoke" / "InvertedPendulum-v5" / "amtd" / "seed-0" / "traces").glob("*.csv"))
+    if selection != "score":
+        assert traces == []                                    # nothing scored, nothing to explain
+        return
+    evaluations = pd.read_csv(results / "smoke" / "InvertedPendulum-v5" / "amtd" / "seed-0" / "eval.csv")
+    assert 1 <= len(traces) <= len(evaluations)
+    for path in traces:
+        trace = pd.read_csv(path)
+        episode = episodes[episodes.episode == int(path.stem.split("-")[1])].iloc[0]
+        assert len(trace) == episode["length"] and trace["interval"].iloc[0] == episode["selection/interval"]
+        chunks = trace.groupby(trace["t"] // trace["interval"])
+        assert (chunks["score"].idxmax() == trace.index[trace["selected"]]).all()
 
 
 def test_with_every_step_kept_one_lookahead_and_no_switches_amtd_is_td3(tmp_path):

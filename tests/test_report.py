@@ -72,6 +72,22 @@ def test_report_marks_the_best_in_bold_and_labels_the_published_block(synthetic,
         assert (out / f"{name}.png").stat().st_size > 0 and (out / f"{name}.pdf").stat().st_size > 0
 
 
+def test_the_selection_figure_is_drawn_from_a_stored_amtd_trace(synthetic, tmp_path):
+    trace = [{"t": t, "interval": 4, "td_term": 1.0 + t % 4, "policy_term": 2.0, "score": 1.2 + t % 4,
+              "selected": t % 4 == 3} for t in range(20)]
+    store.write_table(synthetic / "quick" / "Hopper-v5" / "amtd" / "seed-0" / "traces" / "episode-7.csv", trace)
+    out = tmp_path / "report"
+    suite_cli("report", "--results", str(synthetic), "--profile", "quick", "--out", str(out), check=True)
+    assert (out / "fig_selection.png").stat().st_size > 0
+    assert "fig_selection.png" in (out / "README.md").read_text()
+
+
+def test_without_traces_no_selection_figure_is_claimed(synthetic, tmp_path):
+    out = tmp_path / "report"
+    suite_cli("report", "--results", str(synthetic), "--profile", "quick", "--out", str(out), check=True)
+    assert not (out / "fig_selection.png").exists() and "fig_selection" not in (out / "README.md").read_text()
+
+
 def test_report_of_an_absent_profile_exits_2(synthetic, tmp_path):
     result = suite_cli("report", "--results", str(synthetic), "--profile", "paper", "--out", str(tmp_path / "r"))
     assert result.returncode == 2 and "no runs of profile 'paper'" in result.stderr and "quick" in result.stderr

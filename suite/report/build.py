@@ -12,7 +12,7 @@ from suite import store
 from suite.algos import ALGORITHMS
 from suite.errors import UsageError
 from suite.provenance import git_commit
-from suite.registry import environments
+from suite.registry import environments, profiles
 from suite.report import aggregate, figures, tables
 
 DISCRETE_PANELS = [("CartPole-v1", "Cartpole"), ("Acrobot-v1", "Acrobot"), ("MountainCar-v0", "MountainCar")]
@@ -72,14 +72,14 @@ def build_report(results: Path, profile: str, out: Path) -> list[Path]:
                                                  display, environments()[cliff].max_return, out / "fig_cliffwalking")
     written += [out / f"{name}.{ext}" for name in ("fig_discrete", "fig_mujoco1", "fig_mujoco2", "fig_cliffwalking")
                 for ext in ("png", "pdf")]
-    beyond = _beyond_the_paper(evaluations, episodes, done, display, out)
+    beyond = _beyond_the_paper(results, evaluations, episodes, done, display, out)
     written += beyond.pop("files")
     (out / "README.md").write_text(_index(runs, profile, cells, display, env_names, missing, written, out, beyond))
     written.append(out / "README.md")
     return written
 
 
-def _beyond_the_paper(evaluations, episodes, done, display, out: Path) -> dict:
+def _beyond_the_paper(results: Path, evaluations, episodes, done, display, out: Path) -> dict:
     thresholds = np.linspace(0, 1, 51)
     groups, improvements, frames = {}, {}, []
     for name, methods, discrete, pair in (("continuous", CONTINUOUS_METHODS, False, ("amtd", "td3")),
@@ -103,16 +103,39 @@ def _beyond_the_paper(evaluations, episodes, done, display, out: Path) -> dict:
     amtd_episodes = episodes[episodes.algo == "amtd"] if not episodes.empty else episodes
     if figures.context_figure(amtd_episodes, out / "fig_context"):
         files += [out / "fig_context.png", out / "fig_context.pdf"]
+    selection = _selection_trace(results, done)
+    if selection is not None:
+        trace, row = selection
+        figures.selection_figure(trace, f"Active Multi-step TD: selection in episode {row.episode} of "
+                                 f"{row.env}, seed {row.seed}", out / "fig_selection")
+        files += [out / "fig_selection.png", out / "fig_selection.pdf"]
     speed = done.groupby("algo")["steps_per_second"].median().rename("median env steps/s").reset_index()
     speed.to_csv(out / "steps_per_second.csv", index=False)
     files.append(out / "steps_per_second.csv")
     return {"files": files, "aggregate": table, "improvements": improvements, "speed": speed}
 
 
+SELECTION_ENVS = ["Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "InvertedPendulum-v5"]
+
+
+def _selection_trace(results: Path, done: pd.DataFrame) -> tuple[pd.DataFrame, object] | None:
+    """The last stored trace (the most trained agent) of the first finished amtd run, Hopper preferred."""
+    traces = store.list_traces(results).merge(done[["profile", "env", "algo", "seed"]])
+    traces = traces[traces.algo == "amtd"]
+    if traces.empty:
+        return None
+    rank = {env: i for i, env in enumerate(SELECTION_ENVS)}
+    traces = traces.assign(rank=traces.env.map(rank).fillna(len(rank)))
+    row = traces.sort_values(["rank", "env", "seed", "episode"], ascending=[True, True, True, False]).iloc[0]
+    return pd.read_csv(row.path), row
+
+
 def _index(runs, profile, cells, display, env_names, missing, written, out, beyond) -> str:
     commits = sorted(set(runs["commit"]))
     budgets = runs.groupby(["env", "unit"])["budget"].max().reset_index()
+    described = profiles().get(profile)
     lines = [f"# Report: profile `{profile}`", "",
+             f"Profile `{profile}`: {described.description}." if described else f"Profile `{profile}`.", "",
              f"Generated {datetime.date.today().isoformat()} by `suite report` at commit {git_commit()}, from "
              f"{len(runs)} stored runs (commits of the runs: {', '.join(c[:12] for c in commits)}).",
              "", f"Seeds per run group: {', '.join(map(str, sorted(set(runs.seed))))}. Budgets: "
@@ -138,9 +161,12 @@ def _index(runs, profile, cells, display, env_names, missing, written, out, beyo
         lines.append("")
     lines += [f"- {name}: {'n/a (missing runs)' if p is None else f'{p:.3f}'}"
               for name, p in beyond["improvements"].items()]
-    if (out / "fig_context.png").exists():
+    if out / "fig_context.png" in written:
         lines += ["", "### The context switches of Active Multi-step TD", "",
                   "![context](fig_context.png) ([PDF](fig_context.pdf))"]
+    if out / "fig_selection.png" in written:
+        lines += ["", "### The selection pattern of one Active Multi-step TD episode", "",
+                  "![selection](fig_selection.png) ([PDF](fig_selection.pdf))"]
     lines += ["", "### Speed", "", "| method | median env steps/s |", "|---|---|"]
     lines += [f"| {display[r.algo]} | {r[2]:.1f} |" for r in beyond["speed"].itertuples()]
     lines.append("")

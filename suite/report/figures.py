@@ -84,6 +84,7 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
             ax.bar(i, reached.mean(), yerr=reached.std(ddof=0), capsize=4)
         ax.text(i, 0, f"{len(reached)}/{total} seeds\nreached", ha="center", va="bottom", fontsize=8)
     ax.set_xticks(range(len(methods)), labels, rotation=15)
+    ax.set_xlim(-0.6, len(methods) - 0.4)
     ax.set_ylabel(f"episodes to a training return of {max_return:g}")
     ax.set_title("(a) episodes to reach the maximum return")
     if to_max["episodes_to_max_return"].isna().all():
@@ -96,9 +97,12 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
         ax.scatter(np.full(values.notna().sum(), i), values.dropna(), zorder=3)
         never = int(values.isna().sum())
         if never:
-            ax.text(i, ax.get_ylim()[1] * 0.95 if values.notna().any() else 0.5, f"{never} never", ha="center",
-                    color="crimson", fontsize=8)
+            ax.text(i, 0.92, f"{never} never", ha="center", color="crimson", fontsize=8,
+                    transform=ax.get_xaxis_transform())
     ax.set_xticks(range(len(methods)), labels, rotation=15)
+    ax.set_xlim(-0.6, len(methods) - 0.4)
+    if to_max["episodes_to_max_return"].isna().all():
+        ax.set_ylim(0, 1)
     ax.set_ylabel("episodes, per seed")
     ax.set_title("(b) per seed")
     ax.grid(alpha=0.3)
@@ -168,3 +172,42 @@ def context_figure(episodes: pd.DataFrame, path: Path) -> bool:
     fig.tight_layout()
     _save(fig, path)
     return True
+
+
+ZOOM_INTERVALS = 12
+
+
+def selection_figure(trace: pd.DataFrame, title: str, path: Path) -> None:
+    """The selection pattern of one amtd episode (the paper's Figure "adaptive", from real data): (a) the score
+    δ² + β·policy term of every step with the kept step of each interval marked; (b) the first intervals up
+    close, the score split into its two terms, interval boundaries drawn."""
+    trace = trace.sort_values("t")
+    interval = int(trace["interval"].iloc[0])
+    kept = trace[trace["selected"].astype(bool)]
+    fig, axes = plt.subplots(1, 2, figsize=(13.0, 4.0), gridspec_kw={"width_ratios": [3, 2]})
+    ax = axes[0]
+    ax.plot(trace["t"], trace["score"], lw=0.8, color="tab:blue", label="score of every step")
+    ax.scatter(kept["t"], kept["score"], s=12, color="crimson", zorder=3, label=f"kept: argmax of each interval (K={interval})")
+    ax.set_yscale("log")
+    ax.set_xlabel("time step t of the episode")
+    ax.set_ylabel("score δ² + β·policy term (log)")
+    ax.set_title(f"(a) {len(kept)} of {len(trace)} steps kept")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.grid(alpha=0.3)
+    ax = axes[1]
+    near = trace[trace["t"] < ZOOM_INTERVALS * interval]
+    beta_policy = near["score"] - near["td_term"]
+    ax.bar(near["t"], near["td_term"], color="tab:blue", label="δ²")
+    ax.bar(near["t"], beta_policy, bottom=near["td_term"], color="tab:orange", label="β·policy term")
+    near_kept = near[near["selected"].astype(bool)]
+    ax.scatter(near_kept["t"], near_kept["score"] * 1.05, marker="v", color="crimson", zorder=3, label="kept")
+    for boundary in range(0, int(near["t"].max()) + 2, interval):
+        ax.axvline(boundary - 0.5, color="grey", lw=0.6, ls="--")
+    ax.set_xlabel("time step t (dashed: interval boundaries)")
+    ax.set_ylabel("score")
+    ax.set_title(f"(b) the first {ZOOM_INTERVALS} intervals")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.grid(alpha=0.3, axis="y")
+    fig.suptitle(title)
+    fig.tight_layout()
+    _save(fig, path)
