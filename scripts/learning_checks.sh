@@ -1,13 +1,30 @@
 #!/usr/bin/env bash
-# The learning targets of the foundation and discrete-baseline issues, run as a user would.
-# Long (about 2 hours on 2 cores): run it in the background; every run resumes if interrupted.
-#   nohup scripts/learning_checks.sh checks > checks.log 2>&1 &
-# then: python scripts/summarize_checks.py checks
+# The learning checks of the foundation, discrete-baseline and method issues, run as a user would.
+# Long (about 5 core-hours): run the two halves on two cores in the background; every run resumes
+# from its checkpoint if interrupted, and a finished run is not redone.
+#   nohup scripts/learning_checks.sh results/checks a > checks-a.log 2>&1 &
+#   nohup scripts/learning_checks.sh results/checks b > checks-b.log 2>&1 &
+# then: python scripts/summarize_checks.py results/checks
 set -euo pipefail
-out=${1:-checks}
-suite run --algo td3 --env InvertedPendulum-v5 --seed 0-2 --profile quick --steps 30000 --results "$out/ip"
-suite run --algo td3 --env Hopper-v5 --seed 0-2 --profile quick --steps 100000 --results "$out/hopper"
-for algo in dqn reinforce ac; do
-  suite run --algo "$algo" --env CartPole-v1 --seed 0-2 --profile quick --results "$out/discrete"
-  suite run --algo "$algo" --env CliffWalking-v1 --seed 0-2 --profile quick --results "$out/discrete"
-done
+out=${1:-results/checks}
+part=${2:-all}
+run() { suite run --profile quick "$@"; }
+if [[ $part == a || $part == all ]]; then
+  for algo in td3 amtd; do
+    run --algo "$algo" --env InvertedPendulum-v5 --seed 0-2 --steps 30000 --results "$out/ip"
+  done
+  for seed in 0 1; do
+    run --algo td3 --env Hopper-v5 --seed "$seed" --steps 100000 --results "$out/hopper"
+    run --algo amtd --env Hopper-v5 --seed "$seed" --steps 100000 --results "$out/hopper"
+  done
+fi
+if [[ $part == b || $part == all ]]; then
+  for algo in dqn reinforce ac active-ac; do
+    run --algo "$algo" --env CartPole-v1 --seed 0-2 --results "$out/discrete"
+  done
+  for algo in ac active-ac dqn reinforce; do
+    run --algo "$algo" --env CliffWalking-v1 --seed 0-2 --results "$out/discrete"
+  done
+  run --algo td3 --env Hopper-v5 --seed 2 --steps 100000 --results "$out/hopper"
+  run --algo amtd --env Hopper-v5 --seed 2 --steps 100000 --results "$out/hopper"
+fi

@@ -92,6 +92,9 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument("--profile", default="smoke", help="which profile's runs to report (default smoke)")
     report.add_argument("--out", type=Path, default=None, help="output directory (default reports/<profile>/)")
 
+    from suite.cli_tune import add_parser as add_tune_parser
+    add_tune_parser(commands)
+
     status = commands.add_parser("status", help="the state of every stored run")
     status.add_argument("--results", type=Path, default=Path("results"))
     status.add_argument("--format", choices=("table", "json"), default="table")
@@ -101,7 +104,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        return {"run": cmd_run, "list": cmd_list, "status": cmd_status, "report": cmd_report}[args.command](args)
+        return {"run": cmd_run, "list": cmd_list, "status": cmd_status, "report": cmd_report,
+                "tune": cmd_tune}[args.command](args)
     except UsageError as error:
         errors.print(f"[bold red]error:[/] {error}", highlight=False, soft_wrap=True)
         return 2
@@ -164,6 +168,15 @@ class RateColumn(ProgressColumn):
 def _progress_bar() -> Progress:
     return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), RateColumn(),
                     TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console)
+
+
+def cmd_tune(args) -> int:
+    from suite.cli_tune import run_tune
+    try:
+        seeds = _seeds(args.seeds)
+    except argparse.ArgumentTypeError as error:
+        raise UsageError(str(error)) from None
+    return run_tune(args, seeds, console)
 
 
 def cmd_list(args) -> int:

@@ -71,6 +71,10 @@ class StopRequested(Exception):
     """Raised inside the loop when the caller asked to stop; the run is checkpointed first."""
 
 
+class RunPruned(Exception):
+    """Raised by an `on_evaluation` callback (a tuner's pruner) to end the run early, marked pruned."""
+
+
 def _random_action(space, rng: np.random.Generator):
     if hasattr(space, "n"):
         return int(rng.integers(space.n))
@@ -111,12 +115,14 @@ class Run:
 
     def __init__(self, spec: RunSpec, results: Path,
                  on_progress: Callable[[int, int], None] | None = None,
-                 stop_requested: Callable[[], bool] | None = None):
+                 stop_requested: Callable[[], bool] | None = None,
+                 on_evaluation: Callable[[list[dict]], None] | None = None):
         self.spec = spec
         self.dir = spec.key.directory(results)
         self.checkpoint_dir = self.dir / "checkpoint"
         self.on_progress = on_progress or (lambda done, total: None)
         self.stop_requested = stop_requested or (lambda: False)
+        self.on_evaluation = on_evaluation or (lambda evaluations: None)
         self.starts = 0
 
     # -- storage -----------------------------------------------------------------------------
@@ -179,6 +185,10 @@ class Run:
             return self._train(progress)
         except StopRequested:
             return "stopped"
+        except RunPruned as pruned:
+            self._write_tables(progress)
+            self._write_status("pruned", progress, reason=str(pruned))
+            return "pruned"
         except Exception as error:
             self._write_status("failed", progress, reason=f"{type(error).__name__}: {error}",
                                traceback=traceback.format_exc())
@@ -204,6 +214,7 @@ class Run:
             result = evaluate(agent, eval_env, plan.eval_episodes, seed, index)
             progress.evaluations.append({"step": progress.env_steps, "episode": progress.episodes, **result})
             store.write_table(self.dir / "eval.csv", progress.evaluations)
+            self.on_evaluation(progress.evaluations)
 
         if not progress.evaluations:
             record_evaluation()

@@ -94,11 +94,17 @@ def record_config(spec: RunSpec, results: Path) -> None:
         store.write_json(path, {"run": resolved_config(spec), "provenance": provenance()})
 
 
+FINISHED = ("done", "pruned")
+"""States a run never leaves: executing it again changes nothing."""
+
+
 def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None] | None = None,
-            stop_requested: Callable[[], bool] | None = None) -> str:
-    """Run (or resume) `spec` into `results`; returns the final state. Done runs are not redone."""
+            stop_requested: Callable[[], bool] | None = None,
+            on_evaluation: Callable[[list[dict]], None] | None = None) -> str:
+    """Run (or resume) `spec` into `results`; returns the final state. Finished runs are not redone."""
     check_stored_config(spec, results)
-    if stored_state(spec, results) == "done":
-        return "done"
+    state = stored_state(spec, results)
+    if state in FINISHED:
+        return state
     record_config(spec, results)
-    return Run(spec, results, on_progress, stop_requested).execute()
+    return Run(spec, results, on_progress, stop_requested, on_evaluation).execute()

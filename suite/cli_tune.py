@@ -1,0 +1,117 @@
+"""`suite tune`: validate everything, print the resolved study, run trials with a live display, write
+the study's outputs."""
+
+from __future__ import annotations
+
+import json
+import re
+import signal
+import threading
+from pathlib import Path
+
+from rich.console import Console
+
+from suite import config as cfg
+from suite.errors import UsageError
+from suite.tune_space import OBJECTIVES, PRUNERS, SAMPLERS, build_space
+
+STUDY_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
+
+
+def add_parser(commands) -> None:
+    tune = commands.add_parser("tune", help="Optuna search over K, β or any config field; trials are stored runs")
+    tune.add_argument("--algo", required=True, help="algorithm to tune (suite list algos)")
+    tune.add_argument("--env", required=True, help="environment id")
+    tune.add_argument("--trials", type=int, default=20, help="the study's total number of trials, over all workers")
+    tune.add_argument("--profile", default="quick", help="profile of the trial runs (default quick)")
+    budget = tune.add_mutually_exclusive_group()
+    budget.add_argument("--steps", type=int, help="budget of each trial run in steps (continuous tasks)")
+    budget.add_argument("--episodes", type=int, help="budget of each trial run in episodes (discrete tasks)")
+    tune.add_argument("--seeds", default="0", help="seeds of every trial: 0, 0,1 or 0-2 (default 0)")
+    tune.add_argument("--params", default=None,
+                      help="which default dimensions to search: intervals (K in 1..16, as [K]), beta "
+                           "(log-uniform 1e-3..10); default both")
+    tune.add_argument("--space", nargs="+", action="extend", default=[], metavar="NAME=DIST(ARGS)",
+                      help="more dimensions: uniform(a,b), loguniform(a,b), int(a,b), logint(a,b), choice(x,y,...)")
+    tune.add_argument("--set", dest="overrides", nargs="+", action="extend", default=[], metavar="KEY=VALUE",
+                      help="config values fixed for every trial")
+    tune.add_argument("--storage", default=None,
+                      help="Optuna storage: an RDB URL (sqlite:///..., postgresql://...) or journal:PATH "
+                           "(default: sqlite:///<results>/tune/optuna.db)")
+    tune.add_argument("--study", default=None, help="study name (default <algo>-<env>); a stored study resumes")
+    tune.add_argument("--sampler", choices=SAMPLERS, default="tpe")
+    tune.add_argument("--sampler-seed", type=int, default=None,
+                      help="seed of the sampler (default: random, so that parallel workers differ)")
+    tune.add_argument("--pruner", choices=PRUNERS, default="median")
+    tune.add_argument("--startup-trials", type=int, default=5,
+                      help="trials that finish before the median pruner starts pruning (default 5)")
+    tune.add_argument("--objective", choices=OBJECTIVES, default="auc",
+                      help="auc: mean over seeds of the area under the evaluation curve per unit of budget; "
+                           "max-average-return: the paper's Table 1 statistic")
+    tune.add_argument("--results", type=Path, default=Path("results"), help="results directory (default ./results)")
+    tune.add_argument("--out", type=Path, default=None, help="outputs (default reports/tune/<study>/)")
+    tune.add_argument("--device", default="cpu", help="auto, cpu or cuda")
+    tune.add_argument("--threads", type=int, default=1)
+    tune.add_argument("--checkpoint-every", type=float, default=60.0, metavar="SECONDS")
+    tune.add_argument("--heartbeat", type=float, default=30.0, metavar="SECONDS",
+                      help="how often a worker marks its trial alive; a silent trial is failed after 4x this")
+
+
+def run_tune(args, seeds: list[int], console: Console) -> int:
+    from suite.algos import algorithm
+    from suite.runner import build_spec
+    from suite.tune import TuneSpec, counted_trials, make_sampler, open_storage, run_worker
+
+    if args.trials < 1:
+        raise UsageError(f"--trials must be >= 1, got {args.trials}")
+    if args.heartbeat <= 0:
+        raise UsageError(f"--heartbeat must be > 0 seconds, got {args.heartbeat}")
+    study_name = args.study or f"{args.algo}-{args.env}"
+    if not STUDY_NAME.match(study_name):
+        raise UsageError(f"bad study name {study_name!r}: use letters, digits, '.', '_' and '-'")
+    entry = algorithm(args.algo)
+    params = [p.strip() for p in args.params.split(",") if p.strip()] if args.params is not None else None
+    dimensions = build_space(entry.agent_class().Config, params, args.space)
+    fixed = cfg.parse_assignments(args.overrides)
+    for name in (d.name for d in dimensions):
+        if ("intervals" if name == "K" else name) in fixed:
+            raise UsageError(f"{name} is both searched and fixed with --set; drop one")
+    unit = [build_spec(args.algo, args.env, seed, args.profile, steps=args.steps, episodes=args.episodes,
+                       overrides=fixed, device=args.device, threads=args.threads).plan.unit for seed in seeds][0]
+    storage = args.storage or f"sqlite:///{(args.results / 'tune' / 'optuna.db').resolve()}"
+    spec = TuneSpec(algo=args.algo, env=args.env, profile=args.profile, steps=args.steps, episodes=args.episodes,
+                    seeds=tuple(seeds), dimensions=tuple(dimensions), fixed=fixed, study=study_name, storage=storage,
+                    sampler=args.sampler, pruner=args.pruner, objective=args.objective, trials=args.trials,
+                    results=args.results, device=args.device, threads=args.threads,
+                    checkpoint_every_s=args.checkpoint_every, heartbeat_s=args.heartbeat,
+                    sampler_seed=args.sampler_seed, startup_trials=args.startup_trials)
+    make_sampler(spec.sampler, dimensions, None)
+    open_storage(storage)
+    console.print("[bold]resolved study[/]")
+    console.print_json(json.dumps({**spec.definition(), "study": spec.study, "storage": storage,
+                                   "trials": spec.trials, "sampler": spec.sampler, "pruner": spec.pruner,
+                                   "startup_trials": spec.startup_trials, "trial_runs": str(spec.trial_root)}))
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    from suite.cli import _progress_bar
+    try:
+        with _progress_bar() as bar:
+            tasks: dict[str, int] = {}
+
+            def on_progress(key: str, done: int, total: int) -> None:
+                if key not in tasks:
+                    tasks[key] = bar.add_task(key, total=total, unit=unit)
+                bar.update(tasks[key], completed=done)
+
+            study = run_worker(spec, say=lambda text: bar.console.print(text, highlight=False),
+                               on_progress=on_progress, stop_requested=stop.is_set)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    from suite.tune_report import write_outputs
+    out = args.out or Path("reports") / "tune" / study_name
+    written = write_outputs(study, spec, out)
+    console.print(f"study {study_name}: {counted_trials(study)} of {spec.trials} trials finished or running; "
+                  f"{len(written)} files written; the index is {(out / 'README.md').resolve()}; trial runs in "
+                  f"{spec.trial_root.resolve()}")
+    return 130 if stop.is_set() else 0

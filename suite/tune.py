@@ -1,0 +1,308 @@
+"""`suite tune`: an Optuna study whose trials are ordinary runs of the harness.
+
+A trial's runs live in `<results>/tune/<study>/trial-<n>/` with the usual layout, so `suite status` and
+`suite report --results` read them like any other run, and a trial retried after a crash resumes its
+runs from their checkpoints. Several workers (processes, machines) share one study through its storage:
+`--trials` is the study's total, and a trial whose worker died is marked failed and retried.
+
+Optuna's own heartbeat covers RDB storages only (the journal file has none), so every worker keeps one
+liveness record for any storage: its host and pid and a heartbeat time in the trial's user attributes.
+A running trial whose worker is gone (same host, dead pid) or silent for `grace` seconds is failed.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import threading
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import optuna
+import pandas as pd
+from optuna.trial import TrialState
+
+from suite import store
+from suite.errors import UsageError
+from suite.harness import RunPruned
+from suite.runner import build_spec, execute
+from suite.tune_space import Dimension, to_overrides
+
+MAX_RETRIES = 2
+COUNTED = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING)
+"""Trials that count towards --trials: a failed trial does not (it is retried or skipped)."""
+
+
+@dataclass(frozen=True)
+class TuneSpec:
+    algo: str
+    env: str
+    profile: str
+    steps: int | None
+    episodes: int | None
+    seeds: tuple[int, ...]
+    dimensions: tuple[Dimension, ...]
+    fixed: dict
+    study: str
+    storage: str
+    sampler: str
+    pruner: str
+    objective: str
+    trials: int
+    results: Path
+    device: str = "cpu"
+    threads: int = 1
+    checkpoint_every_s: float = 60.0
+    heartbeat_s: float = 30.0
+    sampler_seed: int | None = None
+    startup_trials: int = 5
+    """Trials that finish unpruned before the median pruner compares against them (Optuna's default)."""
+
+    def definition(self) -> dict:
+        """What makes two workers' trials comparable: checked when a worker joins a stored study."""
+        return {"algo": self.algo, "env": self.env, "profile": self.profile, "steps": self.steps,
+                "episodes": self.episodes, "seeds": list(self.seeds), "objective": self.objective,
+                "space": {d.name: [d.distribution, list(d.arguments)] for d in self.dimensions},
+                "fixed": {k: str(v) for k, v in sorted(self.fixed.items())}}
+
+    @property
+    def trial_root(self) -> Path:
+        return self.results / "tune" / self.study
+
+    def run_command(self, params: dict) -> str:
+        """The `suite run` line that trains with `params` (and the fixed --set values)."""
+        budget = f" --steps {self.steps}" if self.steps else f" --episodes {self.episodes}" if self.episodes else ""
+        overrides = {**self.fixed, **to_overrides(params)}
+        sets = " ".join(f"{k}={_compact(v)}" for k, v in overrides.items())
+        seeds = ",".join(map(str, self.seeds))
+        return (f"suite run --algo {self.algo} --env {self.env} --profile {self.profile}{budget} --seed {seeds}"
+                + (f" --set {sets}" if sets else ""))
+
+
+def _compact(value) -> str:
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(_compact(v) for v in value) + "]"
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def open_storage(url: str):
+    """An Optuna storage from a URL: an RDB URL (sqlite:///, postgresql://, mysql://) or journal:PATH."""
+    if url.startswith("journal:"):
+        path = Path(url.removeprefix("journal:"))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(path)))
+    if "://" not in url:
+        raise UsageError(f"bad --storage {url!r}: give an RDB URL (sqlite:///PATH, postgresql://..., mysql://...) "
+                         "or journal:PATH for a journal file")
+    if url.startswith("sqlite:///"):
+        Path(url.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
+    try:
+        return optuna.storages.RDBStorage(url)
+    except (ImportError, ModuleNotFoundError) as error:
+        raise UsageError(f"--storage {url!r} needs a database driver that is not installed: {error}") from None
+
+
+def make_sampler(name: str, dimensions, seed: int | None):
+    if name == "tpe":
+        return optuna.samplers.TPESampler(seed=seed)
+    if name == "random":
+        return optuna.samplers.RandomSampler(seed=seed)
+    return optuna.samplers.GridSampler({d.name: d.grid() for d in dimensions}, seed=seed)
+
+
+def make_pruner(name: str, startup_trials: int):
+    if name == "median":
+        return optuna.pruners.MedianPruner(n_startup_trials=startup_trials, n_warmup_steps=0)
+    if name == "halving":
+        return optuna.pruners.SuccessiveHalvingPruner()
+    return optuna.pruners.NopPruner()
+
+
+def open_study(spec: TuneSpec) -> optuna.Study:
+    storage = open_storage(spec.storage)
+    study = optuna.create_study(storage=storage, study_name=spec.study, direction="maximize", load_if_exists=True,
+                                sampler=make_sampler(spec.sampler, spec.dimensions, spec.sampler_seed),
+                                pruner=make_pruner(spec.pruner, spec.startup_trials))
+    stored = study.user_attrs.get("definition")
+    wanted = store.read_json_text(store.dumps(spec.definition()))
+    if stored is None:
+        study.set_user_attr("definition", wanted)
+    elif stored != wanted:
+        differing = sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
+        raise UsageError(f"study {spec.study!r} in {spec.storage} was created with a different definition "
+                         f"(differs in: {', '.join(differing)}); use another --study name")
+    return study
+
+
+# -- objectives ---------------------------------------------------------------------------------
+
+def area_under_curve(curve: list[dict], x: str) -> float:
+    """Trapezoidal area under the evaluation curve over its span: the average return over training, in
+    return units (a single point is its own value)."""
+    xs = np.array([point[x] for point in curve], dtype=float)
+    ys = np.array([point["return_mean"] for point in curve], dtype=float)
+    if len(xs) < 2 or xs[-1] == xs[0]:
+        return float(ys.mean())
+    return float(np.trapezoid(ys, xs) / (xs[-1] - xs[0]))
+
+
+def curve_value(objective: str, curve: list[dict], x: str) -> float:
+    if objective == "auc":
+        return area_under_curve(curve, x)
+    trained = [point["return_mean"] for point in curve[1:]] or [curve[0]["return_mean"]]
+    return float(max(trained))
+
+
+def trial_value(objective: str, curves: list[list[dict]], x: str) -> float:
+    """Mean over seeds of each seed's AUC; or the Max Average Return of the seeds' curves (method.md §3)."""
+    if objective == "auc":
+        return float(np.mean([area_under_curve(curve, x) for curve in curves]))
+    points = min(len(curve) for curve in curves)
+    mean = np.mean([[p["return_mean"] for p in curve[:points]] for curve in curves], axis=0)
+    return float(mean[1:].max()) if points > 1 else float(mean[0])
+
+
+# -- liveness -----------------------------------------------------------------------------------
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+class Heartbeat:
+    """Writes the worker's record and a heartbeat time into a trial's user attributes while it runs."""
+
+    def __init__(self, trial: optuna.Trial, interval_s: float):
+        self.trial, self.interval_s = trial, interval_s
+        self.stopped = threading.Event()
+        self.thread = threading.Thread(target=self._beat, daemon=True)
+
+    def __enter__(self):
+        self.trial.set_user_attr("worker", {"host": platform.node(), "pid": os.getpid()})
+        self.trial.set_user_attr("heartbeat", time.time())
+        self.thread.start()
+        return self
+
+    def _beat(self) -> None:
+        while not self.stopped.wait(self.interval_s):
+            self.trial.set_user_attr("heartbeat", time.time())
+
+    def __exit__(self, *exc) -> None:
+        self.stopped.set()
+        self.thread.join()
+
+
+def stale_reason(trial: optuna.trial.FrozenTrial, grace_s: float, now: float) -> str | None:
+    worker = trial.user_attrs.get("worker")
+    if worker and worker.get("host") == platform.node() and not _alive(int(worker["pid"])):
+        return f"its worker (pid {worker['pid']} on {worker['host']}) is gone"
+    last = trial.user_attrs.get("heartbeat")
+    last = last if last is not None else trial.datetime_start.timestamp()
+    if now - last > grace_s:
+        return f"no heartbeat for {now - last:.0f} s (grace {grace_s:.0f} s)"
+    return None
+
+
+def recover_stale_trials(study: optuna.Study, grace_s: float, say: Callable[[str], None]) -> None:
+    """Fail every running trial whose worker is gone and queue its parameters again (at most MAX_RETRIES
+    times), so that the retry resumes the same runs from their checkpoints."""
+    now = time.time()
+    for trial in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        reason = stale_reason(trial, grace_s, now)
+        if reason is None:
+            continue
+        try:
+            optuna.trial.Trial(study, trial._trial_id).set_user_attr("failed_reason", f"interrupted: {reason}")
+            study.tell(trial.number, state=TrialState.FAIL)
+        except (RuntimeError, ValueError):
+            continue  # another worker got there first
+        root = trial.user_attrs.get("retry_of", trial.number)
+        retries = sum(1 for t in study.get_trials(deepcopy=False) if t.user_attrs.get("retry_of") == root)
+        if retries < MAX_RETRIES:
+            study.enqueue_trial(trial.params, user_attrs={"retry_of": root})
+            say(f"trial {trial.number} was interrupted ({reason}): failed, queued again as a retry of trial {root}")
+        else:
+            say(f"trial {trial.number} was interrupted ({reason}): failed, not retried ({retries} retries so far)")
+
+
+# -- the worker loop ----------------------------------------------------------------------------
+
+def counted_trials(study: optuna.Study) -> int:
+    return len(study.get_trials(deepcopy=False, states=COUNTED))
+
+
+def run_worker(spec: TuneSpec, say: Callable[[str], None],
+               on_progress: Callable[[str, int, int], None] | None = None,
+               stop_requested: Callable[[], bool] | None = None) -> optuna.Study:
+    """Run trials until the study holds `spec.trials` finished or running ones (or a stop is asked)."""
+    study = open_study(spec)
+    stop_requested = stop_requested or (lambda: False)
+    grace_s = 4 * spec.heartbeat_s
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        while not stop_requested():
+            recover_stale_trials(study, grace_s, say)
+            if counted_trials(study) >= spec.trials:
+                break
+            trial = study.ask()
+            ahead = sum(1 for t in study.get_trials(deepcopy=False, states=COUNTED) if t.number < trial.number)
+            if ahead >= spec.trials:
+                trial.set_user_attr("failed_reason", "surplus: the study reached its number of trials meanwhile")
+                study.tell(trial, state=TrialState.FAIL)
+                break
+            with Heartbeat(trial, spec.heartbeat_s):
+                state, value, note = _run_trial(spec, trial, on_progress, stop_requested)
+            if state == TrialState.FAIL:
+                trial.set_user_attr("failed_reason", note)
+            study.tell(trial, value if state == TrialState.COMPLETE else None, state=state)
+            if state == TrialState.FAIL and stop_requested():
+                study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.user_attrs.get("retry_of", trial.number)})
+            say(f"trial {trial.number} {state.name.lower()}"
+                + (f": value {value:.2f}" if value is not None else f" ({note})") + f"  {trial.params}")
+    return study
+
+
+def _run_trial(spec: TuneSpec, trial: optuna.Trial, on_progress, stop_requested):
+    params = {d.name: d.suggest(trial) for d in spec.dimensions}
+    overrides = {**spec.fixed, **to_overrides(params)}
+    root = trial.user_attrs.get("retry_of", trial.number)
+    results = spec.trial_root / f"trial-{root}"
+    trial.set_user_attr("results", str(results))
+    curves, x = [], None
+    for index, seed in enumerate(spec.seeds):
+        run = build_spec(spec.algo, spec.env, seed, spec.profile, steps=spec.steps, episodes=spec.episodes,
+                         overrides=overrides, device=spec.device, threads=spec.threads,
+                         checkpoint_every_s=spec.checkpoint_every_s)
+        x = "episode" if run.plan.unit == "episodes" else "step"
+        offset = index * run.plan.budget
+
+        def report(evaluations: list[dict], x=x, offset=offset) -> None:
+            trial.report(curve_value(spec.objective, evaluations, x), step=offset + int(evaluations[-1][x]))
+            if trial.should_prune():
+                raise RunPruned(f"pruned by the {spec.pruner} pruner at {x} {evaluations[-1][x]} of trial "
+                                f"{trial.number}")
+
+        label = f"trial {trial.number} {run.key}"
+        progress = (lambda done, total, key=label: on_progress(key, done, total)) if on_progress else None
+        state = execute(run, results, on_progress=progress, stop_requested=stop_requested, on_evaluation=report)
+        run_dir = run.key.directory(results)
+        if state == "pruned":
+            return TrialState.PRUNED, None, "pruned"
+        if state == "failed":
+            return TrialState.FAIL, None, f"run {run.key} failed: {(store.read_status(run_dir) or {}).get('reason')}"
+        if state == "stopped":
+            return TrialState.FAIL, None, "interrupted by the user (its runs resume when the trial is retried)"
+        curves.append(pd.read_csv(run_dir / "eval.csv").to_dict("records"))
+    return TrialState.COMPLETE, trial_value(spec.objective, curves, x), ""
+

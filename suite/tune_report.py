@@ -1,0 +1,86 @@
+"""What a study leaves behind in `reports/tune/<study>/`: the best parameters and the `suite run` line
+that uses them, every trial as CSV, and Optuna's own matplotlib plots (history, importances, K × β)."""
+
+from __future__ import annotations
+
+import datetime
+import json
+import warnings
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import optuna  # noqa: E402
+from optuna.trial import TrialState  # noqa: E402
+
+from suite.provenance import git_commit  # noqa: E402
+from suite.tune import TuneSpec  # noqa: E402
+
+
+def _save(axes, path: Path) -> Path:
+    figure = axes.figure if hasattr(axes, "figure") else axes.flat[0].figure
+    figure.set_size_inches(7.5, 5.0)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return path
+
+
+def write_outputs(study: optuna.Study, spec: TuneSpec, out: Path) -> list[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+    trials = study.trials_dataframe(attrs=("number", "value", "state", "params", "user_attrs", "duration"))
+    trials.to_csv(out / "trials.csv", index=False)
+    written.append(out / "trials.csv")
+    complete = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    counts = {state.name.lower(): len(study.get_trials(deepcopy=False, states=(state,)))
+              for state in (TrialState.COMPLETE, TrialState.PRUNED, TrialState.FAIL, TrialState.RUNNING)}
+    notes: list[str] = []
+    best = None
+    if complete:
+        best = study.best_trial
+        command = spec.run_command(best.params)
+        (out / "best.json").write_text(json.dumps({"trial": best.number, "value": best.value, "params": best.params,
+                                                    "objective": spec.objective, "command": command,
+                                                    "results": best.user_attrs.get("results")}, indent=2) + "\n")
+        (out / "best_command.txt").write_text(command + "\n")
+        written += [out / "best.json", out / "best_command.txt"]
+    names = [d.name for d in spec.dimensions]
+    plots = [("history.png", lambda: optuna.visualization.matplotlib.plot_optimization_history(study), 1),
+             ("intermediate.png", lambda: optuna.visualization.matplotlib.plot_intermediate_values(study), 1),
+             ("importances.png", lambda: optuna.visualization.matplotlib.plot_param_importances(study), 2)]
+    if {"K", "beta"} <= set(names):
+        plots.append(("contour_K_beta.png",
+                      lambda: optuna.visualization.matplotlib.plot_contour(study, params=["K", "beta"]), 2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for name, plot, needed in plots:
+            if len(complete) < needed:
+                notes.append(f"`{name}`: not drawn, it needs {needed} complete trials ({len(complete)} so far)")
+                continue
+            try:
+                written.append(_save(plot(), out / name))
+            except (ValueError, RuntimeError) as error:
+                notes.append(f"`{name}`: not drawn ({error})")
+    lines = [f"# Study `{spec.study}`", "",
+             f"Written {datetime.datetime.now().isoformat(timespec='seconds')} at commit {git_commit()} from "
+             f"storage `{spec.storage}`.", "",
+             f"- method: `{spec.algo}` on `{spec.env}`, profile `{spec.profile}`"
+             + (f", budget {spec.steps} steps" if spec.steps else f", budget {spec.episodes} episodes"
+                if spec.episodes else ", the profile's budget") + f", seeds {', '.join(map(str, spec.seeds))}",
+             f"- objective: {spec.objective} (maximised), sampler {spec.sampler}, pruner {spec.pruner}",
+             "- space: " + ", ".join(f"{d.name} ~ {d.distribution}{tuple(d.arguments)}" for d in spec.dimensions),
+             f"- trials: {', '.join(f'{n} {k}' for k, n in counts.items())} (asked for {spec.trials})", ""]
+    if best is not None:
+        lines += [f"Best: trial {best.number}, value {best.value:.3f}, parameters {best.params}.", "",
+                  "```bash", spec.run_command(best.params), "```", ""]
+    else:
+        lines += ["No trial has completed yet.", ""]
+    lines += ["Every trial's runs are stored under " f"`{spec.trial_root}/trial-<n>/`; open the study in "
+              f"optuna-dashboard with `optuna-dashboard {spec.storage.removeprefix('journal:')}`.", "", "## Files", ""]
+    lines += [f"- [`{p.name}`]({p.name})" for p in written] + [f"- {note}" for note in notes]
+    (out / "README.md").write_text("\n".join(lines) + "\n")
+    written.append(out / "README.md")
+    return written

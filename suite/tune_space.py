@@ -1,0 +1,123 @@
+"""Search spaces for `suite tune`: parsed from `name=distribution(...)` strings and checked against the
+algorithm's configuration before a single trial runs.
+
+A parameter's name is a config field (anything `--set` accepts), except `K`: one interval length,
+tried as the single-interval schedule `intervals=[K]`.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import re
+from dataclasses import dataclass
+
+from suite import config as cfg
+from suite.errors import UsageError
+
+DISTRIBUTIONS = ("uniform", "loguniform", "int", "logint", "choice")
+SAMPLERS = ("tpe", "random", "grid")
+PRUNERS = ("median", "halving", "none")
+OBJECTIVES = ("auc", "max-average-return")
+DEFAULT_SPACE = {"K": "int(1,16)", "beta": "loguniform(1e-3,10)"}
+"""The paper's two knobs: the interval length K and the weight β of the policy term."""
+ALIASES = {"intervals": "K"}
+
+_PATTERN = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*=\s*([a-z]+)\s*\((.*)\)\s*$")
+
+
+@dataclass(frozen=True)
+class Dimension:
+    name: str
+    distribution: str
+    arguments: tuple
+
+    def suggest(self, trial):
+        """Ask an Optuna trial for this dimension's value."""
+        low, high = (self.arguments + (None, None))[:2]
+        if self.distribution == "uniform":
+            return trial.suggest_float(self.name, low, high)
+        if self.distribution == "loguniform":
+            return trial.suggest_float(self.name, low, high, log=True)
+        if self.distribution in ("int", "logint"):
+            return trial.suggest_int(self.name, low, high, log=self.distribution == "logint")
+        return trial.suggest_categorical(self.name, list(self.arguments))
+
+    def grid(self) -> list:
+        """Every value, for the grid sampler; a continuous dimension has none."""
+        if self.distribution == "choice":
+            return list(self.arguments)
+        if self.distribution == "int":
+            return list(range(self.arguments[0], self.arguments[1] + 1))
+        raise UsageError(f"the grid sampler needs a finite space, but {self.name} is {self.distribution}(...): "
+                         "give it as choice(a,b,...) or int(low,high)")
+
+    def extremes(self) -> list:
+        return list(self.arguments) if self.distribution == "choice" else [self.arguments[0], self.arguments[1]]
+
+
+def parse_dimension(text: str) -> Dimension:
+    match = _PATTERN.match(text)
+    if not match:
+        raise UsageError(f"bad search space {text!r}: write NAME=DISTRIBUTION(ARGS), e.g. 'beta=loguniform(1e-3,10)'"
+                         f"; distributions: {', '.join(DISTRIBUTIONS)}")
+    name, distribution, body = match.groups()
+    name = ALIASES.get(name, name)
+    if distribution not in DISTRIBUTIONS:
+        raise UsageError(f"unknown distribution {distribution!r} in {text!r}; valid choices: {', '.join(DISTRIBUTIONS)}")
+    try:
+        arguments = ast.literal_eval(f"({body},)") if body.strip() else ()
+    except (ValueError, SyntaxError):
+        raise UsageError(f"bad arguments in {text!r}: {body!r} is not a comma-separated list of numbers or strings") \
+            from None
+    if distribution == "choice":
+        if not arguments:
+            raise UsageError(f"choice(...) in {text!r} needs at least one value")
+        return Dimension(name, distribution, tuple(arguments))
+    if len(arguments) != 2 or not all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in arguments):
+        raise UsageError(f"{distribution}(...) in {text!r} needs two numbers, low and high")
+    low, high = arguments
+    if not low < high:
+        raise UsageError(f"{distribution}(...) in {text!r}: low must be below high")
+    if distribution.startswith("log") and low <= 0:
+        raise UsageError(f"{distribution}(...) in {text!r}: a log scale needs low > 0")
+    if distribution in ("int", "logint"):
+        if not all(isinstance(a, int) for a in arguments):
+            raise UsageError(f"{distribution}(...) in {text!r} needs integer bounds")
+    else:
+        low, high = float(low), float(high)
+    return Dimension(name, distribution, (low, high))
+
+
+def to_overrides(params: dict) -> dict:
+    """A trial's parameters as config overrides (K → intervals=[K])."""
+    return {("intervals" if name == "K" else name): ([value] if name == "K" else value)
+            for name, value in params.items()}
+
+
+def build_space(config_class, params: list[str] | None, spaces: list[str]) -> list[Dimension]:
+    """The default dimensions named by `params` (when None: those the config has), then `--space`
+    additions, each validated against `config_class` at its extremes."""
+    fields = {f.name for f in dataclasses.fields(config_class)}
+    dimensions: dict[str, Dimension] = {}
+    field_of = lambda name: "intervals" if name == "K" else name
+    chosen = ([name for name in DEFAULT_SPACE if field_of(name) in fields] if params is None
+              else [ALIASES.get(p, p) for p in params])
+    for name in chosen:
+        if name not in DEFAULT_SPACE:
+            raise UsageError(f"--params: {name!r} has no default range; valid choices: intervals (or K), beta; "
+                             "give any other field with --space NAME=DISTRIBUTION(...)")
+        dimensions[name] = parse_dimension(f"{name}={DEFAULT_SPACE[name]}")
+    for text in spaces:
+        dimension = parse_dimension(text)
+        dimensions[dimension.name] = dimension
+    if not dimensions:
+        raise UsageError(f"the search space is empty: {config_class.__name__} has neither intervals nor beta, so the "
+                         "default space (K, beta) does not apply; give --space NAME=DISTRIBUTION(...) with its fields")
+    for dimension in dimensions.values():
+        field = field_of(dimension.name)
+        if field not in fields:
+            raise UsageError(f"{config_class.__name__} has no field {field!r}; valid fields: {', '.join(sorted(fields))}")
+        for value in dimension.extremes():
+            cfg.with_overrides(config_class(), to_overrides({dimension.name: value}))
+    return list(dimensions.values())
