@@ -23,6 +23,9 @@ from suite.runner import build_spec, stored_state
 DEFAULT_RATES = {"continuous": 60.0, "discrete": 4.0}
 """Budget units per second per core when no run of a pairing has been measured yet: env steps/s of td3
 on Hopper-v5 and episodes/s of the discrete baselines on CartPole, on the project's 2-core machine."""
+RATE_STAND_INS = ("paper", "quick")
+"""Profiles whose measured rates stand in for another profile's. Never smoke: its runs are mostly random
+steps and untrained (short) episodes, many times faster than training."""
 
 
 @dataclass(frozen=True)
@@ -77,15 +80,28 @@ def _check_overrides_apply(overrides: dict, algos) -> None:
             raise unknown("config key for the selected algorithms", key, known)
 
 
-def measured_rates(results: Path) -> dict[tuple[str, str], float]:
-    """Budget units per second of finished runs, per (env, algo), from any profile in the store."""
+def measured_rates(results: Path) -> dict[tuple[str, str, str], float]:
+    """Budget units per second of finished runs, per (profile, env, algo)."""
     runs = store.load_runs(results)
     if runs.empty:
         return {}
     done = runs[(runs.state == "done") & (runs.wall_time_s > 0)].copy()
+    if done.empty:
+        return {}
     done["units"] = done.apply(lambda r: r.episodes if r.unit == "episodes" else r.env_steps, axis=1)
     done["rate"] = done["units"] / done["wall_time_s"]
-    return done.groupby(["env", "algo"])["rate"].median().to_dict()
+    return done.groupby(["profile", "env", "algo"])["rate"].median().to_dict()
+
+
+def _rate(rates: dict, spec) -> tuple[float, str]:
+    """The rate of the same profile's finished runs, else of a stand-in profile's, else the default."""
+    key = spec.key
+    if (key.profile, key.env, key.algo) in rates:
+        return rates[(key.profile, key.env, key.algo)], "measured"
+    for other in RATE_STAND_INS:
+        if (other, key.env, key.algo) in rates:
+            return rates[(other, key.env, key.algo)], f"measured on {other}"
+    return DEFAULT_RATES[spec.plan.spec.kind], "default"
 
 
 def estimate(runs: list[PlannedRun], results: Path) -> pd.DataFrame:
@@ -94,11 +110,9 @@ def estimate(runs: list[PlannedRun], results: Path) -> pd.DataFrame:
     rows = []
     for run in runs:
         spec = run.spec
-        measured = rates.get((spec.key.env, spec.key.algo))
-        rate = measured or DEFAULT_RATES[spec.plan.spec.kind]
+        rate, source = _rate(rates, spec)
         remaining = 0 if run.state == "done" else spec.plan.budget
         rows.append({"env": spec.key.env, "algo": spec.key.algo, "seed": spec.key.seed, "budget": spec.plan.budget,
-                     "unit": spec.plan.unit, "state": run.state, "rate": rate,
-                     "rate_source": "measured" if measured else "default",
+                     "unit": spec.plan.unit, "state": run.state, "rate": rate, "rate_source": source,
                      "core_seconds": remaining / rate})
     return pd.DataFrame(rows)

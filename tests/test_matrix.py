@@ -102,3 +102,25 @@ def test_the_ray_executor_runs_a_small_matrix(results):
               "--seeds", "0", "--executor", "ray", "--results", str(results), "--set", "hidden=[16]", check=True)
     for env in ("CartPole-v1", "CliffWalking-v1"):
         assert status(results, (env, "ac", 0))["state"] == "done"
+
+
+def test_the_estimate_takes_rates_from_the_same_profile_then_a_stand_in_never_from_smoke(tmp_path):
+    from suite import store
+    from suite.matrix import DEFAULT_RATES, estimate, plan
+
+    def finished(profile: str, steps: int, seconds: float) -> None:
+        directory = tmp_path / profile / "Hopper-v5" / "td3" / "seed-0"
+        store.write_json(directory / "config.json", {"run": {"budget": steps, "unit": "steps"},
+                                                     "provenance": {"commit": "abc"}})
+        store.write_json(directory / "status.json", {"state": "done", "env_steps": steps, "episodes": 1,
+                                                     "wall_time_s": seconds})
+
+    def rate(profile: str) -> tuple[float, str]:
+        row = estimate(plan(profile, tmp_path, ["td3"], ["Hopper-v5"], [0]), tmp_path).iloc[0]
+        return row.rate, row.rate_source
+
+    finished("smoke", 1000, 1.0)                        # 1000 steps/s: mostly random steps
+    assert rate("quick") == (DEFAULT_RATES["continuous"], "default")
+    finished("quick", 20000, 400.0)                     # 50 steps/s
+    assert rate("quick") == (50.0, "measured") and rate("paper") == (50.0, "measured on quick")
+    assert rate("smoke") == (1000.0, "measured")
