@@ -14,14 +14,12 @@ import time
 from pathlib import Path
 
 from rich.console import Console
-from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn, TimeElapsedColumn,
-                           TimeRemainingColumn)
 from rich.table import Table
-from rich.text import Text
 
 from suite import config as cfg
 from suite import store
 from suite.errors import UsageError
+from suite.progress import progress_bar
 
 # Wide enough for the tables and the progress line when writing to a log file instead of a terminal.
 console = Console(width=None if sys.stdout.isatty() else 160)
@@ -131,7 +129,7 @@ def cmd_run(args) -> int:
     console.print_json(json.dumps({**resolved_config(specs[0]), "seeds": seeds}))
     failed = []
     for spec in specs:
-        with _progress_bar() as bar:
+        with progress_bar(console) as bar:
             task = bar.add_task(str(spec.key), total=spec.plan.budget, unit=spec.plan.unit)
             state = execute(spec, args.results, on_progress=lambda done, total: bar.update(task, completed=done))
         run_dir = spec.key.directory(args.results)
@@ -155,19 +153,6 @@ def _last_eval(run_dir: Path) -> str:
     import pandas as pd
     frame = pd.read_csv(path)
     return f"{frame['return_mean'].iloc[-1]:.2f}" if len(frame) else "n/a"
-
-
-class RateColumn(ProgressColumn):
-    """Units per second of a task (steps/s or episodes/s)."""
-
-    def render(self, task) -> Text:
-        speed = task.finished_speed or task.speed
-        return Text(f"{speed:,.1f} {task.fields['unit']}/s" if speed else "-")
-
-
-def _progress_bar() -> Progress:
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), RateColumn(),
-                    TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console)
 
 
 def cmd_tune(args) -> int:

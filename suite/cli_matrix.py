@@ -6,7 +6,6 @@ import time
 from pathlib import Path
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
 from suite import config as cfg
@@ -14,6 +13,7 @@ from suite import store
 from suite.errors import UsageError
 from suite.executors import LocalExecutor, RayExecutor
 from suite.matrix import DEFAULT_RATES, estimate, plan
+from suite.progress import progress_bar
 
 
 def run_matrix(args, console: Console, errors: Console) -> int:
@@ -55,9 +55,8 @@ def print_plan(table, args, console: Console) -> None:
 
 
 def _run_with_display(executor, todo, results: Path, console: Console) -> bool:
-    progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                        TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console)
-    overall = progress.add_task("all runs", total=len(todo))
+    progress = progress_bar(console)
+    overall = progress.add_task("all runs", total=len(todo), unit="runs")
     tasks: dict = {}
     finished_states = ("done", "failed", "stopped")
 
@@ -70,7 +69,7 @@ def _run_with_display(executor, todo, results: Path, console: Console) -> bool:
             done = status.get("episodes" if spec.plan.unit == "episodes" else "env_steps", 0)
             if spec.key not in tasks:
                 tasks[spec.key] = progress.add_task(f"  {spec.key.env}/{spec.key.algo}/seed-{spec.key.seed}",
-                                                    total=spec.plan.budget)
+                                                    total=spec.plan.budget, unit=spec.plan.unit)
             progress.update(tasks[spec.key], completed=done)
         for key in [k for k in tasks if k not in active_keys]:
             progress.remove_task(tasks.pop(key))

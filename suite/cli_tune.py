@@ -93,9 +93,9 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
                                    "startup_trials": spec.startup_trials, "trial_runs": str(spec.trial_root)}))
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    from suite.cli import _progress_bar
+    from suite.progress import progress_bar
     try:
-        with _progress_bar() as bar:
+        with progress_bar(console) as bar:
             tasks: dict[str, int] = {}
 
             def on_progress(key: str, done: int, total: int) -> None:

@@ -1,0 +1,53 @@
+"""Progress display: rich bars with the rate and an ETA in a terminal; in a log file (nohup, CI), where
+rich draws nothing until the end, one plain line per task every LOG_EVERY_S seconds instead."""
+
+from __future__ import annotations
+
+import time
+
+from rich.console import Console
+from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn, TimeElapsedColumn,
+                           TimeRemainingColumn)
+from rich.text import Text
+
+LOG_EVERY_S = 30.0
+
+
+class RateColumn(ProgressColumn):
+    """Units per second of a task (steps/s, episodes/s or runs/s)."""
+
+    def render(self, task) -> Text:
+        speed = task.finished_speed or task.speed
+        return Text(f"{speed:,.1f} {task.fields.get('unit', 'it')}/s" if speed else "-")
+
+
+def _clock(seconds: float | None) -> str:
+    if seconds is None:
+        return "-:--:--"
+    seconds = int(seconds)
+    return f"{seconds // 3600}:{seconds // 60 % 60:02d}:{seconds % 60:02d}"
+
+
+class LoggedProgress(Progress):
+    def __init__(self, *columns, console: Console, **kwargs):
+        super().__init__(*columns, console=console, **kwargs)
+        self._logged: dict = {}
+
+    def update(self, task_id, **kwargs) -> None:
+        super().update(task_id, **kwargs)
+        if self.console.is_terminal:
+            return
+        now = time.monotonic()
+        task = self._tasks[task_id]
+        if now - self._logged.get(task_id, -LOG_EVERY_S) < LOG_EVERY_S and not task.finished:
+            return
+        self._logged[task_id] = now
+        speed = task.finished_speed or task.speed
+        rate = f"{speed:,.1f} {task.fields.get('unit', 'it')}/s" if speed else "-"
+        self.console.print(f"{task.description.strip()}: {task.completed:,.0f}/{task.total:,.0f} {rate}, "
+                           f"elapsed {_clock(task.elapsed)}, ETA {_clock(task.time_remaining)}", highlight=False)
+
+
+def progress_bar(console: Console) -> Progress:
+    return LoggedProgress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), RateColumn(),
+                          TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=console)
