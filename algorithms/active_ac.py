@@ -12,7 +12,7 @@ from typing import Literal
 
 import torch
 
-from algorithms.selection import IntervalSelector, discrete_scores
+from algorithms.selection import IntervalSelector, discrete_scores, selection_trace
 from baselines.ac import ACConfig, ActorCritic
 from baselines.common.policies import td0_error
 from suite.config import param
@@ -33,9 +33,11 @@ class ActiveActorCritic(ActorCritic):
     def __init__(self, config: ActiveACConfig, info):
         super().__init__(config, info)
         self.selector = IntervalSelector(config.intervals, config.selection, info.seed)
+        self.last_trace: list[dict] | None = None
 
     def transitions_to_learn_from(self, episode: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], dict]:
         diagnostics: dict[str, float] = {}
+        terms: dict[str, torch.Tensor] = {}
 
         def scores() -> torch.Tensor:
             with torch.no_grad():
@@ -45,14 +47,21 @@ class ActiveActorCritic(ActorCritic):
                 entropy = self.nets.actor.distribution(episode["obs"]).entropy()
             diagnostics.update({"selection/td_term": float(td_error.square().mean()),
                                 "selection/policy_term": float(entropy.mean())})
-            return discrete_scores(td_error, entropy, self.config.beta)
+            terms.update(td_term=td_error.square(), policy_term=entropy,
+                         score=discrete_scores(td_error, entropy, self.config.beta))
+            return terms["score"]
 
         length = episode["reward"].shape[0]
         selected, interval = self.selector.select(length, scores)
+        self.last_trace = selection_trace(terms, selected, interval)
         gaps = torch.diff(torch.cat([selected, torch.tensor([length])]))
         diagnostics.update({"selection/interval": float(interval), "selection/kept": float(selected.shape[0]),
                             "selection/mean_gap": float(gaps.double().mean())})
         return {name: values[selected] for name, values in episode.items()}, diagnostics
+
+    def episode_trace(self) -> list[dict] | None:
+        """Per step of the episode just ended: the score terms and whether the step was kept."""
+        return self.last_trace
 
     def state_dict(self) -> dict:
         return {**super().state_dict(), "selector": self.selector.state_dict()}

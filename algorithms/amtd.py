@@ -17,7 +17,7 @@ import torch.nn.functional as F
 
 from algorithms.adaptive_target import adaptive_target, multi_step_backups
 from algorithms.policy_norms import deterministic_policy_gradient_sqnorm, gaussian_log_prob_sqnorm
-from algorithms.selection import IntervalSelector, continuous_scores
+from algorithms.selection import selection_trace, IntervalSelector, continuous_scores
 from algorithms.thinned_replay import ThinnedReplay
 from algorithms.thinning import gaps_and_accumulated_rewards
 from baselines.common.episode import EpisodeBuffer
@@ -99,7 +99,7 @@ class AMTD(TD3):
             return terms["score"]
 
         selected, interval = self.selector.select(episode["reward"].shape[0], scores)
-        self.last_trace = _trace(terms, selected, interval)
+        self.last_trace = selection_trace(terms, selected, interval)
         gaps, accumulated = gaps_and_accumulated_rewards(episode["reward"], selected, self.config.gamma)
         ended_terminated = float(episode["terminated"][-1])
         count = selected.shape[0]
@@ -200,12 +200,3 @@ class AMTD(TD3):
         super().load_state_dict(state)
         self.selector.load_state_dict(state["selector"])
 
-
-def _trace(terms: dict[str, torch.Tensor], selected: torch.Tensor, interval: int) -> list[dict] | None:
-    if not terms:
-        return None
-    kept = torch.zeros_like(terms["score"], dtype=torch.bool)
-    kept[selected] = True
-    return [{"t": t, "interval": interval, "td_term": float(terms["td_term"][t]),
-             "policy_term": float(terms["policy_term"][t]), "score": float(terms["score"][t]),
-             "selected": bool(kept[t])} for t in range(terms["score"].shape[0])]

@@ -86,3 +86,15 @@ class IntervalSelector:
     def load_state_dict(self, state: dict) -> None:
         self.episodes_seen = state["episodes_seen"]
         self.generator.set_state(state["generator"])
+
+
+def selection_trace(terms: dict[str, torch.Tensor], selected: torch.Tensor, interval: int) -> list[dict] | None:
+    """Per step of an episode: the score's terms, the score, and whether the step was kept (the paper's
+    interval figure, as data); None when the steps were not scored (the random and first ablations)."""
+    if not terms:
+        return None
+    kept = torch.zeros_like(terms["score"], dtype=torch.bool)
+    kept[selected] = True
+    rows = zip(terms["td_term"].tolist(), terms["policy_term"].tolist(), terms["score"].tolist(), kept.tolist())
+    return [{"t": t, "interval": interval, "td_term": td, "policy_term": policy, "score": score, "selected": keep}
+            for t, (td, policy, score, keep) in enumerate(rows)]

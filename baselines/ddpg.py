@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 
-from baselines.common.networks import Critic, soft_update
+from baselines.common.networks import Critic, frozen, soft_update
 from baselines.common.off_policy import OffPolicyAgent, OffPolicyConfig
 from baselines.common.targets import one_step_target
 
@@ -37,11 +37,12 @@ class DDPG(OffPolicyAgent):
         self.critic_optimizer.zero_grad(set_to_none=True)
         critic_loss.backward()
         self.critic_optimizer.step()
-        actor_loss = -self.critic(batch["obs"], self.actor(batch["obs"])).mean()
+        with frozen(self.critic):
+            actor_loss = -self.critic(batch["obs"], self.actor(batch["obs"])).mean()
         self.actor_optimizer.zero_grad(set_to_none=True)
         actor_loss.backward()
         self.actor_optimizer.step()
         soft_update(self.critic_target, self.critic, self.config.tau)
         soft_update(self.actor_target, self.actor, self.config.tau)
         return {"losses/critic": critic_loss.detach(), "losses/actor": actor_loss.detach(),
-                "values/q": q.detach().mean()}
+                "values/q": q.detach().mean(), "td/abs_error": (target - q.detach()).abs().mean()}

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 
-from baselines.common.networks import soft_update
+from baselines.common.networks import frozen, soft_update
 from baselines.common.off_policy import OffPolicyAgent, OffPolicyConfig
 from baselines.common.targets import clipped_double_q_target, smoothed_target_action
 from suite.config import param
@@ -44,9 +44,11 @@ class TD3(OffPolicyAgent):
         self.critic_optimizer.zero_grad(set_to_none=True)
         critic_loss.backward()
         self.critic_optimizer.step()
-        metrics = {"losses/critic": critic_loss.detach(), "values/q1": q1.detach().mean()}
+        metrics = {"losses/critic": critic_loss.detach(), "values/q1": q1.detach().mean(),
+                   "td/abs_error": (target - q1.detach()).abs().mean()}
         if (self.updates + 1) % self.config.policy_delay == 0:
-            actor_loss = -self.critic.q1(batch["obs"], self.actor(batch["obs"])).mean()
+            with frozen(self.critic):
+                actor_loss = -self.critic.q1(batch["obs"], self.actor(batch["obs"])).mean()
             self.actor_optimizer.zero_grad(set_to_none=True)
             actor_loss.backward()
             self.actor_optimizer.step()

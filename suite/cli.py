@@ -20,6 +20,7 @@ from suite import config as cfg
 from suite import store
 from suite.errors import UsageError
 from suite.progress import progress_bar
+from suite.viewer_cli import add_view_parser, add_viewer_arguments, cmd_view, viewer_options
 
 # Wide enough for the tables and the progress line when writing to a log file instead of a terminal.
 console = Console(width=None if sys.stdout.isatty() else 160)
@@ -71,6 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--set", dest="overrides", nargs="+", action="extend", default=[], metavar="KEY=VALUE",
                      help="override config fields, e.g. --set batch_size=256 actor_hidden=[256,256]; with --all "
                           "a key applies to every selected algorithm that has it")
+    add_viewer_arguments(run)
     matrix = run.add_argument_group("the matrix (--all)")
     matrix.add_argument("--all", action="store_true", help="every pairing of the paper x the profile's seeds")
     matrix.add_argument("--algos", type=_names, help="only these algorithms, comma-separated")
@@ -92,6 +94,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from suite.cli_tune import add_parser as add_tune_parser
     add_tune_parser(commands)
+    add_view_parser(commands)
 
     status = commands.add_parser("status", help="the state of every stored run")
     status.add_argument("--results", type=Path, default=Path("results"))
@@ -103,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return {"run": cmd_run, "list": cmd_list, "status": cmd_status, "report": cmd_report,
-                "tune": cmd_tune}[args.command](args)
+                "tune": cmd_tune, "view": lambda a: cmd_view(a, console)}[args.command](args)
     except UsageError as error:
         errors.print(f"[bold red]error:[/] {error}", highlight=False, soft_wrap=True)
         return 2
@@ -122,7 +125,7 @@ def cmd_run(args) -> int:
     overrides = cfg.parse_assignments(args.overrides)
     specs = [build_spec(args.algo, args.env, seed, args.profile, steps=args.steps, episodes=args.episodes,
                         overrides=overrides, device=args.device, threads=args.threads,
-                        checkpoint_every_s=args.checkpoint_every) for seed in seeds]
+                        checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args)) for seed in seeds]
     for spec in specs:
         check_stored_config(spec, args.results)
     console.print("[bold]resolved configuration[/]")

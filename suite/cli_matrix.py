@@ -14,6 +14,7 @@ from suite.errors import UsageError
 from suite.executors import LocalExecutor, RayExecutor
 from suite.matrix import DEFAULT_RATES, estimate, plan
 from suite.progress import progress_bar
+from suite.viewer_cli import viewer_options
 
 
 def run_matrix(args, console: Console, errors: Console) -> int:
@@ -25,7 +26,7 @@ def run_matrix(args, console: Console, errors: Console) -> int:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     seeds = [s for group in args.seed for s in group] if args.seed else None
     runs = plan(args.profile, args.results, args.algos, args.envs, seeds, cfg.parse_assignments(args.overrides),
-                device=args.device, checkpoint_every_s=args.checkpoint_every)
+                device=args.device, checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args))
     table = estimate(runs, args.results)
     if args.dry_run:
         print_plan(table, args, console)

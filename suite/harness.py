@@ -26,6 +26,7 @@ from suite.agent import EnvInfo, Transition
 from suite.registry import EnvPlan, make_env
 from suite.seeding import derive_seed
 from suite.store import RunKey
+from suite.viewer import FRAME_EVERY, RENDER_HELP, RunViewer, ViewerOptions
 
 
 STATUS_EVERY_S = 2.0
@@ -47,6 +48,8 @@ class RunSpec:
     device: str = "cpu"
     threads: int = 1
     checkpoint_every_s: float = 60.0
+    viewer: ViewerOptions | None = None
+    """rerun logging (--rerun): how the run is shown, not what it computes."""
 
     @property
     def discrete(self) -> bool:
@@ -81,8 +84,10 @@ def _random_action(space, rng: np.random.Generator):
     return rng.uniform(space.low, space.high).astype(space.dtype)
 
 
-def evaluate(agent, env, episodes: int, seed: int, index: int) -> dict:
-    """Mean return of the exploration-free policy over `episodes`, from a seed of this evaluation's own."""
+def evaluate(agent, env, episodes: int, seed: int, index: int,
+             on_frame: Callable[[int], None] | None = None) -> dict:
+    """Mean return of the exploration-free policy over `episodes`, from a seed of this evaluation's own.
+    `on_frame(t)` is called every FRAME_EVERY steps of the first episode (rendering, which changes nothing)."""
     returns, lengths = [], []
     for episode in range(episodes):
         obs, _ = env.reset(seed=derive_seed(seed, "eval", index * 10_000 + episode))
@@ -92,6 +97,8 @@ def evaluate(agent, env, episodes: int, seed: int, index: int) -> dict:
             total += float(reward)
             length += 1
             done = terminated or truncated
+            if on_frame is not None and episode == 0 and length % FRAME_EVERY == 1:
+                on_frame(length)
         returns.append(total)
         lengths.append(length)
     values = np.asarray(returns)
@@ -123,6 +130,7 @@ class Run:
         self.on_progress = on_progress or (lambda done, total: None)
         self.stop_requested = stop_requested or (lambda: False)
         self.on_evaluation = on_evaluation or (lambda evaluations: None)
+        self.viewer: RunViewer | None = None
         self.starts = 0
 
     # -- storage -----------------------------------------------------------------------------
@@ -149,6 +157,13 @@ class Run:
         if trace:
             store.write_table(self.dir / "traces" / f"episode-{progress.episodes}.csv", trace)
             progress.episodes_traced = len(progress.evaluations)
+
+    def _show_episode(self, agent, progress: Progress) -> None:
+        wall = time.monotonic() - self._started
+        self.viewer.episode(progress.episode_log[-1], progress.env_steps / wall if wall > 0 else None)
+        trace = agent.episode_trace() if hasattr(agent, "episode_trace") else None
+        if trace:
+            self.viewer.trace(trace, progress.env_steps, progress.episodes)
 
     def _save_checkpoint(self, agent, progress: Progress, rng: np.random.Generator) -> None:
         state = {"progress": progress.__dict__, "rng": rng.bit_generator.state, "agent": agent.state_dict(),
@@ -193,12 +208,16 @@ class Run:
             self._write_status("failed", progress, reason=f"{type(error).__name__}: {error}",
                                traceback=traceback.format_exc())
             return "failed"
+        finally:
+            if self.viewer is not None:
+                self.viewer.close()
 
     def _train(self, progress: Progress) -> str:
         spec, plan, seed = self.spec, self.spec.plan, self.spec.key.seed
         torch.manual_seed(derive_seed(seed, "torch"))
         rng = np.random.default_rng(derive_seed(seed, "harness"))
-        env, eval_env = make_env(plan.spec), make_env(plan.spec)
+        frames = spec.viewer is not None and spec.viewer.frames
+        env, eval_env = make_env(plan.spec), make_env(plan.spec, render_mode="rgb_array" if frames else None)
         info = EnvInfo(observation_space=env.observation_space, action_space=env.action_space,
                        random_steps=plan.random_steps, seed=seed, device=spec.device,
                        workdir=self.checkpoint_dir / "agent")
@@ -208,18 +227,33 @@ class Run:
             progress.__dict__.update(restored.__dict__)
         self.starts = (store.read_status(self.dir) or {}).get("starts", 0) + 1
         self._write_status("running", progress)
+        if spec.viewer is not None:
+            self.viewer = RunViewer(spec.viewer, f"{spec.key.env}/{spec.key.algo}/seed-{seed}", self.dir)
+            self.viewer.replay(progress.episode_log, progress.evaluations)
+        render = {"on": frames}
+
+        def on_frame(t: int) -> None:
+            if not render["on"]:
+                return
+            try:
+                self.viewer.frame(eval_env.render(), progress.env_steps, progress.episodes, t)
+            except Exception as error:  # noqa: BLE001 - any renderer failure: say why once, go on without
+                render["on"] = False
+                print(f"--rerun-frames: no frames ({type(error).__name__}: {error}); {RENDER_HELP}", flush=True)
 
         def record_evaluation() -> None:
             index = len(progress.evaluations)
-            result = evaluate(agent, eval_env, plan.eval_episodes, seed, index)
+            result = evaluate(agent, eval_env, plan.eval_episodes, seed, index, on_frame if frames else None)
             progress.evaluations.append({"step": progress.env_steps, "episode": progress.episodes, **result})
             store.write_table(self.dir / "eval.csv", progress.evaluations)
+            if self.viewer is not None:
+                self.viewer.evaluation(progress.evaluations[-1])
             self.on_evaluation(progress.evaluations)
 
         if not progress.evaluations:
             record_evaluation()
         last_checkpoint = last_status = time.monotonic()
-        started = time.monotonic() - progress.wall_time_s
+        started = self._started = time.monotonic() - progress.wall_time_s
         while not self._budget_spent(progress):
             self._run_episode(agent, env, rng, progress, record_evaluation)
             progress.wall_time_s = time.monotonic() - started
@@ -277,6 +311,8 @@ class Run:
         progress.episode_log.append({"episode": progress.episodes, "step": progress.env_steps,
                                      "return": episode_return, "length": length,
                                      "terminated": bool(terminated), **metrics})
+        if self.viewer is not None:
+            self._show_episode(agent, progress)
         max_return = plan.spec.max_return
         if progress.episodes_to_max_return is None and max_return is not None and episode_return >= max_return:
             progress.episodes_to_max_return = progress.episodes + 1

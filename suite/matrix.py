@@ -40,7 +40,7 @@ class PlannedRun:
 
 def plan(profile_name: str, results: Path, algos: list[str] | None = None, envs: list[str] | None = None,
          seeds: list[int] | None = None, overrides: dict | None = None, device: str = "cpu",
-         checkpoint_every_s: float = 60.0) -> list[PlannedRun]:
+         checkpoint_every_s: float = 60.0, viewer=None) -> list[PlannedRun]:
     """Every run of the matrix with its stored state (new / partial / done / failed / stopped)."""
     prof = profile(profile_name)
     for name in algos or []:
@@ -61,7 +61,7 @@ def plan(profile_name: str, results: Path, algos: list[str] | None = None, envs:
             own = {k: v for k, v in overrides.items() if k in fields}
             for seed in seeds if seeds is not None else prof.seeds:
                 spec = build_spec(entry.name, env.env_id, seed, profile_name, overrides=own, device=device,
-                                  checkpoint_every_s=checkpoint_every_s)
+                                  checkpoint_every_s=checkpoint_every_s, viewer=viewer)
                 runs.append(PlannedRun(spec, stored_state(spec, results)))
     if not runs:
         raise UsageError("the filters leave no run: algorithms and environments must share a kind "

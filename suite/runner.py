@@ -19,6 +19,7 @@ from suite.harness import Run, RunSpec, resolved_config
 from suite.provenance import provenance
 from suite.registry import plan_env, profile
 from suite.store import RunKey
+from suite.viewer import ViewerOptions
 
 DEVICES = ("auto", "cpu", "cuda")
 
@@ -35,7 +36,7 @@ def resolve_device(device: str) -> str:
 
 def build_spec(algo: str, env: str, seed: int, profile_name: str = "quick", *, steps: int | None = None,
                episodes: int | None = None, overrides: dict | None = None, device: str = "cpu",
-               threads: int = 1, checkpoint_every_s: float = 60.0) -> RunSpec:
+               threads: int = 1, checkpoint_every_s: float = 60.0, viewer: ViewerOptions | None = None) -> RunSpec:
     """Validate every input and return the run it describes (writes nothing)."""
     entry = algorithm(algo)
     profile(profile_name)
@@ -59,7 +60,8 @@ def build_spec(algo: str, env: str, seed: int, profile_name: str = "quick", *, s
     agent_class = entry.agent_class()
     config = cfg.with_overrides(agent_class.Config(), overrides or {})
     return RunSpec(key=RunKey(profile_name, env, algo, seed), plan=plan, agent_class=agent_class, config=config,
-                   device=resolve_device(device), threads=threads, checkpoint_every_s=checkpoint_every_s)
+                   device=resolve_device(device), threads=threads, checkpoint_every_s=checkpoint_every_s,
+                   viewer=viewer)
 
 
 def stored_state(spec: RunSpec, results: Path) -> str:

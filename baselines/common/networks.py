@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+from typing import Iterator
+
 import torch
 from torch import nn
 
@@ -63,6 +66,21 @@ class TwinCritic(nn.Module):
 def adam(parameters, lr: float) -> torch.optim.Adam:
     """Adam with the fused kernel: one pass over all parameters (about 3x faster on CPU than the loop)."""
     return torch.optim.Adam(parameters, lr=lr, fused=True)
+
+
+@contextmanager
+def frozen(module: nn.Module) -> Iterator[None]:
+    """Keep `module`'s parameters out of the graph built inside: the actor's loss backpropagates through
+    the critic to the action without computing the critic's weight gradients, which the critic's next
+    update would discard anyway (the actor's gradients are unchanged; about a third of that pass saved)."""
+    parameters = [p for p in module.parameters() if p.requires_grad]
+    for p in parameters:
+        p.requires_grad_(False)
+    try:
+        yield
+    finally:
+        for p in parameters:
+            p.requires_grad_(True)
 
 
 @torch.no_grad()
