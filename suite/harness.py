@@ -13,6 +13,7 @@ import platform
 import resource
 import time
 import traceback
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -217,6 +218,10 @@ class Run:
         torch.manual_seed(derive_seed(seed, "torch"))
         rng = np.random.default_rng(derive_seed(seed, "harness"))
         frames = spec.viewer is not None and spec.viewer.frames
+        # Opening a recording (importing rerun, starting its sink) takes about half a second: it happens
+        # on a thread while the environments and the agent are built.
+        opening = (ThreadPoolExecutor(1).submit(RunViewer, spec.viewer, f"{spec.key.env}/{spec.key.algo}/seed-{seed}",
+                                                self.dir) if spec.viewer is not None else None)
         env, eval_env = make_env(plan.spec), make_env(plan.spec, render_mode="rgb_array" if frames else None)
         info = EnvInfo(observation_space=env.observation_space, action_space=env.action_space,
                        random_steps=plan.random_steps, seed=seed, device=spec.device,
@@ -227,8 +232,8 @@ class Run:
             progress.__dict__.update(restored.__dict__)
         self.starts = (store.read_status(self.dir) or {}).get("starts", 0) + 1
         self._write_status("running", progress)
-        if spec.viewer is not None:
-            self.viewer = RunViewer(spec.viewer, f"{spec.key.env}/{spec.key.algo}/seed-{seed}", self.dir)
+        if opening is not None:
+            self.viewer = opening.result()
             self.viewer.replay(progress.episode_log, progress.evaluations)
         render = {"on": frames}
 

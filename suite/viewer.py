@@ -17,6 +17,7 @@ import numpy as np
 MODES = ("save", "spawn", "connect")
 FRAME_EVERY = 4
 """Every FRAME_EVERY-th frame of the first episode of each evaluation is logged with --rerun-frames."""
+FLUSH_EVERY_S = 1.0
 TRACE_EVERY_S = 2.0
 """The selection trace (one point per step) is logged at most this often: live enough to watch, and a
 recording of a million steps stays tens of MB."""
@@ -45,6 +46,11 @@ def blueprint():
         row_shares=[2, 2, 1]))
 
 
+def _finite(value) -> bool:
+    return (isinstance(value, (int, float, np.floating)) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
 class RunViewer:
     """The rerun side of one run."""
 
@@ -62,25 +68,41 @@ class RunViewer:
         else:
             self.stream.connect_grpc(options.address, default_blueprint=blueprint())
         self.last_trace = -TRACE_EVERY_S
+        self.pending: list[dict] = []
+        self.last_flush = time.monotonic()
 
     def _at(self, step: int, episode: int) -> None:
         self.stream.set_time("step", sequence=int(step))
         self.stream.set_time("episode", sequence=int(episode))
 
     def _scalar(self, path: str, value) -> None:
-        if isinstance(value, (int, float, np.floating)) and not isinstance(value, bool) and math.isfinite(value):
+        if _finite(value):
             self.stream.log(path, self.rr.Scalars(float(value)))
 
     def episode(self, row: dict, steps_per_second: float | None) -> None:
-        """One training episode: its return and length, and every metric the agent reported."""
-        self._at(row["step"], row["episode"])
-        self._scalar("curves/train/return", row["return"])
-        self._scalar("curves/train/length", row["length"])
-        if steps_per_second:
-            self._scalar("curves/speed/steps_per_second", steps_per_second)
-        for key, value in row.items():
-            if "/" in key:
-                self._scalar(f"agent/{key}", value)
+        """One training episode: its return and length, and every metric the agent reported. Episodes are
+        sent in columns, at most every FLUSH_EVERY_S (one call per series instead of one per value)."""
+        self.pending.append({**row, "steps_per_second": steps_per_second})
+        if time.monotonic() - self.last_flush >= FLUSH_EVERY_S:
+            self.flush()
+
+    def flush(self) -> None:
+        self.last_flush = time.monotonic()
+        rows, self.pending = self.pending, []
+        if not rows:
+            return
+        series = {"return": "curves/train/return", "length": "curves/train/length",
+                  "steps_per_second": "curves/speed/steps_per_second"}
+        series.update({key: f"agent/{key}" for row in rows for key in row if "/" in key})
+        for key, path in series.items():
+            kept = [(row["step"], row["episode"], float(row[key])) for row in rows
+                    if _finite(row.get(key))]
+            if not kept:
+                continue
+            steps, episodes, values = zip(*kept)
+            self.stream.send_columns(path, indexes=[self.rr.TimeColumn("step", sequence=steps),
+                                                    self.rr.TimeColumn("episode", sequence=episodes)],
+                                     columns=self.rr.Scalars.columns(scalars=values))
 
     def evaluation(self, row: dict) -> None:
         self._at(row["step"], row["episode"])
@@ -113,12 +135,13 @@ class RunViewer:
 
     def replay(self, episodes: list[dict], evaluations: list[dict]) -> None:
         """Log a resumed run's stored history first."""
-        for row in episodes:
-            self.episode(row, None)
+        self.pending.extend(episodes)
+        self.flush()
         for row in evaluations:
             self.evaluation(row)
 
     def close(self) -> None:
+        self.flush()
         self.stream.flush()
         self.stream.disconnect()
 
