@@ -3,6 +3,7 @@ panel, never silently left out."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import matplotlib
@@ -150,17 +151,24 @@ def aggregate_figure(groups: dict[str, tuple[pd.DataFrame, dict[str, np.ndarray]
 
 
 def context_figure(episodes: pd.DataFrame, path: Path) -> bool:
-    """The fraction of each backup b_j switched on over training (amtd), mean over seeds per environment."""
+    """The fraction of each backup b_j switched on over training (amtd), mean over seeds per environment;
+    environments whose runs have not updated yet are named, not drawn empty."""
     columns = sorted(c for c in episodes.columns if c.startswith("context/b") and c.endswith("_on"))
     if episodes.empty or not columns:
         return False
     envs = sorted(set(episodes["env"]))
-    fig, axes = plt.subplots(1, len(envs), figsize=(5.2 * len(envs), 4.0), squeeze=False)
-    for letter, ax, env in zip(LETTERS, axes[0], envs):
+    drawn = [env for env in envs if episodes.loc[episodes.env == env, columns].notna().any().any()]
+    if not drawn:
+        return False
+    ncols = min(4, len(drawn))
+    nrows = math.ceil(len(drawn) / ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(5.2 * ncols, 4.0 * nrows), squeeze=False)
+    for letter, ax, env in zip(LETTERS, axes.flat, drawn):
         runs = episodes[episodes.env == env]
         for column in columns:
             series = runs.groupby("step")[column].mean().dropna()
             ax.plot(series.index, series.rolling(SMOOTHING, min_periods=1).mean(),
+                    marker="o" if len(series) < SMOOTHING else None,
                     label=column.removeprefix("context/").replace("_on", " on"))
         ax.set_ylim(0, 1.05)
         ax.set_xlabel("environment steps")
@@ -168,7 +176,11 @@ def context_figure(episodes: pd.DataFrame, path: Path) -> bool:
         ax.set_title(f"({letter}) {env}")
         ax.legend(fontsize=8, loc="lower left")
         ax.grid(alpha=0.3)
-    fig.suptitle("Active Multi-step TD: context switches b_j")
+    for ax in axes.flat[len(drawn):]:
+        ax.set_visible(False)
+    waiting = [env for env in envs if env not in drawn]
+    fig.suptitle("Active Multi-step TD: context switches b_j"
+                 + (f"\n(no update yet, so nothing to show: {', '.join(waiting)})" if waiting else ""))
     fig.tight_layout()
     _save(fig, path)
     return True
