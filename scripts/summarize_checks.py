@@ -30,14 +30,18 @@ def main(root: Path) -> None:
                 print(line)
             unit = runs[(runs.env == env) & (runs.algo == algo)]["unit"].iloc[0]
             axis = "episode" if unit == "episodes" else "step"
-            table = group.pivot_table(index=axis, columns="seed", values="return_mean")
+            done = set(runs[(runs.env == env) & (runs.algo == algo) & (runs.state == "done")]["seed"])
+            finished = group[group.seed.isin(done)]
+            if finished.empty:
+                continue
+            table = finished.pivot_table(index=axis, columns="seed", values="return_mean").dropna()
             mean = table.mean(axis=1).iloc[1:]
             if len(mean):
                 best = mean.idxmax()
                 print(f"  Max Average Return {mean.max():.1f} ± {table.loc[best].std(ddof=0):.1f} at {axis} {best}"
-                      f" over {table.shape[1]} seeds")
+                      f" over the {table.shape[1]} finished seeds")
             if unit == "episodes" and not episodes.empty:
-                train = episodes[(episodes.env == env) & (episodes.algo == algo)]
+                train = episodes[(episodes.env == env) & (episodes.algo == algo) & episodes.seed.isin(done)]
                 smoothed = train.groupby("seed")["return"].apply(lambda r: r.rolling(10).mean().max())
                 print("  best training return, smoothed over 10 episodes, per seed: "
                       + ", ".join(f"{v:.1f}" for v in smoothed))
