@@ -61,6 +61,17 @@ def test_bad_tune_input_exits_2_and_writes_nothing(tmp_path):
     assert not results.exists()
 
 
+def test_a_stored_study_with_another_definition_is_refused(tmp_path):
+    journal = tmp_path / "study.journal"
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(journal)))
+    study = optuna.create_study(study_name="taken", storage=storage, direction="maximize")
+    study.set_user_attr("definition", {"algo": "td3", "env": "Hopper-v5"})
+    result = tune("--algo", "amtd", *TRIAL, "--steps", "1000", "--storage", f"journal:{journal}", "--study", "taken",
+                  results=tmp_path / "results")
+    assert result.returncode == 2 and "different definition" in result.stderr and "algo" in result.stderr
+    assert len(load(journal, "taken").trials) == 0
+
+
 def test_objectives_by_hand():
     curve = [{"step": 0, "return_mean": 0.0}, {"step": 500, "return_mean": 10.0}, {"step": 1000, "return_mean": 20.0}]
     # trapezoids: (0+10)/2*500 + (10+20)/2*500 = 10000 over a span of 1000 → 10
