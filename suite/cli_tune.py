@@ -78,7 +78,7 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
             raise UsageError(f"{name} is both searched and fixed with --set; drop one")
     unit = [build_spec(args.algo, args.env, seed, args.profile, steps=args.steps, episodes=args.episodes,
                        overrides=fixed, device=args.device, threads=args.threads).plan.unit for seed in seeds][0]
-    storage = args.storage or f"sqlite:///{(args.results / 'tune' / 'optuna.db').resolve()}"
+    storage = args.storage or f"sqlite:///{args.results / 'tune' / 'optuna.db'}"
     spec = TuneSpec(algo=args.algo, env=args.env, profile=args.profile, steps=args.steps, episodes=args.episodes,
                     seeds=tuple(seeds), dimensions=tuple(dimensions), fixed=fixed, study=study_name, storage=storage,
                     sampler=args.sampler, pruner=args.pruner, objective=args.objective, trials=args.trials,

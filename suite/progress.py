@@ -39,15 +39,16 @@ class LoggedProgress(Progress):
             return
         now = time.monotonic()
         task = self._tasks[task_id]
-        last_time, last_done = self._logged.get(task_id, (None, 0.0))
-        if last_time is not None and now - last_time < LOG_EVERY_S and not task.finished:
+        if task_id not in self._logged:
+            self._logged[task_id] = (now, task.completed)   # the first line comes LOG_EVERY_S later
+            if not task.finished:
+                return
+        last_time, last_done = self._logged[task_id]
+        if now - last_time < LOG_EVERY_S and not task.finished:
             return
         self._logged[task_id] = (now, task.completed)
         # The rate since the last line (rich's own estimate needs several updates within its window).
-        if last_time is not None and now > last_time:
-            speed = (task.completed - last_done) / (now - last_time)
-        else:
-            speed = task.completed / task.elapsed if task.elapsed else None
+        speed = (task.completed - last_done) / (now - last_time) if now > last_time else None
         rate = f"{speed:,.1f} {task.fields.get('unit', 'it')}/s" if speed else "-"
         remaining = (task.total - task.completed) / speed if speed and task.total else None
         self.console.print(f"{task.description.strip()}: {task.completed:,.0f}/{task.total:,.0f} {rate}, "

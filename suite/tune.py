@@ -285,7 +285,7 @@ def _run_trial(spec: TuneSpec, trial: optuna.Trial, on_progress, stop_requested)
                          overrides=overrides, device=spec.device, threads=spec.threads,
                          checkpoint_every_s=spec.checkpoint_every_s)
         x = "episode" if run.plan.unit == "episodes" else "step"
-        offset = index * run.plan.budget
+        offset = index * (run.plan.budget + 1)  # seed i reports on steps after seed i-1's last one
 
         def report(evaluations: list[dict], x=x, offset=offset) -> None:
             trial.report(curve_value(spec.objective, evaluations, x), step=offset + int(evaluations[-1][x]))
