@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 
@@ -33,6 +34,12 @@ def run_matrix(args, console: Console, errors: Console) -> int:
         return 0
     todo = [r.spec for r in runs if r.state in ("new", "partial") or (r.state == "failed" and args.retry_failed)]
     skipped_failed = [r for r in runs if r.state == "failed" and not args.retry_failed]
+    console.print("[bold]resolved configuration[/] per algorithm (every run's full configuration is stored in its "
+                  "config.json)")
+    for algo, spec in {r.spec.key.algo: r.spec for r in runs}.items():
+        settings = " ".join(f"{key}={json.dumps(value, separators=(',', ':'))}"
+                            for key, value in cfg.to_dict(spec.config).items())
+        console.print(f"  {algo}: {settings}", highlight=False, soft_wrap=True)
     console.print(f"[bold]matrix[/] profile {args.profile}: {len(runs)} runs, {len(todo)} to run "
                   f"({(table.state == 'done').sum()} done, {len(skipped_failed)} failed and skipped), "
                   f"executor {args.executor}, workers {args.workers}, results {args.results.resolve()}")

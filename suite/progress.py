@@ -32,6 +32,7 @@ class LoggedProgress(Progress):
     def __init__(self, *columns, console: Console, **kwargs):
         super().__init__(*columns, console=console, **kwargs)
         self._logged: dict = {}
+        self._finished: set = set()
 
     def update(self, task_id, **kwargs) -> None:
         super().update(task_id, **kwargs)
@@ -44,11 +45,17 @@ class LoggedProgress(Progress):
             if not task.finished:
                 return
         last_time, last_done = self._logged[task_id]
-        if now - last_time < LOG_EVERY_S and not task.finished:
+        if task_id in self._finished or (now - last_time < LOG_EVERY_S and not task.finished):
             return
+        if task.finished:
+            self._finished.add(task_id)
         self._logged[task_id] = (now, task.completed)
-        # The rate since the last line (rich's own estimate needs several updates within its window).
-        speed = (task.completed - last_done) / (now - last_time) if now > last_time else None
+        # The rate since the last line (rich's own estimate needs several updates within its window);
+        # the whole task's on its last line.
+        if task.finished:
+            speed = task.completed / task.elapsed if task.elapsed else None
+        else:
+            speed = (task.completed - last_done) / (now - last_time) if now > last_time else None
         rate = f"{speed:,.1f} {task.fields.get('unit', 'it')}/s" if speed else "-"
         remaining = (task.total - task.completed) / speed if speed and task.total else None
         self.console.print(f"{task.description.strip()}: {task.completed:,.0f}/{task.total:,.0f} {rate}, "
