@@ -30,6 +30,9 @@ def viewer_options(args) -> ViewerOptions | None:
         return None
     if args.rerun_addr and args.rerun != "connect":
         raise UsageError("--rerun-addr is for --rerun connect")
+    if args.rerun == "spawn" and not _has_display():
+        raise UsageError("--rerun spawn opens a viewer window, and there is no display here: use --rerun save "
+                         "(then suite view RUN_DIR where there is one) or --rerun connect to a remote viewer")
     return ViewerOptions(mode=args.rerun, address=args.rerun_addr, frames=args.rerun_frames)
 
 

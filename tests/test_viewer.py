@@ -37,6 +37,8 @@ def test_a_saved_recording_holds_the_curves_and_the_method_diagnostics(results):
 def test_viewer_flags_are_checked_and_view_explains_itself_without_a_display(results):
     bad = suite_cli(*RUN, "--results", str(results), "--rerun-addr", "rerun+http://localhost:9876/proxy")
     assert bad.returncode == 2 and "--rerun" in bad.stderr and not results.exists()
+    headless = suite_cli(*RUN, "--results", str(results), "--rerun", "spawn")
+    assert headless.returncode == 2 and "no display" in headless.stderr and not results.exists()
     missing = suite_cli("view", str(results))
     assert missing.returncode == 2 and "no recording" in missing.stderr
     suite_cli(*RUN, "--steps", "500", "--results", str(results), "--rerun", "save", "--set", *SMALL_NETS, check=True)
