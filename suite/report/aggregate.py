@@ -1,4 +1,8 @@
-"""Aggregate statistics across tasks for few seeds (after rliable, Agarwal et al. 2021), with numpy.
+"""Aggregate statistics across tasks for few seeds (after rliable, Agarwal et al. 2021), with scipy.
+
+rliable itself is not used: version 1.2.0 installs, but its `arch` dependency fails to import with the
+pandas 3 this project pins. scipy gives the trimmed mean (IQM) and the Mann-Whitney U statistic
+(probability of improvement); the stratified bootstrap is a few lines here.
 
 Per run, the score is its final performance: the mean of its last three evaluations (continuous) or
 its last 10 training episodes (discrete). Scores are normalised per task: 0 is the untrained policy
@@ -12,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 BOOTSTRAP = 2000
 
@@ -42,11 +47,7 @@ def normalise(scores: pd.DataFrame) -> pd.DataFrame:
 
 def iqm(values: np.ndarray) -> float:
     """Mean of the middle 50% of the values (25% trimmed from each end)."""
-    values = np.sort(np.asarray(values, dtype=float))
-    n = len(values)
-    cut = int(np.floor(0.25 * n))
-    middle = values[cut:n - cut] if n - 2 * cut > 0 else values
-    return float(middle.mean())
+    return float(stats.trim_mean(np.asarray(values, dtype=float), 0.25))
 
 
 def stratified_bootstrap_ci(frame: pd.DataFrame, statistic=iqm, reps: int = BOOTSTRAP, seed: int = 0):
@@ -64,7 +65,7 @@ def probability_of_improvement(frame: pd.DataFrame, better: str, baseline: str) 
         x = task[task.algo == better]["normalised"].to_numpy()
         y = task[task.algo == baseline]["normalised"].to_numpy()
         if len(x) and len(y):
-            per_task.append(((x[:, None] > y[None, :]) + 0.5 * (x[:, None] == y[None, :])).mean())
+            per_task.append(stats.mannwhitneyu(x, y).statistic / (len(x) * len(y)))
     return float(np.mean(per_task)) if per_task else None
 
 
