@@ -220,8 +220,9 @@ class Run:
         frames = spec.viewer is not None and spec.viewer.frames
         # Opening a recording (importing rerun, starting its sink) takes about half a second: it happens
         # on a thread while the environments and the agent are built.
-        opening = (ThreadPoolExecutor(1).submit(RunViewer, spec.viewer, f"{spec.key.env}/{spec.key.algo}/seed-{seed}",
-                                                self.dir) if spec.viewer is not None else None)
+        opener = ThreadPoolExecutor(1) if spec.viewer is not None else None
+        opening = (opener.submit(RunViewer, spec.viewer, f"{spec.key.env}/{spec.key.algo}/seed-{seed}", self.dir)
+                   if opener is not None else None)
         env, eval_env = make_env(plan.spec), make_env(plan.spec, render_mode="rgb_array" if frames else None)
         info = EnvInfo(observation_space=env.observation_space, action_space=env.action_space,
                        random_steps=plan.random_steps, seed=seed, device=spec.device,
@@ -234,6 +235,7 @@ class Run:
         self._write_status("running", progress)
         if opening is not None:
             self.viewer = opening.result()
+            opener.shutdown()
             self.viewer.replay(progress.episode_log, progress.evaluations)
         render = {"on": frames}
 
