@@ -262,12 +262,16 @@ def run_worker(spec: TuneSpec, say: Callable[[str], None],
                 study.tell(trial, state=TrialState.FAIL)
                 break
             with Heartbeat(trial, spec.heartbeat_s):
-                state, value, note = _run_trial(spec, trial, on_progress, stop_requested)
+                try:
+                    state, value, note = _run_trial(spec, trial, on_progress, stop_requested)
+                except UsageError as error:   # a combination of parameters the config refuses
+                    state, value, note = TrialState.FAIL, None, f"invalid parameters: {error}"
             if state == TrialState.FAIL:
                 trial.set_user_attr("failed_reason", note)
             study.tell(trial, value if state == TrialState.COMPLETE else None, state=state)
             if state == TrialState.FAIL and stop_requested():
-                study.enqueue_trial(trial.params, user_attrs={"retry_of": trial.user_attrs.get("retry_of", trial.number)})
+                root = trial.user_attrs.get("retry_of", trial.number)
+                study.enqueue_trial(trial.params, user_attrs={"retry_of": root})
             say(f"trial {trial.number} {state.name.lower()}"
                 + (f": value {value:.2f}" if value is not None else f" ({note})") + f"  {trial.params}")
     return study
