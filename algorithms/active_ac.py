@@ -12,7 +12,7 @@ from typing import Literal
 
 import torch
 
-from algorithms.selection import IntervalSelector, discrete_scores, selection_trace
+from algorithms.selection import IntervalSelector, SelectionTrace, discrete_scores, selection_trace
 from baselines.ac import ACConfig, ActorCritic
 from baselines.common.policies import td0_error
 from suite.config import param
@@ -33,7 +33,7 @@ class ActiveActorCritic(ActorCritic):
     def __init__(self, config: ActiveACConfig, info):
         super().__init__(config, info)
         self.selector = IntervalSelector(config.intervals, config.selection, info.seed)
-        self.last_trace: list[dict] | None = None
+        self.last_trace: SelectionTrace | None = None
 
     def transitions_to_learn_from(self, episode: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], dict]:
         diagnostics: dict[str, float] = {}
@@ -59,8 +59,8 @@ class ActiveActorCritic(ActorCritic):
                             "selection/mean_gap": float(gaps.double().mean())})
         return {name: values[selected] for name, values in episode.items()}, diagnostics
 
-    def episode_trace(self) -> list[dict] | None:
-        """Per step of the episode just ended: the score terms and whether the step was kept."""
+    def episode_trace(self) -> SelectionTrace | None:
+        """How the episode just ended was scored and which steps were kept; None when not scored."""
         return self.last_trace
 
     def state_dict(self) -> dict:

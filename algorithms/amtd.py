@@ -17,7 +17,7 @@ import torch.nn.functional as F
 
 from algorithms.adaptive_target import adaptive_target, multi_step_backups
 from algorithms.policy_norms import deterministic_policy_gradient_sqnorm, gaussian_log_prob_sqnorm
-from algorithms.selection import selection_trace, IntervalSelector, continuous_scores
+from algorithms.selection import IntervalSelector, SelectionTrace, continuous_scores, selection_trace
 from algorithms.thinned_replay import ThinnedReplay
 from algorithms.thinning import gaps_and_accumulated_rewards
 from baselines.common.episode import EpisodeBuffer
@@ -58,7 +58,7 @@ class AMTD(TD3):
         self.episode = EpisodeBuffer()
         self.selector = IntervalSelector(config.intervals, config.selection, info.seed)
         self.selected_in_episode = 0
-        self.last_trace: list[dict] | None = None
+        self.last_trace: SelectionTrace | None = None
         self.uses_classifier = config.context == "on" and config.lookahead > 1
         if self.uses_classifier:
             self.classifier = Critic(self.obs_dim, self.act_dim, config.critic_hidden, out_dim=2).to(self.device)
@@ -113,9 +113,8 @@ class AMTD(TD3):
         return {**metrics, **diagnostics, "selection/interval": float(interval), "selection/kept": float(count),
                 "selection/mean_gap": float(gaps.double().mean())}
 
-    def episode_trace(self) -> list[dict] | None:
-        """Per step of the episode just ended: the score terms and whether the step was kept (the paper's
-        interval figure); None when the steps were not scored."""
+    def episode_trace(self) -> SelectionTrace | None:
+        """How the episode just ended was scored and which steps were kept; None when not scored."""
         return self.last_trace
 
     def updates_for_episode(self, episode_steps: int) -> int:
@@ -199,4 +198,3 @@ class AMTD(TD3):
     def load_state_dict(self, state: dict) -> None:
         super().load_state_dict(state)
         self.selector.load_state_dict(state["selector"])
-

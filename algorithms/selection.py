@@ -6,6 +6,7 @@ in one batched pass at its end (the same choice as the per-step loop of Algorith
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import torch
@@ -88,13 +89,28 @@ class IntervalSelector:
         self.generator.set_state(state["generator"])
 
 
-def selection_trace(terms: dict[str, torch.Tensor], selected: torch.Tensor, interval: int) -> list[dict] | None:
+@dataclass(frozen=True)
+class SelectionTrace:
     """Per step of an episode: the score's terms, the score, and whether the step was kept (the paper's
-    interval figure, as data); None when the steps were not scored (the random and first ablations)."""
+    interval figure, as data). Kept as tensors, cheap to make every episode; `rows()` only when stored."""
+
+    td_term: torch.Tensor
+    policy_term: torch.Tensor
+    score: torch.Tensor
+    kept: torch.Tensor
+    interval: int
+
+    def rows(self) -> list[dict]:
+        columns = zip(self.td_term.tolist(), self.policy_term.tolist(), self.score.tolist(), self.kept.tolist())
+        return [{"t": t, "interval": self.interval, "td_term": td, "policy_term": policy, "score": score,
+                 "selected": keep} for t, (td, policy, score, keep) in enumerate(columns)]
+
+
+def selection_trace(terms: dict[str, torch.Tensor], selected: torch.Tensor, interval: int) -> SelectionTrace | None:
+    """The trace of an episode's selection; None when the steps were not scored (the random and first
+    ablations)."""
     if not terms:
         return None
     kept = torch.zeros_like(terms["score"], dtype=torch.bool)
     kept[selected] = True
-    rows = zip(terms["td_term"].tolist(), terms["policy_term"].tolist(), terms["score"].tolist(), kept.tolist())
-    return [{"t": t, "interval": interval, "td_term": td, "policy_term": policy, "score": score, "selected": keep}
-            for t, (td, policy, score, keep) in enumerate(rows)]
+    return SelectionTrace(terms["td_term"], terms["policy_term"], terms["score"], kept, interval)

@@ -24,8 +24,8 @@ from suite.viewer import ViewerOptions
 
 
 def time_inside_viewer(algo: str, env: str, steps: int) -> tuple[float, float, float]:
-    """Seconds spent opening the recording (on its thread, beside building the run), seconds spent in the
-    viewer's logging calls, and the run's wall time."""
+    """Seconds spent opening the recording, seconds spent in the viewer's logging calls, and the run's
+    wall time."""
     spent = {"open": 0.0, "log": 0.0}
 
     def timed(method, kind):
@@ -66,7 +66,7 @@ def main() -> None:
           f"{args.repeats} repeats alternating")
     opening, logging, wall = time_inside_viewer(args.algo, args.env, args.steps)
     print(f"one {wall:.2f} s run: logging calls {logging:.3f} s ({logging / wall:.1%}); opening the recording "
-          f"{opening:.2f} s ({opening / wall:.1%}, importing rerun included, on a thread beside building the run)")
+          f"{opening:.2f} s ({opening / wall:.1%}, importing rerun included)")
     plain, logged, sizes = [], [], []
     for repeat in range(args.repeats):
         plain.append(wall_time(args.algo, args.env, args.steps, None)[0])

@@ -58,7 +58,9 @@ class Agent(Protocol):
 
 class ExplainsEpisodes(Protocol):
     """Optional: an agent that can say, per step, how it treated the episode that just ended (amtd's
-    selection scores). The harness stores the first episode after each evaluation."""
+    selection scores): an object with per-step tensors `score` and `kept` and a `rows()` method for the
+    stored table (algorithms.selection.SelectionTrace). The harness stores the first episode after each
+    evaluation and shows the latest one in the viewer."""
 
-    def episode_trace(self) -> list[dict] | None:
+    def episode_trace(self):
         ...

@@ -13,7 +13,6 @@ import platform
 import resource
 import time
 import traceback
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -156,7 +155,7 @@ class Run:
             return
         trace = agent.episode_trace()
         if trace:
-            store.write_table(self.dir / "traces" / f"episode-{progress.episodes}.csv", trace)
+            store.write_table(self.dir / "traces" / f"episode-{progress.episodes}.csv", trace.rows())
             progress.episodes_traced = len(progress.evaluations)
 
     def _show_episode(self, agent, progress: Progress) -> None:
@@ -218,11 +217,6 @@ class Run:
         torch.manual_seed(derive_seed(seed, "torch"))
         rng = np.random.default_rng(derive_seed(seed, "harness"))
         frames = spec.viewer is not None and spec.viewer.frames
-        # Opening a recording (importing rerun, starting its sink) takes about half a second: it happens
-        # on a thread while the environments and the agent are built.
-        opener = ThreadPoolExecutor(1) if spec.viewer is not None else None
-        opening = (opener.submit(RunViewer, spec.viewer, f"{spec.key.env}/{spec.key.algo}/seed-{seed}", self.dir)
-                   if opener is not None else None)
         env, eval_env = make_env(plan.spec), make_env(plan.spec, render_mode="rgb_array" if frames else None)
         info = EnvInfo(observation_space=env.observation_space, action_space=env.action_space,
                        random_steps=plan.random_steps, seed=seed, device=spec.device,
@@ -233,19 +227,19 @@ class Run:
             progress.__dict__.update(restored.__dict__)
         self.starts = (store.read_status(self.dir) or {}).get("starts", 0) + 1
         self._write_status("running", progress)
-        if opening is not None:
-            self.viewer = opening.result()
-            opener.shutdown()
+        if spec.viewer is not None:
+            self.viewer = RunViewer(spec.viewer, f"{spec.key.env}/{spec.key.algo}/seed-{seed}", self.dir)
             self.viewer.replay(progress.episode_log, progress.evaluations)
-        render = {"on": frames}
+        rendering = frames
 
         def on_frame(t: int) -> None:
-            if not render["on"]:
+            nonlocal rendering
+            if not rendering:
                 return
             try:
                 self.viewer.frame(eval_env.render(), progress.env_steps, progress.episodes, t)
             except Exception as error:  # noqa: BLE001 - any renderer failure: say why once, go on without
-                render["on"] = False
+                rendering = False
                 print(f"--rerun-frames: no frames ({type(error).__name__}: {error}); {RENDER_HELP}", flush=True)
 
         def record_evaluation() -> None:

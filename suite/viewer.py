@@ -110,15 +110,16 @@ class RunViewer:
         self._scalar("curves/eval/return_min", row["return_min"])
         self._scalar("curves/eval/return_max", row["return_max"])
 
-    def trace(self, trace: list[dict], step: int, episode: int) -> None:
-        """The score of every step of the episode just ended, the kept step of each interval in red."""
+    def trace(self, trace, step: int, episode: int) -> None:
+        """The score of every step of the episode just ended (`trace.score`), the kept step of each
+        interval (`trace.kept`) in red."""
         if time.monotonic() - self.last_trace < TRACE_EVERY_S:
             return
         self.last_trace = time.monotonic()
         self._at(step, episode)
-        t = np.array([row["t"] for row in trace], dtype=np.float32)
-        score = np.array([row["score"] for row in trace], dtype=np.float32)
-        kept = np.array([row["selected"] for row in trace], dtype=bool)
+        score = trace.score.detach().cpu().numpy().astype(np.float32)
+        kept = trace.kept.detach().cpu().numpy()
+        t = np.arange(len(score), dtype=np.float32)
         height = np.log10(np.maximum(score, 1e-12))
         self.stream.log("trace/score", self.rr.Points2D(np.stack([t, -height], axis=1), radii=0.3,
                                                         colors=[70, 130, 180]))
