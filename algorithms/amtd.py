@@ -12,12 +12,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 
 from algorithms.adaptive_target import adaptive_target, multi_step_backups
 from algorithms.policy_norms import deterministic_policy_gradient_sqnorm, gaussian_log_prob_sqnorm
-from algorithms.selection import IntervalSelector, SelectionTrace, continuous_scores, selection_trace
+from algorithms.selection import ActiveSelection, SelectionConfig, SelectionTrace
 from algorithms.thinned_replay import ThinnedReplay
 from algorithms.thinning import gaps_and_accumulated_rewards
 from baselines.common.episode import EpisodeBuffer
@@ -30,13 +31,8 @@ from suite.errors import UsageError
 
 
 @dataclass(frozen=True)
-class AMTDConfig(TD3Config):
-    intervals: tuple[int, ...] = param((4,), "interval schedule 𝒦: episode e uses K_{e mod M} "
-                                       "(e.g. [8,4,2,1] coarse-to-fine); paper: [4]", low=1)
-    beta: float = param(0.1, "weight β of the policy term in the selection score", low=0)
+class AMTDConfig(TD3Config, SelectionConfig):
     lookahead: int = param(3, "number l of backups averaged in the target (paper: 3; 1 = selection only)", low=1)
-    selection: Literal["score", "random", "first"] = param(
-        "score", "score: argmax of δ² + β·policy term per interval; random / first: the ablations")
     policy_term: Literal["gaussian", "dpg"] = param(
         "gaussian", "gaussian: ‖∇θ log π(a|s)‖² of the exploration Gaussian; dpg: ‖∇θ Q₁(s, μ(s))‖²")
     context: Literal["on", "off"] = param("on", "on: backups switched by the classifier; off: b ≡ 1 (eq:tdaverage)")
@@ -45,6 +41,9 @@ class AMTDConfig(TD3Config):
     classifier_lr: float = param(1e-3, "Adam learning rate of the context classifier", low=0, low_open=True)
 
     def check(self) -> None:
+        if self.policy_term == "gaussian" and self.exploration_noise == 0:
+            raise UsageError("policy_term=gaussian needs exploration_noise > 0 (log π of a Gaussian of zero width "
+                             "is undefined); use policy_term=dpg, or score_terms=td")
         if self.schedule != "per-episode":
             raise UsageError("amtd selects its samples at each episode end, so schedule must be per-episode "
                              f"(got schedule={self.schedule!r})")
@@ -56,7 +55,9 @@ class AMTD(TD3):
     def __init__(self, config: AMTDConfig, info):
         super().__init__(config, info)
         self.episode = EpisodeBuffer()
-        self.selector = IntervalSelector(config.intervals, config.selection, info.seed)
+        self.episode_noise: list[np.ndarray] = []
+        self.episode_warm_up: list[bool] = []
+        self.active_selection = ActiveSelection(config, info.seed)
         self.selected_in_episode = 0
         self.last_trace: SelectionTrace | None = None
         self.uses_classifier = config.context == "on" and config.lookahead > 1
@@ -72,46 +73,44 @@ class AMTD(TD3):
     # -- Algorithm 1: selection at the episode's end ------------------------------------------
     def store(self, transition: Transition) -> None:
         self.episode.add(transition)
+        # The noise actually drawn for this step (before clipping to the bounds); none during the warm-up,
+        # whose uniform actions the Gaussian did not generate (method.md §5).
+        warm_up = self.env_steps < self.info.random_steps
+        self.episode_warm_up.append(warm_up)
+        self.episode_noise.append(np.zeros(self.act_dim, np.float32) if warm_up else self.last_exploration)
 
-    def selection_scores(self, episode: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """δ_t² and the policy term for every step of the episode, in one batched pass (current networks)."""
+    def selection_terms(self, episode: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+        """δ_t² and the policy term for every step of the episode, in one batched pass (current networks).
+        Warm-up steps have no policy term: ∇θ log π = 0 for the uniform behaviour policy."""
         obs, actions = episode["obs"], episode["action"]
         with torch.no_grad():
             q = self.critic.q1(obs, actions)
             next_q = self.critic.q1(episode["next_obs"], self.actor(episode["next_obs"]))
             td_error = episode["reward"] + self.config.gamma * (1.0 - episode["terminated"]) * next_q - q
         if self.config.policy_term == "gaussian":
-            policy_term = gaussian_log_prob_sqnorm(self.actor, obs, actions, self.exploration_sigma)
+            policy_term = gaussian_log_prob_sqnorm(self.actor, obs, episode["noise"], self.exploration_sigma)
         else:
             policy_term = deterministic_policy_gradient_sqnorm(self.actor, self.critic.q1, obs)
-        return td_error.square(), policy_term.detach(), continuous_scores(td_error, policy_term.detach(), self.config.beta)
+        return td_error.square(), torch.where(episode["warm_up"], 0.0, policy_term.detach())
 
     def end_episode(self) -> dict[str, float]:
         episode = self.episode.tensors(self.device)
+        episode["noise"] = torch.as_tensor(np.stack(self.episode_noise), device=self.device)
+        episode["warm_up"] = torch.as_tensor(self.episode_warm_up, device=self.device)
         self.episode.clear()
-        diagnostics: dict[str, float] = {}
-        terms: dict[str, torch.Tensor] = {}
-
-        def scores() -> torch.Tensor:
-            terms["td_term"], terms["policy_term"], terms["score"] = self.selection_scores(episode)
-            diagnostics.update({"selection/td_term": float(terms["td_term"].mean()),
-                                "selection/policy_term": float(terms["policy_term"].mean())})
-            return terms["score"]
-
-        selected, interval = self.selector.select(episode["reward"].shape[0], scores)
-        self.last_trace = selection_trace(terms, selected, interval)
-        gaps, accumulated = gaps_and_accumulated_rewards(episode["reward"], selected, self.config.gamma)
+        self.episode_noise.clear()
+        self.episode_warm_up.clear()
+        choice = self.active_selection.choose(episode["reward"].shape[0], lambda: self.selection_terms(episode))
+        self.last_trace = choice.trace
+        gaps, accumulated = gaps_and_accumulated_rewards(episode["reward"], choice.selected, self.config.gamma)
         ended_terminated = float(episode["terminated"][-1])
-        count = selected.shape[0]
-        for n, t in enumerate(selected.tolist()):
+        for n, t in enumerate(choice.selected.tolist()):
             self.buffer.add(obs=episode["obs"][t], action=episode["action"][t], reward=episode["reward"][t],
                             next_obs=episode["next_obs"][t], terminated=episode["terminated"][t],
-                            accumulated=accumulated[n], gap=gaps[n], episode=self.selector.episodes_seen,
+                            accumulated=accumulated[n], gap=gaps[n], episode=self.active_selection.episodes_seen,
                             episode_terminated=ended_terminated)
-        self.selected_in_episode = count
-        metrics = super().end_episode()
-        return {**metrics, **diagnostics, "selection/interval": float(interval), "selection/kept": float(count),
-                "selection/mean_gap": float(gaps.double().mean())}
+        self.selected_in_episode = choice.selected.shape[0]
+        return {**super().end_episode(), **choice.diagnostics}
 
     def episode_trace(self) -> SelectionTrace | None:
         """How the episode just ended was scored and which steps were kept; None when not scored."""
@@ -140,11 +139,12 @@ class AMTD(TD3):
             # Column c is backup j = c + 2: it sums segments i..i+c and bootstraps from tuple i+c+1.
             valid = batch["seq_valid"]                  # tuple i+m is stored and in tuple i's episode
             segments_exist, bootstrap_exists = valid[:, :-1], valid[:, 1:]
-            # The episode ended inside segment i+c: past a termination the backup is the full return;
-            # past a truncation it is unavailable. Later columns lack their segments and are off too.
-            terminal = segments_exist & ~bootstrap_exists & (batch["seq_episode_terminated"][:, :-1] > 0)
-            available = segments_exist & (bootstrap_exists | terminal)
-            backups = multi_step_backups(batch["seq_accumulated"][:, :-1], batch["seq_gap"][:, :-1],
+            # Past the episode's end: after a termination every higher backup is the full return (the n-step
+            # convention, method.md §5); after a truncation it would need s_T and is unavailable.
+            terminal = ~bootstrap_exists & (batch["seq_episode_terminated"][:, :1] > 0)
+            available = bootstrap_exists | terminal
+            backups = multi_step_backups(torch.where(segments_exist, batch["seq_accumulated"][:, :-1], 0.0),
+                                         torch.where(segments_exist, batch["seq_gap"][:, :-1], 0),
                                          torch.where(bootstrap_exists, mean_q, torch.zeros_like(mean_q)),
                                          terminal.to(mean_q.dtype), self.config.gamma)
             switches = self.context_switches(batch, bootstrap_exists)
@@ -193,8 +193,8 @@ class AMTD(TD3):
         return modules
 
     def state_dict(self) -> dict:
-        return {**super().state_dict(), "selector": self.selector.state_dict()}
+        return {**super().state_dict(), "selector": self.active_selection.state_dict()}
 
     def load_state_dict(self, state: dict) -> None:
         super().load_state_dict(state)
-        self.selector.load_state_dict(state["selector"])
+        self.active_selection.load_state_dict(state["selector"])

@@ -38,12 +38,12 @@ def per_sample_sqnorms(actor: DeterministicActor, obs: torch.Tensor,
     return total
 
 
-def gaussian_log_prob_sqnorm(actor: DeterministicActor, obs: torch.Tensor, actions: torch.Tensor,
+def gaussian_log_prob_sqnorm(actor: DeterministicActor, obs: torch.Tensor, noise: torch.Tensor,
                              sigma: torch.Tensor) -> torch.Tensor:
     """‖∇_θ log π(a|s)‖² for the behaviour policy a = μ_θ(s) + ε, ε ~ N(0, σ²):
-    ∇_θ log π(a|s) = J_θμ(s)ᵀ (a − μ_θ(s)) / σ² (the default reading of method.md)."""
-    with torch.no_grad():
-        coefficient = (actions - actor(obs)) / sigma.square()
+    ∇_θ log π(a|s) = J_θμ(s)ᵀ ε / σ² (the default reading of method.md), ε the noise actually drawn
+    (before the action was clipped to its bounds; method.md §5)."""
+    coefficient = noise / sigma.square()
     return per_sample_sqnorms(actor, obs, lambda mu: (coefficient * mu).sum(dim=1))
 
 

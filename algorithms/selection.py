@@ -7,9 +7,18 @@ in one batched pass at its end (the same choice as the per-step loop of Algorith
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Literal, NamedTuple
 
 import torch
+
+from suite.config import param
+
+ScoreNorm = Literal["rank", "mean", "none"]
+ScoreTerms = Literal["both", "td", "policy"]
+
+NEGLIGIBLE = 1e-12
+"""A score term whose largest value in the episode is at most this is zero there (a saturated actor, warm-up
+steps, a critic that fits exactly): normalising it would rank float noise."""
 
 
 def interval_for_episode(intervals: tuple[int, ...], episode: int) -> int:
@@ -47,14 +56,41 @@ def first_in_intervals(length: int, interval: int) -> torch.Tensor:
     return interval_starts(length, interval)
 
 
-def discrete_scores(td_error: torch.Tensor, entropy: torch.Tensor, beta: float) -> torch.Tensor:
-    """L(t) = δ_t² + β · H(π(·|s_t)) (`eq:selection`)."""
-    return td_error.square() + beta * entropy
+def normalised_term(values: torch.Tensor, norm: ScoreNorm) -> torch.Tensor:
+    """One term of the score on a scale of its own within the episode (method.md §5), so that β weighs
+    quantities of one unit: `mean` divides by the episode's mean, `rank` replaces each value by its dense
+    rank scaled to [0, 1] (ties share a rank), `none` keeps the raw values (the paper's literal sum).
+    A term that is negligible over the whole episode, or constant under `rank`, is zero."""
+    if norm == "none":
+        return values
+    if values.numel() == 0 or float(values.abs().max()) <= NEGLIGIBLE:
+        return torch.zeros_like(values)
+    if norm == "mean":
+        return values / values.mean()
+    distinct, rank = torch.unique(values, return_inverse=True)
+    if distinct.numel() == 1:
+        return torch.zeros_like(values)
+    return rank.to(values.dtype) / (distinct.numel() - 1)
 
 
-def continuous_scores(td_error: torch.Tensor, policy_term: torch.Tensor, beta: float) -> torch.Tensor:
-    """L(t) = δ_t² + β · ‖∇_θ log π_θ(a_t|s_t)‖² (`eq:selection2`); `policy_term` is the squared norm."""
-    return td_error.square() + beta * policy_term
+def score_parts(td_term: torch.Tensor, policy_term: torch.Tensor, beta: float, norm: ScoreNorm = "none",
+                terms: ScoreTerms = "both") -> tuple[torch.Tensor, torch.Tensor]:
+    """The two summands of L(t): N(δ_t²) and β·N(P_t), with the one that `terms` leaves out at zero."""
+    td, policy = normalised_term(td_term, norm), normalised_term(policy_term, norm)
+    if terms == "td":
+        return td, torch.zeros_like(policy)
+    if terms == "policy":
+        return torch.zeros_like(td), policy
+    return td, beta * policy
+
+
+def selection_score(td_term: torch.Tensor, policy_term: torch.Tensor, beta: float, norm: ScoreNorm = "none",
+                    terms: ScoreTerms = "both") -> torch.Tensor:
+    """L(t) = N(δ_t²) + β · N(P_t) (`eq:selection`, `eq:selection2`), N the normalisation `norm`, P the policy
+    term (discrete: H(π(·|s_t)); continuous: ‖∇_θ log π_θ(a_t|s_t)‖²). `terms` keeps one end point alone:
+    `td` is N(δ²) (the same choice as β = 0), `policy` is N(P)."""
+    td, policy = score_parts(td_term, policy_term, beta, norm, terms)
+    return td + policy
 
 
 class IntervalSelector:
@@ -95,15 +131,23 @@ class SelectionTrace:
     interval figure, as data). Kept as tensors, cheap to make every episode; `rows()` only when stored."""
 
     td_term: torch.Tensor
+    """δ_t², raw."""
     policy_term: torch.Tensor
+    """The policy term, raw."""
+    td_score: torch.Tensor
+    """N(δ_t²): the TD error's share of the score."""
+    policy_score: torch.Tensor
+    """β·N(P_t): the policy term's share of the score."""
     score: torch.Tensor
     kept: torch.Tensor
     interval: int
 
     def rows(self) -> list[dict]:
-        columns = zip(self.td_term.tolist(), self.policy_term.tolist(), self.score.tolist(), self.kept.tolist())
-        return [{"t": t, "interval": self.interval, "td_term": td, "policy_term": policy, "score": score,
-                 "selected": keep} for t, (td, policy, score, keep) in enumerate(columns)]
+        columns = zip(self.td_term.tolist(), self.policy_term.tolist(), self.td_score.tolist(),
+                      self.policy_score.tolist(), self.score.tolist(), self.kept.tolist())
+        return [{"t": t, "interval": self.interval, "td_term": td, "policy_term": policy, "td_score": td_score,
+                 "policy_score": policy_score, "score": score, "selected": keep}
+                for t, (td, policy, td_score, policy_score, score, keep) in enumerate(columns)]
 
 
 def selection_trace(terms: dict[str, torch.Tensor], selected: torch.Tensor, interval: int) -> SelectionTrace | None:
@@ -113,4 +157,75 @@ def selection_trace(terms: dict[str, torch.Tensor], selected: torch.Tensor, inte
         return None
     kept = torch.zeros_like(terms["score"], dtype=torch.bool)
     kept[selected] = True
-    return SelectionTrace(terms["td_term"], terms["policy_term"], terms["score"], kept, interval)
+    return SelectionTrace(terms["td_term"], terms["policy_term"], terms["td_score"], terms["policy_score"],
+                          terms["score"], kept, interval)
+
+
+@dataclass(frozen=True)
+class SelectionConfig:
+    """The settings of Algorithm 1 that `amtd` and `active-ac` share."""
+
+    intervals: tuple[int, ...] = param((4,), "interval schedule 𝒦: episode e uses K_{e mod M} (e.g. [8,4,2,1] "
+                                       "coarse-to-fine); [1] keeps every step (the underlying algorithm)", low=1)
+    beta: float = param(1.0, "weight β of the policy term in the score; on a normalised score 1 weighs both terms "
+                             "equally and 0 is the TD error alone (paper, raw sum: 0.1)", low=0)
+    score_norm: ScoreNorm = param("mean", "each term of the score within the episode: mean (divided by its mean), "
+                                  "rank (dense rank in [0, 1]) or none (the paper's literal sum)")
+    score_terms: ScoreTerms = param("both", "both: N(δ²) + β·N(policy term); td or policy: that term alone")
+    selection: Literal["score", "random", "first"] = param(
+        "score", "score: the argmax of the score per interval; random / first: the ablations")
+
+
+class EpisodeSelection(NamedTuple):
+    """What the selection of one episode decided, and why."""
+
+    selected: torch.Tensor
+    interval: int
+    trace: SelectionTrace | None
+    diagnostics: dict[str, float]
+
+
+class ActiveSelection:
+    """Algorithm 1 for one agent (`amtd`, `active-ac`): K for the episode, the kept steps, their trace and
+    diagnostics. `terms()` returns the episode's raw (δ², policy term); it is called only when the steps
+    are chosen by score."""
+
+    def __init__(self, config: SelectionConfig, seed: int):
+        self.config = config
+        self.selector = IntervalSelector(config.intervals, config.selection, seed)
+
+    def choose(self, length: int, terms: Callable[[], tuple[torch.Tensor, torch.Tensor]]) -> EpisodeSelection:
+        config, scored = self.config, {}
+
+        def scores() -> torch.Tensor:
+            td_term, policy_term = terms()
+            td_score, policy_score = score_parts(td_term, policy_term, config.beta, config.score_norm,
+                                                 config.score_terms)
+            scored.update(td_term=td_term, policy_term=policy_term, td_score=td_score, policy_score=policy_score,
+                          score=td_score + policy_score)
+            return scored["score"]
+
+        selected, interval = self.selector.select(length, scores)
+        ends = torch.cat([selected[1:], torch.tensor([length])])
+        diagnostics = {"selection/interval": float(interval), "selection/kept": float(selected.shape[0]),
+                       "selection/mean_gap": float((ends - selected).double().mean())}
+        if scored:
+            diagnostics.update({
+                "selection/td_term": float(scored["td_term"].mean()),
+                "selection/policy_term": float(scored["policy_term"].mean()),
+                # how often the kept step is the argmax of each term alone (chance: 1/K)
+                "selection/agree_td": float((argmax_in_intervals(scored["td_term"], interval) == selected)
+                                            .double().mean()),
+                "selection/agree_policy": float((argmax_in_intervals(scored["policy_term"], interval) == selected)
+                                                .double().mean())})
+        return EpisodeSelection(selected, interval, selection_trace(scored, selected, interval), diagnostics)
+
+    @property
+    def episodes_seen(self) -> int:
+        return self.selector.episodes_seen
+
+    def state_dict(self) -> dict:
+        return self.selector.state_dict()
+
+    def load_state_dict(self, state: dict) -> None:
+        self.selector.load_state_dict(state)

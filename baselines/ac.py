@@ -14,6 +14,7 @@ selected step of each interval; with every step kept it is this agent.
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -94,18 +95,23 @@ class ActorCritic:
         """The transitions an episode contributes (all of them here) and diagnostics about the choice."""
         return episode, {}
 
+    def gradient_steps(self, episode_length: int, kept: int) -> int:
+        """Gradient steps at an episode's end: `epochs` passes over its transitions in batches."""
+        return self.config.epochs * math.ceil(kept / self.config.batch_size)
+
     def end_episode(self) -> dict[str, float]:
         episode = self.episode.tensors(self.device)
         self.episode.clear()
         kept, diagnostics = self.transitions_to_learn_from(episode)
         metrics: dict[str, list[torch.Tensor]] = {}
-        size = kept["reward"].shape[0]
-        for _ in range(self.config.epochs):
-            for start in range(0, size, self.config.batch_size):
-                batch = {name: values[start:start + self.config.batch_size] for name, values in kept.items()}
-                for name, value in actor_critic_update(self.nets, self.actor_optimizer, self.critic_optimizer,
-                                                       batch, self.config).items():
-                    metrics.setdefault(name, []).append(value)
+        size, batch_size = kept["reward"].shape[0], self.config.batch_size
+        batches = math.ceil(size / batch_size)
+        for step in range(self.gradient_steps(episode["reward"].shape[0], size)):
+            start = (step % batches) * batch_size   # consecutive batches, cycling over the transitions
+            batch = {name: values[start:start + batch_size] for name, values in kept.items()}
+            for name, value in actor_critic_update(self.nets, self.actor_optimizer, self.critic_optimizer,
+                                                   batch, self.config).items():
+                metrics.setdefault(name, []).append(value)
         return {**{name: float(torch.stack(values).mean()) for name, values in metrics.items()}, **diagnostics}
 
     def state_dict(self) -> dict:

@@ -60,7 +60,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--env", help="environment id (suite list envs, or any gymnasium id)")
     run.add_argument("--seed", "--seeds", dest="seed", type=_seeds, nargs="+", default=None,
                      help="seeds: 0 1 2, 0,1,2 or 0-4 (default: 0 for one run, the profile's seeds for --all)")
-    run.add_argument("--profile", default="quick", help="smoke, quick or paper (suite list profiles)")
+    run.add_argument("--profile", default=None,
+                     help="smoke, quick or paper (suite list profiles); default: quick for one run, the "
+                          "experiment's own for --all")
+    run.add_argument("--name", default=None, metavar="METHOD",
+                     help="store the run as a named variant of --algo (with its --set overrides) under "
+                          "<results>/<profile>/<env>/METHOD/, beside the algorithm's own runs")
+    run.add_argument("--display", default=None, help="the variant's name in reports (default: --name)")
     budget = run.add_mutually_exclusive_group()
     budget.add_argument("--steps", type=int, help="budget in environment steps (continuous tasks)")
     budget.add_argument("--episodes", type=int, help="budget in episodes (discrete tasks)")
@@ -74,8 +80,12 @@ def build_parser() -> argparse.ArgumentParser:
                           "a key applies to every selected algorithm that has it")
     add_viewer_arguments(run)
     matrix = run.add_argument_group("the matrix (--all)")
-    matrix.add_argument("--all", action="store_true", help="every pairing of the paper x the profile's seeds")
-    matrix.add_argument("--algos", type=_names, help="only these algorithms, comma-separated")
+    matrix.add_argument("--all", action="store_true", help="every run of the experiment (default: the paper's "
+                                                           "pairing, experiments/paper.toml)")
+    matrix.add_argument("--experiment", default=None, metavar="FILE|NAME",
+                        help="an experiment file (experiments/*.toml) or its name (default: paper)")
+    matrix.add_argument("--algos", "--methods", dest="algos", type=_names,
+                        help="only these methods (algorithms or the experiment's variants), comma-separated")
     matrix.add_argument("--envs", type=_names, help="only these environments, comma-separated")
     matrix.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                         help="runs at once on this machine (default: the number of cores)")
@@ -88,17 +98,27 @@ def build_parser() -> argparse.ArgumentParser:
     listing.add_argument("what", choices=("envs", "algos", "profiles"))
 
     report = commands.add_parser("report", help="the paper's table and figures from stored runs")
-    report.add_argument("--results", type=Path, default=Path("results"))
-    report.add_argument("--profile", default="smoke", help="which profile's runs to report (default smoke)")
-    report.add_argument("--out", type=Path, default=None, help="output directory (default reports/<profile>/)")
+    report.add_argument("--results", type=Path, default=Path("results"), help="results directory (default ./results)")
+    report.add_argument("--experiment", default=None, metavar="FILE|NAME",
+                        help="report this experiment's methods and environments (default: paper)")
+    report.add_argument("--profile", default=None,
+                        help="which profile's runs to report (default: the experiment's, quick for the paper's)")
+    report.add_argument("--out", type=Path, default=None,
+                        help="output directory (default reports/<profile>/ for the paper's experiment, "
+                             "reports/<experiment>/ otherwise)")
 
     from suite.cli_tune import add_parser as add_tune_parser
     add_tune_parser(commands)
     add_view_parser(commands)
 
-    status = commands.add_parser("status", help="the state of every stored run")
-    status.add_argument("--results", type=Path, default=Path("results"))
-    status.add_argument("--format", choices=("table", "json"), default="table")
+    status = commands.add_parser("status", help="the state of every stored run (at any depth), or of an "
+                                                "experiment's planned runs (--experiment)")
+    status.add_argument("--results", type=Path, default=Path("results"), help="results directory (default ./results)")
+    status.add_argument("--experiment", default=None, metavar="FILE|NAME",
+                        help="show this experiment's planned runs, conflicts included")
+    status.add_argument("--profile", default=None, help="with --experiment: another profile than its own")
+    status.add_argument("--format", choices=("table", "json"), default="table",
+                        help="table (default) or json")
     return parser
 
 
@@ -121,10 +141,14 @@ def cmd_run(args) -> int:
         return run_matrix(args, console, errors)
     if not args.algo or not args.env:
         raise UsageError("suite run needs --algo and --env (or --all for the matrix)")
+    from suite.experiment import variant
+
     seeds = [s for group in args.seed or [[0]] for s in group]
     overrides = cfg.parse_assignments(args.overrides)
-    specs = [build_spec(args.algo, args.env, seed, args.profile, steps=args.steps, episodes=args.episodes,
-                        overrides=overrides, device=args.device, threads=args.threads,
+    method = variant(args.name, args.algo, overrides, args.display)
+    profile_name = args.profile or "quick"
+    specs = [build_spec(method, args.env, seed, profile_name, steps=args.steps, episodes=args.episodes,
+                        overrides={} if args.name else overrides, device=args.device, threads=args.threads,
                         checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args)) for seed in seeds]
     for spec in specs:
         check_stored_config(spec, args.results)
@@ -145,7 +169,7 @@ def cmd_run(args) -> int:
             final = _last_eval(run_dir)
             console.print(f"{state}: {spec.key}  final evaluation return {final}  "
                           f"({status.get('steps_per_second') or 0:.0f} env steps/s)", highlight=False)
-    console.print(f"results in {args.results.resolve()}/{args.profile}/{args.env}/{args.algo}/")
+    console.print(f"results in {args.results.resolve()}/{profile_name}/{args.env}/{method.name}/")
     return 1 if failed else 0
 
 
@@ -192,31 +216,64 @@ def cmd_list(args) -> int:
 
 
 def cmd_report(args) -> int:
+    from suite import experiment
     from suite.report.build import build_report
-    out = args.out or Path("reports") / args.profile
-    console.print(f"report of profile {args.profile} from {args.results.resolve()}")
+    chosen = experiment.load(args.experiment).with_profile(args.profile)
+    out = args.out or Path("reports") / chosen.report_dir_name()
+    console.print(f"report of experiment {chosen.name}, profile {chosen.profile.name}, from {args.results.resolve()}")
     started = time.monotonic()
-    written = build_report(args.results, args.profile, out)
+    written = build_report(args.results, chosen, out)
     console.print(f"{len(written)} files in {time.monotonic() - started:.1f} s; the index is {(out / 'README.md').resolve()}")
     return 0
 
 
 def cmd_status(args) -> int:
-    runs = store.load_runs(args.results)
+    if args.experiment:
+        return _status_of_experiment(args)
+    runs = store.load_runs(args.results, nested=True)
     if args.format == "json":
         print(runs.to_json(orient="records", indent=2))
     elif runs.empty:
         console.print(f"no runs under {args.results}")
     else:
-        table = Table("profile", "env", "algo", "seed", "state", "progress", "steps/s", "reason")
+        table = Table("run", "state", "progress", "steps/s", "reason")
         for row in runs.itertuples():
             done = row.episodes if row.unit == "episodes" else row.env_steps
-            table.add_row(row.profile, row.env, row.algo, str(row.seed), row.state or "new",
+            table.add_row(str(Path(row.path).relative_to(args.results)), row.state or "new",
                           f"{done or 0}/{row.budget} {row.unit}",
                           f"{row.steps_per_second:.0f}" if row.steps_per_second == row.steps_per_second
                           and row.steps_per_second else "-", str(row.reason or ""))
         console.print(table)
     return 1 if not runs.empty and (runs["state"] == "failed").any() else 0
+
+
+def _status_of_experiment(args) -> int:
+    """The experiment's planned runs with their stored state, `conflict` included (reads only)."""
+    from suite import experiment
+    from suite.matrix import plan
+    chosen = experiment.load(args.experiment).with_profile(args.profile)
+    runs = plan(chosen, args.results)
+    rows = []
+    for run in runs:
+        status = store.read_status(run.key.directory(args.results)) or {}
+        done = status.get("episodes" if run.spec.plan.unit == "episodes" else "env_steps", 0)
+        rows.append({"run": str(run.key.directory(args.results).relative_to(args.results)), "state": run.state,
+                     "progress": f"{done}/{run.spec.plan.budget} {run.spec.plan.unit}",
+                     "wall_time_s": status.get("wall_time_s"), "reason": status.get("reason") or ""})
+    if args.format == "json":
+        print(json.dumps(rows, indent=2))
+    else:
+        table = Table("run", "state", "progress", "wall time", "reason")
+        for row in rows:
+            wall = f"{row['wall_time_s'] / 60:.1f} min" if row["wall_time_s"] else "-"
+            table.add_row(row["run"], row["state"], row["progress"], wall, str(row["reason"]))
+        console.print(table)
+        counts = {}
+        for row in rows:
+            counts[row["state"]] = counts.get(row["state"], 0) + 1
+        console.print(f"experiment {chosen.name}, profile {chosen.profile.name}: {len(rows)} planned runs; "
+                      + ", ".join(f"{n} {state}" for state, n in sorted(counts.items())))
+    return 1 if any(r["state"] in ("failed", "conflict") for r in rows) else 0
 
 
 if __name__ == "__main__":

@@ -10,52 +10,65 @@ from rich.console import Console
 from rich.table import Table
 
 from suite import config as cfg
+from suite import experiment
 from suite import store
 from suite.errors import UsageError
 from suite.executors import LocalExecutor, RayExecutor
 from suite.matrix import DEFAULT_RATES, estimate, plan
 from suite.progress import progress_bar
+from suite.runner import config_differences, conflict_message
 from suite.viewer_cli import viewer_options
 
 
 def run_matrix(args, console: Console, errors: Console) -> int:
-    if args.algo or args.env:
-        raise UsageError("--all runs the matrix: filter it with --algos and --envs, not --algo and --env")
+    if args.algo or args.env or args.name:
+        raise UsageError("--all runs the matrix: filter it with --algos and --envs, not --algo, --env or --name")
     if args.steps is not None or args.episodes is not None:
         raise UsageError("--all takes its budgets from the profile; --steps and --episodes are for single runs")
     if args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
     seeds = [s for group in args.seed for s in group] if args.seed else None
-    runs = plan(args.profile, args.results, args.algos, args.envs, seeds, cfg.parse_assignments(args.overrides),
+    chosen = experiment.load(args.experiment).with_profile(args.profile)
+    runs = plan(chosen, args.results, args.algos, args.envs, seeds, cfg.parse_assignments(args.overrides),
                 device=args.device, checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args))
     table = estimate(runs, args.results)
+    conflicts = [r for r in runs if r.state == "conflict"]
     if args.dry_run:
-        print_plan(table, args, console)
+        print_plan(table, chosen, args, console)
+        _print_conflicts(conflicts, args.results, errors)
         return 0
     todo = [r.spec for r in runs if r.state in ("new", "partial") or (r.state == "failed" and args.retry_failed)]
     skipped_failed = [r for r in runs if r.state == "failed" and not args.retry_failed]
     console.print("[bold]resolved configuration[/] per algorithm (every run's full configuration is stored in its "
                   "config.json)")
-    for algo, spec in {r.spec.key.algo: r.spec for r in runs}.items():
+    for algo, spec in {r.spec.key.algo: r.spec for r in runs if r.state != "conflict"}.items():
         settings = " ".join(f"{key}={json.dumps(value, separators=(',', ':'))}"
                             for key, value in cfg.to_dict(spec.config).items())
         console.print(f"  {algo}: {settings}", highlight=False, soft_wrap=True)
-    console.print(f"[bold]matrix[/] profile {args.profile}: {len(runs)} runs, {len(todo)} to run "
-                  f"({(table.state == 'done').sum()} done, {len(skipped_failed)} failed and skipped), "
+    console.print(f"[bold]matrix[/] experiment {chosen.name}, profile {chosen.profile.name}: {len(runs)} runs, "
+                  f"{len(todo)} to run ({(table.state == 'done').sum()} done, {len(skipped_failed)} failed and "
+                  f"skipped, {len(conflicts)} in conflict and left alone), "
                   f"executor {args.executor}, workers {args.workers}, results {args.results.resolve()}")
     executor = (RayExecutor(args.ray_address) if args.executor == "ray" else LocalExecutor(args.workers))
     completed = _run_with_display(executor, todo, args.results, console)
-    return _summary(runs, args, console, errors, completed)
+    return _summary(runs, chosen, args, console, errors, completed)
 
 
-def print_plan(table, args, console: Console) -> None:
+def _print_conflicts(conflicts, results: Path, errors: Console) -> None:
+    for run in conflicts:
+        errors.print(f"[red]conflict[/] {run.key}: " + conflict_message(run.spec, results,
+                                                                      config_differences(run.spec, results)),
+                     highlight=False, soft_wrap=True)
+
+
+def print_plan(table, chosen, args, console: Console) -> None:
     view = Table("env", "algo", "seed", "budget", "state", "rate /s", "core-h left")
     for row in table.itertuples():
         view.add_row(row.env, row.algo, str(row.seed), f"{row.budget} {row.unit}", row.state,
                      f"{row.rate:.1f} ({row.rate_source})", f"{row.core_seconds / 3600:.2f}")
     console.print(view)
     core_hours = table.core_seconds.sum() / 3600
-    console.print(f"{len(table)} runs; estimated compute left: {core_hours:.1f} core-hours "
+    console.print(f"experiment {chosen.name}, profile {chosen.profile.name}: {len(table)} runs; estimated compute left: {core_hours:.1f} core-hours "
                   f"(about {core_hours / args.workers:.1f} h on {args.workers} workers). Rates are measured "
                   f"from finished runs in {args.results} where they exist, else the defaults "
                   f"{DEFAULT_RATES['continuous']:.0f} env steps/s (continuous) and "
@@ -91,19 +104,20 @@ def _run_with_display(executor, todo, results: Path, console: Console) -> bool:
     return completed
 
 
-def _summary(runs, args, console: Console, errors: Console, completed: bool) -> int:
+def _summary(runs, chosen, args, console: Console, errors: Console, completed: bool) -> int:
     states = {}
     failed = []
     for run in runs:
         status = store.read_status(run.key.directory(args.results)) or {}
-        state = status.get("state", "new")
+        state = "conflict" if run.state == "conflict" else status.get("state", "new")
         states[state] = states.get(state, 0) + 1
         if state == "failed":
             failed.append((run.key, status.get("reason")))
     console.print("states: " + ", ".join(f"{n} {s}" for s, n in sorted(states.items())))
     for key, reason in failed:
         errors.print(f"[red]failed[/] {key}: {reason}", highlight=False, soft_wrap=True)
+    _print_conflicts([r for r in runs if r.state == "conflict"], args.results, errors)
     if not completed:
         console.print("stopped on request: every run is resumable; run the same command again to continue")
-    console.print(f"results in {args.results.resolve()}/{args.profile}/")
-    return 1 if failed else (0 if completed else 130)
+    console.print(f"results in {args.results.resolve()}/{chosen.profile.name}/")
+    return 1 if failed or states.get("conflict") else (0 if completed else 130)

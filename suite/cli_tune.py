@@ -30,7 +30,8 @@ def add_parser(commands) -> None:
     tune.add_argument("--seeds", default="0", help="seeds of every trial: 0, 0,1 or 0-2 (default 0)")
     tune.add_argument("--params", default=None,
                       help="which default dimensions to search: intervals (K in 1..16, as [K]), beta "
-                           "(log-uniform 1e-3..10); default both")
+                           "(log-uniform 0.01..100 on the normalised score: from nearly the TD error alone to nearly the "
+                           "policy term alone); default both")
     tune.add_argument("--space", nargs="+", action="extend", default=[], metavar="NAME=DIST(ARGS)",
                       help="more dimensions: uniform(a,b), loguniform(a,b), int(a,b), logint(a,b), choice(x,y,...)")
     tune.add_argument("--set", dest="overrides", nargs="+", action="extend", default=[], metavar="KEY=VALUE",
@@ -50,7 +51,7 @@ def add_parser(commands) -> None:
                            "max-average-return: the paper's Table 1 statistic")
     tune.add_argument("--results", type=Path, default=Path("results"), help="results directory (default ./results)")
     tune.add_argument("--out", type=Path, default=None, help="outputs (default reports/tune/<study>/)")
-    tune.add_argument("--device", default="cpu", help="auto, cpu or cuda")
+    tune.add_argument("--device", default="auto", help="auto, cpu or cuda (default auto, as suite run)")
     tune.add_argument("--threads", type=int, default=1)
     tune.add_argument("--checkpoint-every", type=float, default=60.0, metavar="SECONDS")
     tune.add_argument("--heartbeat", type=float, default=30.0, metavar="SECONDS",

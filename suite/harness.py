@@ -25,6 +25,7 @@ from suite import store
 from suite.agent import EnvInfo, Transition
 from suite.registry import EnvPlan, make_env
 from suite.seeding import derive_seed
+from suite.experiment import Method
 from suite.store import RunKey
 from suite.viewer import FRAME_EVERY, RENDER_HELP, RunViewer, ViewerOptions
 
@@ -45,6 +46,8 @@ class RunSpec:
     plan: EnvPlan
     agent_class: type
     config: Any
+    method: Method
+    """The registered algorithm or named variant (its name is `key.algo`, the run directory's name)."""
     device: str = "cpu"
     threads: int = 1
     checkpoint_every_s: float = 60.0
@@ -325,7 +328,7 @@ def resolved_config(spec: RunSpec) -> dict:
     """What decides the run's numbers (compared on resume) plus provenance (not compared)."""
     plan = spec.plan
     return {
-        "profile": spec.key.profile, "env": spec.key.env, "algo": spec.key.algo, "seed": spec.key.seed,
+        "profile": spec.key.profile, "env": spec.key.env, "algo": spec.method.algo, "seed": spec.key.seed,
         "budget": plan.budget, "unit": plan.unit, "eval_every": plan.eval_every,
         "eval_episodes": plan.eval_episodes, "random_steps": plan.random_steps,
         "max_episode_steps": plan.spec.max_episode_steps, "wrappers": list(plan.spec.wrappers),

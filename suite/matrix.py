@@ -1,8 +1,9 @@
-"""The benchmark matrix: which runs a profile asks for, what the store already holds, and what is left.
+"""The benchmark matrix: which runs an experiment asks for, what the store already holds, and what is left.
 
-The pairing is the paper's: every registered algorithm on every registry environment of its kind
-(discrete: active-ac, ac, reinforce, dqn on the four classic tasks; continuous: amtd, td3, ddpg on the
-seven MuJoCo/Box2D tasks), times the profile's seeds. A new algorithm joins by registration.
+The runs are the experiment's (`experiments/*.toml`, by default the paper's pairing): each block's
+methods on each of its environments, times the seeds. Every planned run is compared with the stored one
+through the same function as a single run, so a run stored with another configuration is `conflict`,
+never `done`.
 """
 
 from __future__ import annotations
@@ -13,11 +14,11 @@ from pathlib import Path
 import pandas as pd
 
 from suite import store
-from suite.algos import ALGORITHMS, algorithm
+from suite.algos import algorithm
 from suite.config import describe
 from suite.errors import UsageError, unknown
+from suite.experiment import Experiment
 from suite.harness import RunSpec
-from suite.registry import environments, profile
 from suite.runner import build_spec, stored_state
 
 DEFAULT_RATES = {"continuous": 60.0, "discrete": 4.0}
@@ -38,46 +39,58 @@ class PlannedRun:
         return self.spec.key
 
 
-def plan(profile_name: str, results: Path, algos: list[str] | None = None, envs: list[str] | None = None,
+def plan(experiment: Experiment, results: Path, methods: list[str] | None = None, envs: list[str] | None = None,
          seeds: list[int] | None = None, overrides: dict | None = None, device: str = "cpu",
          checkpoint_every_s: float = 60.0, viewer=None) -> list[PlannedRun]:
-    """Every run of the matrix with its stored state (new / partial / done / failed / stopped)."""
-    prof = profile(profile_name)
-    for name in algos or []:
-        algorithm(name)
+    """Every run of the experiment's matrix with its stored state (new / partial / done / failed / conflict)."""
+    for name in methods or []:
+        if name not in experiment.method_names():
+            raise unknown(f"method of experiment {experiment.name!r}", name, experiment.method_names())
     for env_id in envs or []:
-        if env_id not in environments():
-            raise unknown("environment of the matrix", env_id, environments())
-    chosen_algos = [a for a in ALGORITHMS.values() if not algos or a.name in algos]
-    chosen_envs = [e for e in environments().values() if not envs or e.env_id in envs]
+        if env_id not in experiment.envs():
+            raise unknown(f"environment of experiment {experiment.name!r}", env_id, experiment.envs())
     overrides = overrides or {}
-    _check_overrides_apply(overrides, chosen_algos)
-    runs = []
-    for env in chosen_envs:
-        for entry in chosen_algos:
-            if entry.kind != env.kind:
+    chosen = [experiment.methods[m] for m in experiment.method_names() if not methods or m in methods]
+    _check_overrides_apply(overrides, chosen)
+    runs, seen = [], set()
+    for block in experiment.matrix:
+        for env_id in block.envs:
+            if envs and env_id not in envs:
                 continue
-            fields = {f for f, *_ in _describe(entry)}
-            own = {k: v for k, v in overrides.items() if k in fields}
-            for seed in seeds if seeds is not None else prof.seeds:
-                spec = build_spec(entry.name, env.env_id, seed, profile_name, overrides=own, device=device,
-                                  checkpoint_every_s=checkpoint_every_s, viewer=viewer)
-                runs.append(PlannedRun(spec, stored_state(spec, results)))
+            for method in chosen:
+                if method.name not in block.methods:
+                    continue
+                fields = {f for f, *_ in _describe(method.algo)}
+                own = {k: v for k, v in overrides.items() if k in fields}
+                for seed in _block_seeds(block, experiment, seeds):
+                    spec = build_spec(method, env_id, seed, experiment.profile, overrides=own, device=device,
+                                      checkpoint_every_s=checkpoint_every_s, viewer=viewer)
+                    if spec.key not in seen:
+                        seen.add(spec.key)
+                        runs.append(PlannedRun(spec, stored_state(spec, results)))
     if not runs:
-        raise UsageError("the filters leave no run: algorithms and environments must share a kind "
-                         "(discrete: active-ac, ac, reinforce, dqn; continuous: amtd, td3, ddpg)")
+        raise UsageError(f"the filters leave no run of experiment {experiment.name!r}: its methods run on "
+                         + "; ".join(f"{', '.join(b.envs)}: {', '.join(b.methods)}" for b in experiment.matrix))
     return runs
 
 
-def _describe(entry):
-    return describe(entry.config_class())
+def _block_seeds(block, experiment: Experiment, seeds: list[int] | None) -> list[int]:
+    """A block's seeds: its own, else the experiment's; `--seeds` replaces the experiment's and filters a
+    block's own (an ablation block of 3 seeds stays at most those 3)."""
+    if block.seeds is not None:
+        return [s for s in block.seeds if seeds is None or s in seeds]
+    return list(seeds) if seeds is not None else list(experiment.seeds)
 
 
-def _check_overrides_apply(overrides: dict, algos) -> None:
-    known = {f for entry in algos for f, *_ in _describe(entry)}
+def _describe(algo: str):
+    return describe(algorithm(algo).config_class())
+
+
+def _check_overrides_apply(overrides: dict, methods) -> None:
+    known = {f for method in methods for f, *_ in _describe(method.algo)}
     for key in overrides:
         if key not in known:
-            raise unknown("config key for the selected algorithms", key, known)
+            raise unknown("config key for the selected methods", key, known)
 
 
 def measured_rates(results: Path) -> dict[tuple[str, str, str], float]:
@@ -111,7 +124,7 @@ def estimate(runs: list[PlannedRun], results: Path) -> pd.DataFrame:
     for run in runs:
         spec = run.spec
         rate, source = _rate(rates, spec)
-        remaining = 0 if run.state == "done" else spec.plan.budget
+        remaining = 0 if run.state in ("done", "conflict") else spec.plan.budget
         rows.append({"env": spec.key.env, "algo": spec.key.algo, "seed": spec.key.seed, "budget": spec.plan.budget,
                      "unit": spec.plan.unit, "state": run.state, "rate": rate, "rate_source": source,
                      "core_seconds": remaining / rate})

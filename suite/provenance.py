@@ -12,18 +12,33 @@ from pathlib import Path
 PACKAGES = ("torch", "numpy", "gymnasium", "mujoco", "box2d", "pandas")
 
 
+CODE_PATHS = ("suite", "algorithms", "baselines", "experiments", "pyproject.toml")
+"""What decides a run's numbers: only local changes here make a commit '-dirty' (results and reports do not)."""
+
+
 @cache
-def git_commit() -> str:
-    """The commit of the source tree the suite runs from, with '-dirty' when it has local changes."""
+def _git_state() -> tuple[str, tuple[str, ...]]:
+    """The commit of the source tree the suite runs from, and the code files that differ from it."""
     root = Path(__file__).resolve().parent.parent
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
                                 text=True, check=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
-                               capture_output=True, text=True, check=True, timeout=10).stdout.strip()
+        changed = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", *CODE_PATHS],
+                                 cwd=root, capture_output=True, text=True, check=True, timeout=10).stdout
     except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return commit + ("-dirty" if dirty else "")
+        return "unknown", ()
+    return commit, tuple(line[3:] for line in changed.splitlines() if line.strip())
+
+
+def git_commit() -> str:
+    """The commit, with '-dirty' when the code (not results or reports) has local changes."""
+    commit, changed = _git_state()
+    return commit + ("-dirty" if changed else "")
+
+
+def changed_code() -> list[str]:
+    """The code files that differ from the commit (recorded beside a '-dirty' commit)."""
+    return list(_git_state()[1])
 
 
 def package_versions() -> dict[str, str]:
@@ -39,6 +54,7 @@ def package_versions() -> dict[str, str]:
 def provenance() -> dict:
     return {
         "commit": git_commit(),
+        "changed_files": changed_code(),
         "packages": package_versions(),
         "host": platform.node(),
         "platform": platform.platform(),

@@ -27,6 +27,10 @@ class Profile:
     eval_every_episodes: int | None = None
     eval_episodes: int | None = None
     random_steps: int | None = None
+    budgets: dict = field(default_factory=dict, hash=False, compare=False)
+    """Per-environment budgets of this profile, ahead of the registry's (an experiment's own profile)."""
+    extends: str | None = None
+    """The registry profile whose per-environment budgets this one inherits (an experiment's own profile)."""
 
 
 @dataclass(frozen=True)
@@ -121,13 +125,14 @@ def env_spec(env_id: str) -> EnvSpec:
     )
 
 
-def plan_env(env_id: str, profile_name: str, budget: int | None = None) -> EnvPlan:
+def plan_env(env_id: str, prof: Profile | str, budget: int | None = None) -> EnvPlan:
     """Resolve budget, evaluation schedule and random-start steps for one env under one profile."""
     spec = env_spec(env_id)
-    prof = profile(profile_name)
+    prof = profile(prof) if isinstance(prof, str) else prof
     discrete = spec.kind == "discrete"
     if budget is None:
-        budget = spec.budget.get(prof.name, prof.default_episodes if discrete else prof.default_steps)
+        default = prof.default_episodes if discrete else prof.default_steps
+        budget = prof.budgets.get(env_id, spec.budget.get(prof.name, spec.budget.get(prof.extends, default)))
     if budget <= 0:
         raise UsageError(f"the budget must be a positive number of {spec.budget_unit}, got {budget}")
     eval_every = (prof.eval_every_episodes if discrete else prof.eval_every_steps) or spec.eval_every

@@ -14,10 +14,11 @@ import torch
 from suite import config as cfg
 from suite import store
 from suite.algos import algorithm, check_compatible
+from suite.experiment import Method, registered_method
 from suite.errors import UsageError
 from suite.harness import Run, RunSpec, resolved_config
 from suite.provenance import provenance
-from suite.registry import plan_env, profile
+from suite.registry import Profile, plan_env, profile
 from suite.store import RunKey
 from suite.viewer import ViewerOptions
 
@@ -34,17 +35,20 @@ def resolve_device(device: str) -> str:
     return device
 
 
-def build_spec(algo: str, env: str, seed: int, profile_name: str = "quick", *, steps: int | None = None,
-               episodes: int | None = None, overrides: dict | None = None, device: str = "cpu",
-               threads: int = 1, checkpoint_every_s: float = 60.0, viewer: ViewerOptions | None = None) -> RunSpec:
-    """Validate every input and return the run it describes (writes nothing)."""
-    entry = algorithm(algo)
-    profile(profile_name)
+def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile | str = "quick", *,
+               steps: int | None = None, episodes: int | None = None, overrides: dict | None = None,
+               device: str = "cpu", threads: int = 1, checkpoint_every_s: float = 60.0,
+               viewer: ViewerOptions | None = None) -> RunSpec:
+    """Validate every input and return the run it describes (writes nothing). `method` is a registered
+    algorithm's name or a `Method` (a named variant); `overrides` apply on top of the method's own."""
+    method = registered_method(method) if isinstance(method, str) else method
+    entry = algorithm(method.algo)
+    prof = profile(profile_name) if isinstance(profile_name, str) else profile_name
     if seed < 0:
         raise UsageError(f"seed must be >= 0, got {seed}")
     if threads < 1:
         raise UsageError(f"threads must be >= 1, got {threads}")
-    plan = plan_env(env, profile_name)
+    plan = plan_env(env, prof)
     check_compatible(entry, env, plan.spec.kind)
     budget = None
     if steps is not None:
@@ -56,19 +60,38 @@ def build_spec(algo: str, env: str, seed: int, profile_name: str = "quick", *, s
             raise UsageError(f"{env} is continuous and budgets in steps: use --steps, not --episodes")
         budget = episodes
     if budget is not None:
-        plan = plan_env(env, profile_name, budget)
+        plan = plan_env(env, prof, budget)
     agent_class = entry.agent_class()
-    config = cfg.with_overrides(agent_class.Config(), overrides or {})
-    return RunSpec(key=RunKey(profile_name, env, algo, seed), plan=plan, agent_class=agent_class, config=config,
-                   device=resolve_device(device), threads=threads, checkpoint_every_s=checkpoint_every_s,
-                   viewer=viewer)
+    config = cfg.with_overrides(agent_class.Config(), {**method.overrides, **(overrides or {})})
+    return RunSpec(key=RunKey(prof.name, env, method.name, seed), plan=plan, agent_class=agent_class,
+                   config=config, method=method, device=resolve_device(device), threads=threads,
+                   checkpoint_every_s=checkpoint_every_s, viewer=viewer)
+
+
+def config_differences(spec: RunSpec, results: Path) -> list[str]:
+    """The fields in which the stored run differs from `spec` (empty when it matches or nothing is stored).
+    The one comparison a single run and the matrix both make."""
+    path = spec.key.directory(results) / "config.json"
+    if not path.exists():
+        return []
+    stored = store.read_json(path)["run"]
+    wanted = store.read_json_text(store.dumps(resolved_config(spec)))
+    return sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
+
+
+def conflict_message(spec: RunSpec, results: Path, differing: list[str]) -> str:
+    return (f"{spec.key.directory(results)} already holds this run with a different configuration (differs in: "
+            f"{', '.join(differing)}); give the variant its own name (--name), choose another --results "
+            "directory, or remove that run directory to start it afresh")
 
 
 def stored_state(spec: RunSpec, results: Path) -> str:
-    """new / partial / done / failed / ...: what the store holds for this run (reads only)."""
+    """new / partial / done / failed / conflict / ...: what the store holds for this run (reads only)."""
     run_dir = spec.key.directory(results)
     if not (run_dir / "config.json").exists():
         return "new"
+    if config_differences(spec, results):
+        return "conflict"
     status = store.read_status(run_dir) or {}
     state = status.get("state", "new")
     if state in ("running", "stopped"):
@@ -78,22 +101,16 @@ def stored_state(spec: RunSpec, results: Path) -> str:
 
 def check_stored_config(spec: RunSpec, results: Path) -> None:
     """Refuse to touch a stored run whose configuration differs from the one asked for."""
-    path = spec.key.directory(results) / "config.json"
-    if not path.exists():
-        return
-    stored = store.read_json(path)["run"]
-    wanted = store.read_json_text(store.dumps(resolved_config(spec)))
-    differing = sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
+    differing = config_differences(spec, results)
     if differing:
-        raise UsageError(f"{path.parent} already holds this run with a different configuration "
-                         f"(differs in: {', '.join(differing)}); choose another --results directory, "
-                         "or remove that run directory to start it afresh")
+        raise UsageError(conflict_message(spec, results, differing))
 
 
 def record_config(spec: RunSpec, results: Path) -> None:
     path = spec.key.directory(results) / "config.json"
     if not path.exists():
-        store.write_json(path, {"run": resolved_config(spec), "provenance": provenance()})
+        store.write_json(path, {"run": resolved_config(spec), "method": spec.method.as_record(),
+                                "provenance": provenance()})
 
 
 FINISHED = ("done", "pruned")

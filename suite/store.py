@@ -1,7 +1,9 @@
 """The results store: one directory per run, written atomically, read back as tidy DataFrames.
 
-Layout: <results>/<profile>/<env>/<algo>/seed-<n>/ holding
-  config.json    the resolved configuration and its provenance
+Layout: <results>/<profile>/<env>/<method>/seed-<n>/ holding (a method: a registered algorithm or a
+named variant of one)
+  config.json    the resolved configuration, the method (name, algorithm, display name, overrides) and
+                 its provenance
   status.json    running / done / failed (with reason and traceback), wall time, steps per second
   eval.csv       the evaluation curve, one row per evaluation
   episodes.csv   one row per training episode, with the agent's metrics
@@ -82,28 +84,40 @@ def read_status(run_dir: Path) -> dict | None:
     return read_json(path) if path.exists() else None
 
 
-def iter_run_dirs(results: Path) -> Iterator[tuple[RunKey, Path]]:
-    """Every run directory under `results` (those with a config.json), in a stable order."""
+def _key_of(run_dir: Path, config: dict) -> RunKey:
+    run = config["run"]
+    return RunKey(run["profile"], run["env"], run_dir.parent.name, int(run["seed"]))
+
+
+def iter_run_dirs(results: Path, nested: bool = False) -> Iterator[tuple[RunKey, Path]]:
+    """Every run directory under `results` (those with a config.json), in a stable order: at the store's
+    own depth (<profile>/<env>/<method>/seed-<n>), or with `nested` at any depth (tuning trials, copies)."""
     results = Path(results)
-    for config in sorted(results.glob("*/*/*/seed-*/config.json")):
+    found = results.rglob("seed-*/config.json") if nested else results.glob("*/*/*/seed-*/config.json")
+    for config in sorted(found):
         run_dir = config.parent
+        if nested:
+            yield _key_of(run_dir, read_json(config)), run_dir
+            continue
         algo_dir = run_dir.parent
         env_dir = algo_dir.parent
-        key = RunKey(env_dir.parent.name, env_dir.name, algo_dir.name, int(run_dir.name.split("-", 1)[1]))
-        yield key, run_dir
+        yield RunKey(env_dir.parent.name, env_dir.name, algo_dir.name, int(run_dir.name.split("-", 1)[1])), run_dir
 
 
 def _key_columns(key: RunKey) -> dict:
     return {"profile": key.profile, "env": key.env, "algo": key.algo, "seed": key.seed}
 
 
-def load_runs(results: Path) -> pd.DataFrame:
-    """One row per run: its key, state, budget and timings."""
+def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
+    """One row per run: its key (algo: the method, a registered algorithm or a named variant), the
+    algorithm, its display name, state, budget and timings."""
     rows = []
-    for key, run_dir in iter_run_dirs(results):
+    for key, run_dir in iter_run_dirs(results, nested):
         status = read_status(run_dir) or {"state": "new"}
         config = read_json(run_dir / "config.json")
-        rows.append({**_key_columns(key), "state": status.get("state"), "reason": status.get("reason"),
+        method = config.get("method", {})
+        rows.append({**_key_columns(key), "algorithm": config["run"].get("algo", key.algo), "display": method.get("display"),
+                     "state": status.get("state"), "reason": status.get("reason"),
                      "budget": config["run"]["budget"], "unit": config["run"]["unit"],
                      "env_steps": status.get("env_steps"), "episodes": status.get("episodes"),
                      "wall_time_s": status.get("wall_time_s"),

@@ -73,14 +73,28 @@ class TuneSpec:
     def trial_root(self) -> Path:
         return self.results / "tune" / self.study
 
+    @property
+    def variant_name(self) -> str:
+        """The name the best setting runs under as a variant, beside the algorithm's default runs."""
+        return f"{self.algo}-{self.study}"
+
+    def variant(self, params: dict) -> dict:
+        """The best setting as a named variant: name, algorithm and config overrides (for experiment files)."""
+        overrides = {**self.fixed, **to_overrides(params)}
+        return {"name": self.variant_name, "algo": self.algo, "overrides": {k: _plain(v) for k, v in overrides.items()}}
+
     def run_command(self, params: dict) -> str:
-        """The `suite run` line that trains with `params` (and the fixed --set values)."""
+        """The `suite run` line that trains with `params` (and the fixed --set values) as a named variant."""
         budget = f" --steps {self.steps}" if self.steps else f" --episodes {self.episodes}" if self.episodes else ""
         overrides = {**self.fixed, **to_overrides(params)}
         sets = " ".join(f"{k}={_compact(v)}" for k, v in overrides.items())
         seeds = ",".join(map(str, self.seeds))
-        return (f"suite run --algo {self.algo} --env {self.env} --profile {self.profile}{budget} --seed {seeds}"
-                + (f" --set {sets}" if sets else ""))
+        return (f"suite run --algo {self.algo} --env {self.env} --profile {self.profile}{budget} --seed {seeds} "
+                f"--name {self.variant_name}" + (f" --set {sets}" if sets else ""))
+
+
+def _plain(value):
+    return list(value) if isinstance(value, tuple) else value
 
 
 def _compact(value) -> str:

@@ -42,11 +42,18 @@ def write_outputs(study: optuna.Study, spec: TuneSpec, out: Path) -> list[Path]:
     if complete:
         best = study.best_trial
         command = spec.run_command(best.params)
+        variant = spec.variant(best.params)
         (out / "best.json").write_text(json.dumps({"trial": best.number, "value": best.value, "params": best.params,
                                                     "objective": spec.objective, "command": command,
+                                                    "variant": variant,
                                                     "results": best.user_attrs.get("results")}, indent=2) + "\n")
         (out / "best_command.txt").write_text(command + "\n")
-        written += [out / "best.json", out / "best_command.txt"]
+        sets = ", ".join(f"{k} = {json.dumps(v)}" for k, v in variant["overrides"].items())
+        (out / "best_variant.toml").write_text(
+            f"# The best setting of study {spec.study} (trial {best.number}), as a method for experiments/*.toml\n"
+            f"[methods.{variant['name']}]\nalgo = \"{variant['algo']}\"\ndisplay = \"{spec.algo}, tuned ({spec.study})\"\n"
+            f"set = {{ {sets} }}\n")
+        written += [out / "best.json", out / "best_command.txt", out / "best_variant.toml"]
     names = [d.name for d in spec.dimensions]
     plots = [("history.png", lambda: optuna.visualization.matplotlib.plot_optimization_history(study), 1),
              ("intermediate.png", lambda: optuna.visualization.matplotlib.plot_intermediate_values(study), 1),

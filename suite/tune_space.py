@@ -19,7 +19,8 @@ DISTRIBUTIONS = ("uniform", "loguniform", "int", "logint", "choice")
 SAMPLERS = ("tpe", "random", "grid")
 PRUNERS = ("median", "halving", "none")
 OBJECTIVES = ("auc", "max-average-return")
-DEFAULT_SPACE = {"K": "int(1,16)", "beta": "loguniform(1e-3,10)"}
+DEFAULT_SPACE = {"K": "int(1,16)", "beta": "loguniform(1e-2,1e2)"}
+"""β on the normalised score (method.md §5): 0.01 is nearly the TD error alone, 100 nearly the policy term alone."""
 """The paper's two knobs: the interval length K and the weight β of the policy term."""
 ALIASES = {"intervals": "K"}
 

@@ -3,7 +3,9 @@
 import numpy as np
 import pandas as pd
 
-from suite.report.aggregate import iqm, normalise, performance_profile, probability_of_improvement
+import pytest
+
+from suite.report.aggregate import iqm, normalise, performance_profile, probability_of_improvement, run_scores
 
 
 def test_iqm_trims_a_quarter_from_each_end():
@@ -13,7 +15,32 @@ def test_iqm_trims_a_quarter_from_each_end():
 def test_normalisation_maps_untrained_to_0_and_best_run_to_1():
     scores = pd.DataFrame({"env": ["a", "a"], "algo": ["x", "y"], "seed": [0, 0], "score": [50.0, 100.0],
                            "untrained": [0.0, 0.0]})
-    assert normalise(scores)["normalised"].tolist() == [0.5, 1.0]
+    normalised, left_out = normalise(scores)
+    assert normalised["normalised"].tolist() == [0.5, 1.0] and left_out == []
+
+
+def test_normalised_scores_come_from_one_quantity_worst_below_zero_best_at_one():
+    """CliffWalking-like: untrained greedy −200 on every run; the best run −13, a worse one −17, one that
+    ends worse than untrained (−250, a longer time limit) lies below 0."""
+    evaluations = pd.DataFrame(
+        [{"env": "cliff", "algo": algo, "seed": 0, "step": step, "return_mean": value}
+         for algo, curve in {"dqn": [-200, -13, -13, -13], "ac": [-200, -17, -17, -17],
+                             "bad": [-200, -250, -250, -250]}.items() for step, value in enumerate(curve)])
+    normalised, left_out = normalise(run_scores(evaluations))
+    values = dict(zip(normalised["algo"], normalised["normalised"]))
+    assert values["dqn"] == 1.0 and values["ac"] == pytest.approx(183 / 187) and values["bad"] == pytest.approx(-50 / 187)
+    assert left_out == []
+
+
+def test_a_task_where_every_run_ties_is_left_out_and_named():
+    evaluations = pd.DataFrame(
+        [{"env": env, "algo": algo, "seed": 0, "step": step, "return_mean": value}
+         for env, curves in {"acrobot": {"x": [-500, -500, -500], "y": [-500, -500, -500]},
+                             "cartpole": {"x": [10, 200, 500], "y": [10, 100, 100]}}.items()
+         for algo, curve in curves.items() for step, value in enumerate(curve)])
+    normalised, left_out = normalise(run_scores(evaluations))
+    assert left_out == ["acrobot"] and set(normalised["env"]) == {"cartpole"}
+    assert normalised["normalised"].max() == 1.0
 
 
 def test_probability_of_improvement_counts_pairs_and_ties():

@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from algorithms.amtd import AMTD, AMTDConfig
+from algorithms.thinning import gaps_and_accumulated_rewards
 from conftest import SMALL_NETS, suite_cli
 from suite.agent import EnvInfo
 
@@ -50,13 +51,41 @@ def test_adaptive_target_with_termination_and_truncation_inside_the_lookahead(tm
         (2 + 0.5 * 2.25 + 0.25 * 2.03125) / 1.75,
         # R2 = 1.75 + .5³*3 = 2.125 ; R3 ends in the terminated episode: 1.75 + .5³*1 = 1.875 (no bootstrap)
         (2 + 0.5 * 2.125 + 0.25 * 1.875) / 1.75,
-        # the terminal tuple: R1 = 1, R2 = G = 1, R3 has no segment
-        (1 + 0.5 * 1) / 1.5,
+        # the terminal tuple: R1 = 1, R2 = G = 1, R3 past the termination is the full return, 1 (method.md §5)
+        (1 + 0.5 * 1 + 0.25 * 1) / 1.75,
         # truncated episode: R3 would reach past the truncation and is off
         (2 + 0.5 * 2.25) / 1.5,
         # the last tuple before a truncation: only R1
         2.0])
     torch.testing.assert_close(targets(agent), expected)
+
+
+def test_past_a_termination_inside_a_segment_every_higher_backup_is_the_full_return(tmp_path):
+    """K = 4: the episode keeps steps 0, 4 and 8 and terminates at step 9, inside the segment of tuple 2
+    (2 steps); l = 4, so tuple 1's R⁽³⁾ and R⁽⁴⁾ both reach past the termination."""
+    info = EnvInfo(gym.spaces.Box(-1, 1, (2,)), gym.spaces.Box(-1, 1, (1,)), 0, 0, "cpu", tmp_path)
+    agent = AMTD(AMTDConfig(gamma=GAMMA, lookahead=4, context="off", critic_hidden=(1,), actor_hidden=(4,)), info)
+    constant_critic(agent.critic_target.critic1, 2.0)
+    constant_critic(agent.critic_target.critic2, 4.0)
+    rewards = torch.tensor([1.0, 0.0, 2.0, 0.0, 1.0, 1.0, 0.0, 4.0, 2.0, 8.0])
+    gaps, accumulated = gaps_and_accumulated_rewards(rewards, torch.tensor([0, 4, 8]), GAMMA)
+    # G₀ = 1 + .25*2 = 1.5 ; G₁ = 1 + .5 + .5³*4 = 2 ; G₂ = 2 + .5*8 = 6 (the segment the episode ends in)
+    torch.testing.assert_close(accumulated, torch.tensor([1.5, 2.0, 6.0]))
+    for t, (g, gap) in enumerate(zip(accumulated.tolist(), gaps.tolist())):
+        agent.buffer.add(obs=np.zeros(2), action=[0.0], reward=float(rewards[4 * t]), next_obs=np.zeros(2),
+                         terminated=float(t == 2 and gap == 1), accumulated=g, gap=gap, episode=1,
+                         episode_terminated=1.0)
+    batch = agent.buffer.sequences(torch.arange(3), 4)
+    full_from_1 = 2.0 + 0.5 ** 4 * 6.0            # Σ of tuple 1's and 2's segments: the return from step 4
+    expected = torch.tensor([
+        # R1 = 1 + .5*2 ; R2 = 1.5 + .5⁴*3 ; R3 = 1.5 + .5⁴*2 + .5⁸*3 ; R4 = 1.5 + .5⁴*2 + .5⁸*6 (full return)
+        (2.0 + 0.5 * (1.5 + 0.5 ** 4 * 3) + 0.25 * (1.5 + 0.5 ** 4 * 2 + 0.5 ** 8 * 3)
+         + 0.125 * (1.5 + 0.5 ** 4 * 2 + 0.5 ** 8 * 6)) / 1.875,
+        # R1 = 1 + .5*2 ; R2 = 2 + .5⁴*3 ; R3 = R4 = the full return from step 4 (both stay on)
+        (2.0 + 0.5 * (2.0 + 0.5 ** 4 * 3) + 0.25 * full_from_1 + 0.125 * full_from_1) / 1.875,
+        # the last tuple (not itself terminal: its step 8 is followed by step 9): R1 = 2 + .5*2 ; R2..R4 = G₂ = 6
+        (3.0 + 0.5 * 6.0 + 0.25 * 6.0 + 0.125 * 6.0) / 1.875])
+    torch.testing.assert_close(agent.critic_target_values(batch), expected)
 
 
 def test_context_switch_turns_a_backup_off(tmp_path):

@@ -37,7 +37,7 @@ def test_dry_run_lists_the_37_pairings_and_writes_nothing(results):
 
 
 def test_bad_matrix_filters_exit_2(results):
-    for args, message in [(["--algos", "sac"], "unknown algorithm"), (["--envs", "Pong-v5"], "unknown environment"),
+    for args, message in [(["--algos", "sac"], "unknown method"), (["--envs", "Pong-v5"], "unknown environment"),
                           (["--algos", "td3", "--envs", "CartPole-v1"], "leave no run"),
                           (["--set", "nonsense=1"], "unknown config key")]:
         result = suite_cli("run", "--all", "--profile", "smoke", "--dry-run", "--results", str(results), *args)
@@ -105,7 +105,7 @@ def test_the_ray_executor_runs_a_small_matrix(results):
 
 
 def test_the_estimate_takes_rates_from_the_same_profile_then_a_stand_in_never_from_smoke(tmp_path):
-    from suite import store
+    from suite import experiment, store
     from suite.matrix import DEFAULT_RATES, estimate, plan
 
     def finished(profile: str, steps: int, seconds: float) -> None:
@@ -116,7 +116,8 @@ def test_the_estimate_takes_rates_from_the_same_profile_then_a_stand_in_never_fr
                                                      "wall_time_s": seconds})
 
     def rate(profile: str) -> tuple[float, str]:
-        row = estimate(plan(profile, tmp_path, ["td3"], ["Hopper-v5"], [0]), tmp_path).iloc[0]
+        row = estimate(plan(experiment.load("paper").with_profile(profile), tmp_path, ["td3"], ["Hopper-v5"], [0]),
+                       tmp_path).iloc[0]
         return row.rate, row.rate_source
 
     finished("smoke", 1000, 1.0)                        # 1000 steps/s: mostly random steps

@@ -18,15 +18,17 @@ def loop_of_single_backward_passes(actor, per_sample_objective, n):
 def test_gaussian_log_prob_norm_matches_single_sample_gradients():
     torch.manual_seed(0)
     actor = DeterministicActor(5, 3, (16, 8), low=[-2.0] * 3, high=[2.0] * 3).double()
-    obs, actions = torch.randn(7, 5, dtype=torch.float64), torch.randn(7, 3, dtype=torch.float64)
+    obs, noise = torch.randn(7, 5, dtype=torch.float64), torch.randn(7, 3, dtype=torch.float64)
     sigma = torch.tensor([0.2, 0.1, 0.3], dtype=torch.float64)
+    with torch.no_grad():
+        actions = actor(obs) + noise          # the drawn action, before any clipping
 
     def log_prob(i):
         mu = actor(obs[i:i + 1])
         return (-(actions[i:i + 1] - mu).square() / (2 * sigma.square())).sum()
 
     expected = loop_of_single_backward_passes(actor, log_prob, 7)
-    torch.testing.assert_close(gaussian_log_prob_sqnorm(actor, obs, actions, sigma), expected)
+    torch.testing.assert_close(gaussian_log_prob_sqnorm(actor, obs, noise, sigma), expected)
 
 
 def test_dpg_norm_matches_single_sample_gradients():

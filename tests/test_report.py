@@ -23,7 +23,7 @@ CURVES = {
 def write_run(results: Path, env: str, algo: str, seed: int, returns: list[float], step: int = 5000) -> None:
     run_dir = results / "quick" / env / algo / f"seed-{seed}"
     budget = step * (len(returns) - 1)
-    store.write_json(run_dir / "config.json", {"run": {"budget": budget, "unit": "steps"},
+    store.write_json(run_dir / "config.json", {"run": {"budget": 20_000, "unit": "steps", "algo": algo},
                                                "provenance": {"commit": "abc123"}})
     store.write_json(run_dir / "status.json", {"state": "done", "env_steps": budget, "episodes": 10,
                                                "wall_time_s": 1.0, "steps_per_second": budget})
@@ -58,7 +58,8 @@ def test_report_marks_the_best_in_bold_and_labels_the_published_block(synthetic,
     result = suite_cli("report", "--results", str(synthetic), "--profile", "quick", "--out", str(out), check=True)
     assert "README.md" in result.stdout
     table = (out / "table1.md").read_text()
-    hopper = {line.split("|")[1].strip(): line.split("|")[3].strip() for line in table.splitlines()[2:]}
+    continuous = next(block for block in table.split("\n\n") if "Hopper" in block)   # one table per matrix block
+    hopper = {line.split("|")[1].strip(): line.split("|")[3].strip() for line in continuous.strip().splitlines()[2:]}
     assert hopper["Active Multi-step TD"].startswith("**700.00 ± 100.00**") and "2 seeds" in hopper["Active Multi-step TD"]
     assert hopper["TD3"].startswith("300.00 ± 81.65") and "3 seeds" in hopper["TD3"]
     assert "missing" in table                                  # no run of HalfCheetah etc.

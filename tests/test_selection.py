@@ -2,8 +2,8 @@
 
 import torch
 
-from algorithms.selection import (argmax_in_intervals, discrete_scores, first_in_intervals, interval_for_episode,
-                                  random_in_intervals)
+from algorithms.selection import (argmax_in_intervals, first_in_intervals, interval_for_episode, normalised_term,
+                                  random_in_intervals, selection_score)
 from algorithms.thinning import gaps_and_accumulated_rewards
 
 
@@ -24,9 +24,42 @@ def test_schedule_cycles_through_the_interval_list():
     assert [interval_for_episode((8, 4, 2, 1), e) for e in range(6)] == [8, 4, 2, 1, 8, 4]
 
 
-def test_discrete_score_is_squared_td_error_plus_beta_entropy():
-    scores = discrete_scores(torch.tensor([2.0, -1.0]), torch.tensor([0.5, 1.0]), beta=0.1)
+def test_the_raw_score_is_squared_td_error_plus_beta_policy_term():
+    scores = selection_score(torch.tensor([4.0, 1.0]), torch.tensor([0.5, 1.0]), beta=0.1, norm="none")
     torch.testing.assert_close(scores, torch.tensor([4.05, 1.1]))
+
+
+def test_mean_normalisation_puts_both_terms_on_one_scale():
+    td, policy = torch.tensor([1.0, 3.0, 0.0, 4.0]), torch.tensor([2000.0, 0.0, 6000.0, 0.0])
+    # ⟨δ²⟩ = 2, ⟨P⟩ = 2000: N(δ²) = [.5, 1.5, 0, 2], N(P) = [1, 0, 3, 0]
+    torch.testing.assert_close(selection_score(td, policy, beta=1.0, norm="mean"), torch.tensor([1.5, 1.5, 3.0, 2.0]))
+    torch.testing.assert_close(selection_score(td, policy, beta=0.5, norm="mean"), torch.tensor([1.0, 1.5, 1.5, 2.0]))
+
+
+def test_rank_normalisation_is_the_dense_rank_in_zero_one_with_ties_shared():
+    torch.testing.assert_close(normalised_term(torch.tensor([5.0, 1e-3, 5.0, 70.0]), "rank"),
+                               torch.tensor([0.5, 0.0, 0.5, 1.0]))
+    td, policy = torch.tensor([1.0, 3.0, 2.0]), torch.tensor([300.0, 100.0, 200.0])
+    torch.testing.assert_close(selection_score(td, policy, beta=1.0, norm="rank"), torch.tensor([1.0, 1.0, 1.0]))
+    torch.testing.assert_close(selection_score(td, policy, beta=2.0, norm="rank"), torch.tensor([2.0, 1.0, 1.5]))
+
+
+def test_the_end_points_keep_one_term_alone():
+    td, policy = torch.tensor([1.0, 3.0, 2.0]), torch.tensor([300.0, 100.0, 200.0])
+    for norm in ("rank", "mean", "none"):
+        torch.testing.assert_close(selection_score(td, policy, 7.0, norm, "td"), selection_score(td, policy, 0.0, norm))
+        torch.testing.assert_close(selection_score(td, policy, 7.0, norm, "policy"), normalised_term(policy, norm))
+
+
+def test_degenerate_terms_normalise_to_zero_instead_of_dividing_by_nothing():
+    for norm in ("rank", "mean"):
+        assert normalised_term(torch.zeros(5), norm).tolist() == [0.0] * 5               # warm-up: no policy term
+        assert normalised_term(torch.full((4,), 1e-20), norm).tolist() == [0.0] * 4      # a saturated actor
+        assert torch.isfinite(normalised_term(torch.tensor([3.0]), norm)).all()          # a one-step episode
+    assert normalised_term(torch.full((3,), 2.0), "rank").tolist() == [0.0] * 3          # a constant term
+    # the TD error alone decides where the policy term is zero over the episode
+    assert argmax_in_intervals(selection_score(torch.tensor([1.0, 5.0, 2.0, 0.5]), torch.zeros(4), 1.0, "mean"),
+                               4).tolist() == [1]
 
 
 def test_gaps_and_accumulated_rewards_on_a_ten_step_trajectory():

@@ -72,6 +72,8 @@ class OffPolicyAgent(abc.ABC):
         self.episode_steps = 0
         self.updates = 0
         self.pending_metrics: list[dict[str, torch.Tensor]] = []
+        self.last_exploration = np.zeros(act_dim, np.float32)
+        """The exploration noise added to the last exploring action, before clipping to the bounds."""
 
     # -- construction hooks ------------------------------------------------------------------
     def build_critic(self) -> torch.nn.Module:
@@ -91,7 +93,8 @@ class OffPolicyAgent(abc.ABC):
         action = self.actor(state)[0].cpu().numpy()
         if explore:
             noise = self.rng.normal(0.0, self.config.exploration_noise, size=action.shape)
-            action = action + noise.astype(np.float32) * ((self._np_high - self._np_low) / 2)
+            self.last_exploration = noise.astype(np.float32) * ((self._np_high - self._np_low) / 2)
+            action = action + self.last_exploration
         return np.clip(action, self._np_low, self._np_high).astype(np.float32)
 
     def observe(self, transition: Transition) -> None:

@@ -4,11 +4,15 @@ rliable itself is not used: version 1.2.0 installs, but its `arch` dependency fa
 pandas 3 this project pins. scipy gives the trimmed mean (IQM) and the Mann-Whitney U statistic
 (probability of improvement); the stratified bootstrap is a few lines here.
 
-Per run, the score is its final performance: the mean of its last three evaluations (continuous) or
-its last 10 training episodes (discrete). Scores are normalised per task: 0 is the untrained policy
-(the mean step-0 evaluation of that task's runs), 1 the best run on that task among the compared
-methods. Over all runs of a method: the interquartile mean (IQM) with a stratified-bootstrap 95%
-confidence interval (seeds resampled within each task), the probability of improvement of one method
+Per run, the score is its final performance: the mean of its last three evaluation returns (every task,
+discrete ones included: the evaluation is the exploration-free policy, as in Table 1). Scores are
+normalised per task from the same quantity: 0 is the untrained policy (the mean step-0 evaluation of
+that task's runs), 1 the best run's score on that task among the compared methods; a normalised score
+is at most 1, and below 0 where a run ends worse than the untrained policy. A task on which every run
+scores within 10⁻⁶ of the untrained policy's score, or all runs tie, cannot tell methods apart: it is
+left out of the aggregate and named. Over all runs of a method: the interquartile mean (IQM) with a
+stratified-bootstrap 95% confidence interval (seeds resampled within each task; with one seed per task
+the interval has zero width: there is nothing to resample), the probability of improvement of one method
 over another, and performance profiles.
 """
 
@@ -21,28 +25,31 @@ from scipy import stats
 BOOTSTRAP = 2000
 
 
-def run_scores(evaluations: pd.DataFrame, episodes: pd.DataFrame, discrete: bool) -> pd.DataFrame:
-    """One row per run: env, algo, seed, score, untrained (its step-0 evaluation)."""
+def run_scores(evaluations: pd.DataFrame) -> pd.DataFrame:
+    """One row per run: env, algo, seed, score (its last three evaluations) and untrained (its step-0 one)."""
     rows = []
     for (env, algo, seed), curve in evaluations.groupby(["env", "algo", "seed"]):
         curve = curve.sort_values("step")
-        if discrete:
-            train = episodes[(episodes.env == env) & (episodes.algo == algo) & (episodes.seed == seed)]
-            score = train.sort_values("episode")["return"].tail(10).mean()
-        else:
-            score = curve["return_mean"].tail(3).mean()
-        rows.append({"env": env, "algo": algo, "seed": seed, "score": score,
+        rows.append({"env": env, "algo": algo, "seed": seed, "score": curve["return_mean"].tail(3).mean(),
                      "untrained": curve["return_mean"].iloc[0]})
     return pd.DataFrame(rows)
 
 
-def normalise(scores: pd.DataFrame) -> pd.DataFrame:
+INDISTINGUISHABLE = 1e-6
+
+
+def normalise(scores: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
+    """Scores mapped per task to 0 (untrained) … 1 (the best run), and the tasks left out because no run
+    differs from the untrained policy or all runs tie."""
     frame = scores.copy()
     low = frame.groupby("env")["untrained"].transform("mean")
     high = frame.groupby("env")["score"].transform("max")
-    span = (high - low).where((high - low).abs() > 1e-12, 1.0)
-    frame["normalised"] = (frame["score"] - low) / span
-    return frame
+    spread = frame.groupby("env")["score"].transform(lambda s: s.max() - s.min())
+    flat = ((high - low).abs() <= INDISTINGUISHABLE) | (spread <= INDISTINGUISHABLE)
+    left_out = sorted(set(frame.loc[flat, "env"]))
+    frame = frame[~flat].copy()
+    frame["normalised"] = (frame["score"] - low[~flat]) / (high[~flat] - low[~flat])
+    return frame, left_out
 
 
 def iqm(values: np.ndarray) -> float:

@@ -1,4 +1,9 @@
-"""Assemble a report directory from the results store: read only, never re-run anything."""
+"""Assemble a report directory from the results store: read only, never re-run anything.
+
+What the report shows is the experiment's (`experiments/*.toml`): Table 1 per matrix block, the figures
+it lists (each a row of panels), and the aggregate comparisons it names. Any other finished run of the
+profile is listed in a table of its own, so a run outside the experiment is never silently dropped.
+"""
 
 from __future__ import annotations
 
@@ -11,15 +16,10 @@ import pandas as pd
 from suite import store
 from suite.algos import ALGORITHMS
 from suite.errors import UsageError
+from suite.experiment import Experiment
 from suite.provenance import git_commit
-from suite.registry import environments, profiles
+from suite.registry import env_spec, plan_env
 from suite.report import aggregate, figures, tables
-
-DISCRETE_PANELS = [("CartPole-v1", "Cartpole"), ("Acrobot-v1", "Acrobot"), ("MountainCar-v0", "MountainCar")]
-MUJOCO1 = [("HalfCheetah-v5", "Halfcheetah"), ("Hopper-v5", "Hopper"), ("Walker2d-v5", "Walker2d")]
-MUJOCO2 = [("Ant-v5", "Ant"), ("Reacher-v5", "Reacher"), ("BipedalWalker-v3", "BipedalWalker")]
-DISCRETE_METHODS = ["active-ac", "ac", "reinforce", "dqn"]
-CONTINUOUS_METHODS = ["amtd", "td3", "ddpg"]
 
 
 def _select(frame: pd.DataFrame, env: str, algo: str) -> pd.DataFrame:
@@ -28,26 +28,46 @@ def _select(frame: pd.DataFrame, env: str, algo: str) -> pd.DataFrame:
     return frame[(frame.env == env) & (frame.algo == algo)]
 
 
-def build_report(results: Path, profile: str, out: Path) -> list[Path]:
+def _display_names(experiment: Experiment, runs: pd.DataFrame) -> dict[str, str]:
+    """Method → display name: the registry's, then the stored runs' own, then the experiment's."""
+    display = {name: entry.display for name, entry in ALGORITHMS.items()}
+    display.update({r.algo: r.display for r in runs.itertuples() if isinstance(r.display, str)})
+    display.update({name: method.display for name, method in experiment.methods.items()})
+    return display
+
+
+def _planned_budgets(experiment: Experiment) -> dict[str, int]:
+    return {env: plan_env(env, experiment.profile).budget for env in experiment.envs()}
+
+
+def build_report(results: Path, experiment: Experiment, out: Path) -> list[Path]:
+    profile = experiment.profile.name
     runs = store.load_runs(results)
     if runs.empty or (runs.profile == profile).sum() == 0:
         profiles = sorted(set(runs.profile)) if not runs.empty else []
         raise UsageError(f"no runs of profile {profile!r} under {results}; profiles there: "
                          f"{', '.join(profiles) or 'none'}")
     runs = runs[runs.profile == profile]
+    budgets = _planned_budgets(experiment)
+    planned = runs.env.map(budgets)
+    off_budget = runs[planned.notna() & (runs.budget != planned)]
+    runs = runs.drop(off_budget.index)
     done = runs[runs.state == "done"]
     evaluations = store.load_evaluations(results)
     episodes = store.load_episodes(results)
     keep = lambda frame: frame if frame.empty else frame.merge(done[["profile", "env", "algo", "seed"]])
     evaluations, episodes = keep(evaluations), keep(episodes)
-    display = {name: entry.display for name, entry in ALGORITHMS.items()}
-    env_names = {env_id: spec.display for env_id, spec in environments().items()}
+    display = _display_names(experiment, runs)
+    env_names = {env: env_spec(env).display for env in set(runs.env) | set(experiment.envs())}
     written: list[Path] = []
     out.mkdir(parents=True, exist_ok=True)
 
-    cells = tables.table1(evaluations)
-    for name, text in (("table1.md", tables.render(cells, display, env_names, "markdown")),
-                       ("table1.tex", tables.render(cells, display, env_names, "latex")),
+    cells_per_block = [tables.table1(evaluations, block.envs, block.methods) for block in experiment.matrix]
+    cells = {key: cell for block in cells_per_block for key, cell in block.items()}
+    for name, text in (("table1.md", "\n".join(tables.render(c, display, env_names, "markdown")
+                                               for c in cells_per_block)),
+                       ("table1.tex", "\n".join(tables.render(c, display, env_names, "latex")
+                                                for c in cells_per_block)),
                        ("table1_published.md", tables.render_published("markdown")),
                        ("table1_published.tex", tables.render_published("latex"))):
         (out / name).write_text(text)
@@ -57,101 +77,136 @@ def build_report(results: Path, profile: str, out: Path) -> list[Path]:
     written += [out / "table1.csv", out / "table1_published.csv"]
 
     missing: dict[str, list[str]] = {}
-    data = lambda frame, panels, methods: {env: {m: _select(frame, env, m) for m in methods} for env, _ in panels}
-    missing.update(figures.curves_figure(DISCRETE_PANELS, data(episodes, DISCRETE_PANELS, DISCRETE_METHODS), display,
-                                         "discrete", "Discrete tasks", out / "fig_discrete"))
-    missing.update(figures.curves_figure(MUJOCO1, data(evaluations, MUJOCO1, CONTINUOUS_METHODS), display,
-                                         "continuous", "MuJoCo (1)", out / "fig_mujoco1"))
-    missing.update(figures.curves_figure(MUJOCO2, data(evaluations, MUJOCO2, CONTINUOUS_METHODS), display,
-                                         "continuous", "MuJoCo (2)", out / "fig_mujoco2"))
-    cliff = "CliffWalking-v1"
-    to_max = done[done.env == cliff][["algo", "seed", "path"]].copy()
-    to_max["episodes_to_max_return"] = [store.read_status(Path(p)).get("episodes_to_max_return") for p in to_max.path]
-    to_max["episodes_to_max_return"] = pd.to_numeric(to_max["episodes_to_max_return"])
-    missing[cliff] = figures.cliffwalking_figure({m: _select(episodes, cliff, m) for m in DISCRETE_METHODS}, to_max,
-                                                 display, environments()[cliff].max_return, out / "fig_cliffwalking")
-    written += [out / f"{name}.{ext}" for name in ("fig_discrete", "fig_mujoco1", "fig_mujoco2", "fig_cliffwalking")
-                for ext in ("png", "pdf")]
-    beyond = _beyond_the_paper(results, evaluations, episodes, done, display, out)
+    for figure in experiment.figures:
+        path = out / figure.name
+        if figure.kind == "episodes-to-max":
+            env = figure.envs[0]
+            to_max = done[done.env == env][["algo", "seed", "path"]].copy()
+            to_max["episodes_to_max_return"] = pd.to_numeric(pd.Series(
+                [store.read_status(Path(p)).get("episodes_to_max_return") for p in to_max.path], index=to_max.index,
+                dtype=object))
+            missing[env] = figures.cliffwalking_figure({m: _select(episodes, env, m) for m in figure.methods},
+                                                       to_max, display, env_spec(env).max_return, env_names[env],
+                                                       path)
+        else:
+            discrete = all(env_spec(env).kind == "discrete" for env in figure.envs)
+            source = episodes if discrete else evaluations
+            panels = [(env, env_names[env]) for env in figure.envs]
+            data = {env: {m: _select(source, env, m) for m in figure.methods} for env in figure.envs}
+            for env, absent in figures.curves_figure(panels, data, display, "discrete" if discrete else "continuous",
+                                                     figure.title, path).items():
+                missing[env] = sorted(set(missing.get(env, [])) | set(absent))
+        written += [path.with_suffix(".png"), path.with_suffix(".pdf")]
+    beyond = _beyond_the_paper(results, experiment, evaluations, episodes, done, display, out)
     written += beyond.pop("files")
-    (out / "README.md").write_text(_index(runs, profile, cells, display, env_names, missing, written, out, beyond))
+    others = _other_runs(experiment, done, evaluations, display, env_names)
+    (out / "README.md").write_text(_index(experiment, runs, off_budget, budgets, cells_per_block, display, env_names,
+                                          missing, written, out, beyond, others))
     written.append(out / "README.md")
     return written
 
 
-def _beyond_the_paper(results: Path, evaluations, episodes, done, display, out: Path) -> dict:
+def _other_runs(experiment: Experiment, done, evaluations, display, env_names) -> str | None:
+    """Table 1 cells of finished runs of the profile that the experiment does not plan."""
+    planned = {(env, m) for block in experiment.matrix for env in block.envs for m in block.methods}
+    extra = sorted({(r.env, r.algo) for r in done.itertuples()} - planned)
+    if not extra or evaluations.empty:
+        return None
+    cells = {(env, method): tables.max_average_return(_select(evaluations, env, method)) for env, method in extra}
+    return tables.render(cells, display, env_names, "markdown")
+
+
+def _beyond_the_paper(results: Path, experiment: Experiment, evaluations, episodes, done, display, out: Path) -> dict:
     thresholds = np.linspace(0, 1, 51)
-    groups, improvements, frames = {}, {}, []
-    for name, methods, discrete, pair in (("continuous", CONTINUOUS_METHODS, False, ("amtd", "td3")),
-                                          ("discrete", DISCRETE_METHODS, True, ("active-ac", "ac"))):
+    groups, improvements, frames, left_out = {}, {}, [], []
+    by_kind: dict[str, list[str]] = {}
+    for name in experiment.method_names():
+        by_kind.setdefault(experiment.methods[name].kind, []).append(name)
+    for kind, methods in by_kind.items():
         chosen = evaluations[evaluations.algo.isin(methods)] if not evaluations.empty else evaluations
-        scores = aggregate.run_scores(chosen, episodes, discrete) if not chosen.empty else pd.DataFrame()
-        if scores.empty:
-            groups[name] = (pd.DataFrame(columns=["algo", "iqm", "ci_low", "ci_high"]), {})
+        scores = aggregate.run_scores(chosen) if not chosen.empty else pd.DataFrame()
+        normalised, flat = aggregate.normalise(scores) if not scores.empty else (scores, [])
+        left_out += flat
+        if normalised.empty:
+            groups[kind] = (pd.DataFrame(columns=["algo", "iqm", "ci_low", "ci_high"]), {})
             continue
-        normalised = aggregate.normalise(scores)
         summary = aggregate.summary(normalised)
-        summary.insert(0, "group", name)
+        summary.insert(0, "group", kind)
         frames.append(summary)
-        groups[name] = (summary, aggregate.performance_profile(normalised, thresholds))
-        improvements[f"P({display[pair[0]]} > {display[pair[1]]})"] = aggregate.probability_of_improvement(
-            normalised, *pair)
+        groups[kind] = (summary, aggregate.performance_profile(normalised, thresholds))
+        for better, baseline in experiment.compare:
+            if better in methods and baseline in methods:
+                improvements[f"P({display[better]} > {display[baseline]})"] = \
+                    aggregate.probability_of_improvement(normalised, better, baseline)
     table = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     table.to_csv(out / "aggregate.csv", index=False)
     figures.aggregate_figure(groups, display, thresholds, out / "fig_aggregate")
     files = [out / "aggregate.csv", out / "fig_aggregate.png", out / "fig_aggregate.pdf"]
-    amtd_episodes = episodes[episodes.algo == "amtd"] if not episodes.empty else episodes
+    amtd = _first_method_of(experiment, "amtd")
+    amtd_episodes = episodes[episodes.algo == amtd] if not episodes.empty and amtd else pd.DataFrame()
     if figures.context_figure(amtd_episodes, out / "fig_context"):
         files += [out / "fig_context.png", out / "fig_context.pdf"]
-    selection = _selection_trace(results, done)
+    selection = _selection_trace(results, done, amtd, experiment.envs())
     if selection is not None:
         trace, row = selection
-        figures.selection_figure(trace, f"Active Multi-step TD: selection in episode {row.episode} of "
+        figures.selection_figure(trace, f"{display[amtd]}: selection in episode {row.episode} of "
                                  f"{row.env}, seed {row.seed}", out / "fig_selection")
         files += [out / "fig_selection.png", out / "fig_selection.pdf"]
     speed = done.groupby("algo")["steps_per_second"].median().rename("median env steps/s").reset_index()
     speed.to_csv(out / "steps_per_second.csv", index=False)
     files.append(out / "steps_per_second.csv")
-    return {"files": files, "aggregate": table, "improvements": improvements, "speed": speed}
+    return {"files": files, "aggregate": table, "improvements": improvements, "speed": speed, "left_out": left_out}
 
 
-SELECTION_ENVS = ["Hopper-v5", "HalfCheetah-v5", "Walker2d-v5", "InvertedPendulum-v5"]
+def _first_method_of(experiment: Experiment, algo: str) -> str | None:
+    """The method that stands for `algo` in the diagnostics figures: the algorithm itself, else its first variant."""
+    names = [m for m in experiment.method_names() if experiment.methods[m].algo == algo]
+    return algo if algo in names else (names[0] if names else None)
 
 
-def _selection_trace(results: Path, done: pd.DataFrame) -> tuple[pd.DataFrame, object] | None:
-    """The last stored trace (the most trained agent) of the first finished amtd run, Hopper preferred."""
+def _selection_trace(results: Path, done: pd.DataFrame, method: str | None,
+                     envs: list[str]) -> tuple[pd.DataFrame, object] | None:
+    """The last stored trace (the most trained agent) of the first finished run of `method`, in the
+    experiment's order of environments."""
+    if method is None:
+        return None
     traces = store.list_traces(results).merge(done[["profile", "env", "algo", "seed"]])
-    traces = traces[traces.algo == "amtd"]
+    traces = traces[traces.algo == method]
     if traces.empty:
         return None
-    rank = {env: i for i, env in enumerate(SELECTION_ENVS)}
+    rank = {env: i for i, env in enumerate(envs)}
     traces = traces.assign(rank=traces.env.map(rank).fillna(len(rank)))
     row = traces.sort_values(["rank", "env", "seed", "episode"], ascending=[True, True, True, False]).iloc[0]
     return pd.read_csv(row.path), row
 
 
-def _index(runs, profile, cells, display, env_names, missing, written, out, beyond) -> str:
+def _plural(count: int, word: str) -> str:
+    return f"{count} {word}" + ("" if count == 1 else "s")
+
+
+def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_names, missing, written, out,
+           beyond, others) -> str:
+    profile = experiment.profile
     commits = sorted(set(runs["commit"]))
-    budgets = runs.groupby(["env", "unit"])["budget"].max().reset_index()
-    described = profiles().get(profile)
-    lines = [f"# Report: profile `{profile}`", "",
-             f"Profile `{profile}`: {described.description}." if described else f"Profile `{profile}`.", "",
+    seeds = sorted(set(runs.seed))
+    lines = [f"# Report: experiment `{experiment.name}`, profile `{profile.name}`", "",
+             experiment.description.strip(), "",
+             f"Profile `{profile.name}`: {profile.description}.", "",
              f"Generated {datetime.date.today().isoformat()} by `suite report` at commit {git_commit()}, from "
-             f"{len(runs)} stored runs (commits of the runs: {', '.join(c[:12] for c in commits)}).",
-             "", f"Seeds per run group: {', '.join(map(str, sorted(set(runs.seed))))}. Budgets: "
-             + "; ".join(f"{r.env} {r.budget:,} {r.unit}" for r in budgets.itertuples()) + ".", "",
+             f"{_plural(len(runs), 'stored run')} (commits of the runs: {', '.join(c[:12] for c in commits)}).",
+             "", f"Seeds: {', '.join(map(str, seeds))}. Budgets: "
+             + "; ".join(f"{env_names.get(env, env)} {budget:,} {env_spec(env).budget_unit}"
+                         for env, budget in budgets.items()) + ".", "",
              "Every number in `table1.*` and every curve is **measured** by this suite. The block "
              "`table1_published.*` is the paper's Table 1 **as published** (its DDPG and TD3 rows are the TD3 "
              "paper's numbers, over 10⁶ steps, 5 trials), shown for comparison and never mixed with the measured "
              "numbers. A measured cell names its number of seeds and its budget where they differ from the paper's.",
-             "", "## Max Average Return (measured)", "", tables.render(cells, display, env_names, "markdown"),
-             "## Max Average Return (published, the paper's Table 1)", "", tables.render_published("markdown"),
-             "## Figures", ""]
-    for name, caption in (("fig_cliffwalking", "CliffWalking: episodes to reach the maximum return, smoothed return"),
-                          ("fig_discrete", "CartPole, Acrobot, MountainCar: training return smoothed over 10 episodes"),
-                          ("fig_mujoco1", "HalfCheetah, Hopper, Walker2d: mean evaluation return ± 1 std over seeds"),
-                          ("fig_mujoco2", "Ant, Reacher, BipedalWalker: mean evaluation return ± 1 std over seeds")):
-        lines += [f"### {caption}", "", f"![{name}]({name}.png) ([PDF]({name}.pdf))", ""]
+             "", "## Max Average Return (measured)", ""]
+    lines += ["\n".join(tables.render(c, display, env_names, "markdown") for c in cells_per_block),
+              "## Max Average Return (published, the paper's Table 1)", "", tables.render_published("markdown"),
+              "## Figures", ""]
+    for figure in experiment.figures:
+        lines += [f"### {figure.title}", "", f"![{figure.name}]({figure.name}.png) ([PDF]({figure.name}.pdf))", ""]
     lines += ["## Beyond the paper: aggregate scores", "", aggregate.__doc__.strip().replace("\n", " "), "",
               "![aggregate](fig_aggregate.png) ([PDF](fig_aggregate.pdf))", ""]
     if not beyond["aggregate"].empty:
@@ -159,6 +214,9 @@ def _index(runs, profile, cells, display, env_names, missing, written, out, beyo
         lines += [f"| {r.group} | {display[r.algo]} | {r.runs} | {r.tasks} | {r.iqm:.3f} | "
                   f"[{r.ci_low:.3f}, {r.ci_high:.3f}] |" for r in beyond["aggregate"].itertuples()]
         lines.append("")
+    if beyond["left_out"]:
+        lines += [f"Left out of the aggregate (every run scores the same there, so it cannot tell methods apart): "
+                  f"{', '.join(env_names.get(e, e) for e in beyond['left_out'])}.", ""]
     lines += [f"- {name}: {'n/a (missing runs)' if p is None else f'{p:.3f}'}"
               for name, p in beyond["improvements"].items()]
     if out / "fig_context.png" in written:
@@ -168,13 +226,20 @@ def _index(runs, profile, cells, display, env_names, missing, written, out, beyo
         lines += ["", "### The selection pattern of one Active Multi-step TD episode", "",
                   "![selection](fig_selection.png) ([PDF](fig_selection.pdf))"]
     lines += ["", "### Speed", "", "| method | median env steps/s |", "|---|---|"]
-    lines += [f"| {display[r.algo]} | {r[2]:.1f} |" for r in beyond["speed"].itertuples()]
+    lines += [f"| {display.get(r.algo, r.algo)} | {r[2]:.1f} |" for r in beyond["speed"].itertuples()]
     lines.append("")
+    if others:
+        lines += ["## Other finished runs of this profile (not in the experiment)", "", others]
     not_done = runs[runs.state != "done"]
-    lines += ["## Missing and failed runs", ""]
+    lines += ["## Missing, failed and excluded runs", ""]
     absent = [f"{env_names.get(env, env)}: {', '.join(methods)}" for env, methods in missing.items() if methods]
+    for cells in cells_per_block:
+        absent += [f"{env_names.get(env, env)} (Table 1): {display[m]}" for (env, m), c in cells.items()
+                   if c is None and display[m] not in missing.get(env, [])]
     lines += [f"- no finished run: {entry}" for entry in absent] or ["- every panel has all its methods"]
     lines += [f"- {r.env}/{r.algo}/seed-{r.seed}: {r.state}" + (f" ({r.reason})" if r.reason else "")
               for r in not_done.itertuples()]
+    lines += [f"- excluded: {r.env}/{r.algo}/seed-{r.seed} has a budget of {r.budget:,} {r.unit}, not the "
+              f"profile's {budgets[r.env]:,}" for r in off_budget.itertuples()]
     lines += ["", "## Files", ""] + [f"- `{p.relative_to(out)}`" for p in written]
     return "\n".join(lines) + "\n"

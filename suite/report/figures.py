@@ -72,7 +72,7 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
 
 
 def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame, display: dict[str, str],
-                        max_return: float, path: Path) -> list[str]:
+                        max_return: float, name: str, path: Path) -> list[str]:
     """(a) episodes to reach the maximum return, mean ± std over seeds; (b) per seed; (c) smoothed return."""
     fig, axes = plt.subplots(1, 3, figsize=(15.6, 4.0))
     methods = list(episodes)
@@ -108,9 +108,9 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
     ax.set_title("(b) per seed")
     ax.grid(alpha=0.3)
     smoothed = {m: smoothed_training(f) if not f.empty else f for m, f in episodes.items()}
-    missing = _draw(axes[2], smoothed, display, "episode", "smoothed", "(c) CliffWalking", "episode",
+    missing = _draw(axes[2], smoothed, display, "episode", "smoothed", f"(c) {name}", "episode",
                     f"training return (smoothed over {SMOOTHING})")
-    fig.suptitle("CliffWalking")
+    fig.suptitle(name)
     fig.tight_layout()
     _save(fig, path)
     return missing
@@ -191,34 +191,44 @@ ZOOM_INTERVALS = 12
 
 def selection_figure(trace: pd.DataFrame, title: str, path: Path) -> None:
     """The selection pattern of one amtd episode (the paper's Figure "adaptive", from real data): (a) the score
-    δ² + β·policy term of every step with the kept step of each interval marked; (b) the first intervals up
-    close, the score split into its two terms, interval boundaries drawn."""
+    N(δ²) + β·N(policy term) of every step with the kept step of each interval marked, and how often the kept
+    step is the argmax of each term alone; (b) the first intervals up close, the score split into its two
+    shares, interval boundaries drawn."""
     trace = trace.sort_values("t")
     interval = int(trace["interval"].iloc[0])
     kept = trace[trace["selected"].astype(bool)]
-    fig, axes = plt.subplots(1, 2, figsize=(13.0, 4.0), gridspec_kw={"width_ratios": [3, 2]})
+    chunk = trace["t"] // interval
+    agree = {name: float((trace.groupby(chunk)[column].idxmax().values == kept.index.values).mean())
+             for name, column in (("δ²", "td_term"), ("policy term", "policy_term"))}
+    td_share = trace["td_score"] if "td_score" in trace else trace["td_term"]
+    policy_share = trace["policy_score"] if "policy_score" in trace else trace["score"] - trace["td_term"]
+    fig, axes = plt.subplots(1, 2, figsize=(13.0, 4.4), gridspec_kw={"width_ratios": [3, 2]})
     ax = axes[0]
     ax.plot(trace["t"], trace["score"], lw=0.8, color="tab:blue", label="score of every step")
-    ax.scatter(kept["t"], kept["score"], s=12, color="crimson", zorder=3, label=f"kept: argmax of each interval (K={interval})")
-    ax.set_yscale("log")
+    ax.scatter(kept["t"], kept["score"], s=12, color="crimson", zorder=3,
+               label=f"kept: argmax of each interval (K={interval})")
     ax.set_xlabel("time step t of the episode")
-    ax.set_ylabel("score δ² + β·policy term (log)")
-    ax.set_title(f"(a) {len(kept)} of {len(trace)} steps kept")
-    ax.legend(fontsize=8, loc="upper right")
+    ax.set_ylabel("score N(δ²) + β·N(policy term)")
+    ax.set_title(f"(a) {len(kept)} of {len(trace)} steps kept; the kept step is the argmax of\n"
+                 + ", ".join(f"{name} in {share:.0%}" for name, share in agree.items())
+                 + f" of intervals (chance {1 / interval:.0%})", fontsize=10)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.16), ncol=2, frameon=False)
     ax.grid(alpha=0.3)
     ax = axes[1]
-    near = trace[trace["t"] < ZOOM_INTERVALS * interval]
-    beta_policy = near["score"] - near["td_term"]
-    ax.bar(near["t"], near["td_term"], color="tab:blue", label="δ²")
-    ax.bar(near["t"], beta_policy, bottom=near["td_term"], color="tab:orange", label="β·policy term")
-    near_kept = near[near["selected"].astype(bool)]
-    ax.scatter(near_kept["t"], near_kept["score"] * 1.05, marker="v", color="crimson", zorder=3, label="kept")
-    for boundary in range(0, int(near["t"].max()) + 2, interval):
+    shown = min(ZOOM_INTERVALS, int(chunk.max()) + 1)
+    near = trace["t"] < shown * interval
+    ax.bar(trace["t"][near], td_share[near], color="tab:blue", label="N(δ²)")
+    ax.bar(trace["t"][near], policy_share[near], bottom=td_share[near], color="tab:orange",
+           label="β·N(policy term)")
+    near_kept = kept[kept["t"] < shown * interval]
+    ax.scatter(near_kept["t"], near_kept["score"] * 1.05 + 1e-3, marker="v", color="crimson", zorder=3,
+               label="kept")
+    for boundary in range(0, shown * interval + 1, interval):
         ax.axvline(boundary - 0.5, color="grey", lw=0.6, ls="--")
     ax.set_xlabel("time step t (dashed: interval boundaries)")
     ax.set_ylabel("score")
-    ax.set_title(f"(b) the first {ZOOM_INTERVALS} intervals")
-    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title(f"(b) the first {shown} interval" + ("s" if shown != 1 else ""), fontsize=10)
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.16), ncol=3, frameon=False)
     ax.grid(alpha=0.3, axis="y")
     fig.suptitle(title)
     fig.tight_layout()

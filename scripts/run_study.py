@@ -1,0 +1,75 @@
+"""Run an experiment one run at a time, seed-major, and commit each run to git as it finishes.
+
+For long studies on few cores (the claims study): seed-major order means that a study cut short holds
+every task at the same number of seeds; committing each finished run (its directory without the
+checkpoint, which .gitignore keeps out) means a machine that is lost loses only the run in flight.
+Start one per core; two instances never run the same run (each run holds its lock), and a stopped
+study resumes with the same command.
+
+    nohup nice -n 10 python scripts/run_study.py claims > study-a.log 2>&1 &
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from suite import experiment
+from suite.locks import RunLock
+from suite.matrix import plan
+
+
+def held_elsewhere(run_dir: Path) -> bool:
+    """Another live process (the other core's instance) holds this run."""
+    if not (run_dir / ".lock").exists():
+        return False
+    lock = RunLock(run_dir)
+    if lock.acquire():
+        lock.release()
+        return False
+    return True
+
+
+def commit(run_dir: Path, message: str) -> None:
+    """git add + commit of one run directory, retried while another git process holds the index."""
+    for _ in range(30):
+        added = subprocess.run(["git", "add", "--", str(run_dir)], capture_output=True, text=True)
+        done = added.returncode == 0 and subprocess.run(
+            ["git", "commit", "-q", "-m", message, "--", str(run_dir)], capture_output=True, text=True).returncode == 0
+        if done:
+            return
+        time.sleep(2)
+    print(f"could not commit {run_dir}: commit it by hand", flush=True)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("experiment", help="experiment file or name (experiments/*.toml)")
+    parser.add_argument("--results", type=Path, default=Path("results"))
+    parser.add_argument("--no-commit", action="store_true", help="leave finished runs uncommitted")
+    args = parser.parse_args()
+    chosen = experiment.load(args.experiment)
+    runs = sorted(plan(chosen, args.results), key=lambda r: r.key.seed)
+    for run in runs:
+        key = run.key
+        state = plan(chosen, args.results, [key.algo], [key.env], [key.seed])[0].state
+        if state in ("done", "conflict", "failed") or held_elsewhere(key.directory(args.results)):
+            continue
+        print(f"{time.strftime('%H:%M:%S')} {key}", flush=True)
+        subprocess.run([sys.executable, "-m", "suite", "run", "--all", "--experiment", args.experiment,
+                        "--results", str(args.results), "--algos", key.algo, "--envs", key.env,
+                        "--seeds", str(key.seed), "--workers", "1"], check=False)
+        after = plan(chosen, args.results, [key.algo], [key.env], [key.seed])[0].state
+        print(f"{time.strftime('%H:%M:%S')} {key}: {after}", flush=True)
+        if after == "done" and not args.no_commit:
+            commit(key.directory(args.results), f"{chosen.name} study: {key.env}/{key.algo}/seed-{key.seed} done")
+        if after in ("partial", "new") and not held_elsewhere(key.directory(args.results)):
+            return 130                                          # stopped: resume with the same command
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

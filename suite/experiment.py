@@ -1,0 +1,223 @@
+"""Experiments as data (`experiments/*.toml`): which methods run where, with which seeds and budgets,
+and what the report draws from them.
+
+A method is a registered algorithm or a named variant of one (a name, a display name, the algorithm and
+its config overrides). An experiment names its profile (or defines its own, extending a registry profile
+with per-environment budgets), its methods, its matrix (blocks of environments × methods) and its report
+(the figures, each a row of panels, and the pairs compared in the aggregate statistics).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from suite.algos import ALGORITHMS, algorithm
+from suite.errors import UsageError, unknown
+from suite.registry import Profile, env_spec, profile
+
+EXPERIMENTS_DIR = Path(__file__).resolve().parent.parent / "experiments"
+"""The experiments shipped with the suite (the repository's experiments/ folder)."""
+DEFAULT_EXPERIMENT = "paper"
+FIGURE_KINDS = ("curves", "episodes-to-max")
+
+
+@dataclass(frozen=True)
+class Method:
+    name: str
+    """The run directory's name: the method's identity in the store."""
+    algo: str
+    display: str
+    overrides: dict = field(default_factory=dict, hash=False)
+
+    @property
+    def kind(self) -> str:
+        return algorithm(self.algo).kind
+
+    def as_record(self) -> dict:
+        return {"name": self.name, "algo": self.algo, "display": self.display, "overrides": dict(self.overrides)}
+
+
+def registered_method(name: str) -> Method:
+    """A registered algorithm as a method of its own name, without overrides."""
+    entry = algorithm(name)
+    return Method(entry.name, entry.name, entry.display)
+
+
+def variant(name: str | None, algo: str, overrides: dict, display: str | None = None) -> Method:
+    """The method a single `suite run` names: the algorithm itself, or `--name NAME` for a variant."""
+    if name is None:
+        return registered_method(algo)
+    check_method_name(name)
+    if name in ALGORITHMS and (name != algo or overrides):
+        raise UsageError(f"--name {name!r} is a registered algorithm's name; choose another name for a variant")
+    return Method(name, algo, display or name, dict(overrides))
+
+
+def check_method_name(name: str) -> None:
+    if not name or name.startswith(".") or any(c in name for c in "/\\ ") or name.startswith("seed-"):
+        raise UsageError(f"method name {name!r} must be one path component without spaces (e.g. amtd-random)")
+
+
+@dataclass(frozen=True)
+class Block:
+    """One part of the matrix: every method on every environment of this block (kinds must agree)."""
+
+    envs: tuple[str, ...]
+    methods: tuple[str, ...]
+    seeds: tuple[int, ...] | None = None
+
+
+@dataclass(frozen=True)
+class Figure:
+    name: str
+    title: str
+    envs: tuple[str, ...]
+    methods: tuple[str, ...]
+    kind: str = "curves"
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    description: str
+    profile: Profile
+    methods: dict[str, Method]
+    matrix: tuple[Block, ...]
+    figures: tuple[Figure, ...]
+    compare: tuple[tuple[str, str], ...]
+    source: Path | None = None
+
+    @property
+    def seeds(self) -> tuple[int, ...]:
+        return self.profile.seeds
+
+    def envs(self) -> list[str]:
+        return list(dict.fromkeys(env for block in self.matrix for env in block.envs))
+
+    def method_names(self) -> list[str]:
+        return list(dict.fromkeys(m for block in self.matrix for m in block.methods))
+
+    def with_profile(self, name: str | None) -> Experiment:
+        """This experiment under another registry profile (`--profile`: e.g. its smoke test)."""
+        if name is None or name == self.profile.name:
+            return self
+        return dataclasses.replace(self, profile=profile(name))
+
+    def report_dir_name(self) -> str:
+        """reports/<profile>/ for the paper's experiment, reports/<experiment>[-<profile>]/ otherwise."""
+        if self.name == DEFAULT_EXPERIMENT:
+            return self.profile.name
+        return self.name if self.profile.name == self.name else f"{self.name}-{self.profile.name}"
+
+
+def find(name_or_path: str | Path | None) -> Path:
+    """An experiment file: a path, or a name in ./experiments/ or the suite's own experiments/."""
+    text = str(name_or_path or DEFAULT_EXPERIMENT)
+    candidates = [Path(text)] if text.endswith(".toml") else [Path("experiments") / f"{text}.toml",
+                                                             EXPERIMENTS_DIR / f"{text}.toml"]
+    for path in candidates:
+        if path.is_file():
+            return path
+    shipped = sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.toml"))
+    raise UsageError(f"no experiment file {text!r} (looked for {', '.join(map(str, candidates))}); "
+                     f"the suite's experiments: {', '.join(shipped) or 'none'}")
+
+
+def load(name_or_path: str | Path | None = None) -> Experiment:
+    path = find(name_or_path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise UsageError(f"{path}: not a valid TOML file ({error})") from None
+    return parse(data, path.stem, path)
+
+
+def _strings(where: str, value) -> tuple[str, ...]:
+    if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
+        raise UsageError(f"{where} must be a non-empty list of names, got {value!r}")
+    return tuple(value)
+
+
+def _seeds(where: str, value) -> tuple[int, ...]:
+    if not isinstance(value, list) or not value or not all(isinstance(v, int) and v >= 0 for v in value):
+        raise UsageError(f"{where} must be a non-empty list of seeds >= 0, got {value!r}")
+    return tuple(value)
+
+
+def _profile(where: str, value, seeds) -> Profile:
+    if isinstance(value, str):
+        base = profile(value)
+        return dataclasses.replace(base, seeds=seeds) if seeds else base
+    if not isinstance(value, dict) or "name" not in value or "extends" not in value:
+        raise UsageError(f"{where}: profile must be a profile's name or a table with name, extends and budgets")
+    base = profile(value["extends"])
+    budgets = value.get("budgets", {})
+    for env_id, budget in budgets.items():
+        env_spec(env_id)
+        if not isinstance(budget, int) or budget <= 0:
+            raise UsageError(f"{where}: the budget of {env_id} must be a positive integer, got {budget!r}")
+    allowed = {"name", "extends", "budgets", "description"}
+    if set(value) - allowed:
+        raise unknown(f"key of {where}'s profile", sorted(set(value) - allowed)[0], allowed)
+    return dataclasses.replace(base, name=value["name"], description=value.get("description", base.description),
+                               seeds=seeds or base.seeds, budgets=dict(budgets), extends=base.name)
+
+
+def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
+    """An experiment from its TOML table, every name checked against the registries."""
+    where = str(source or name)
+    allowed = {"description", "profile", "seeds", "methods", "matrix", "figures", "compare"}
+    for key in data:
+        if key not in allowed:
+            raise unknown(f"key of experiment {where}", key, allowed)
+    seeds = _seeds(f"{where}: seeds", data["seeds"]) if "seeds" in data else None
+    prof = _profile(where, data.get("profile", "quick"), seeds)
+    methods: dict[str, Method] = {}
+    for method_name, row in data.get("methods", {}).items():
+        check_method_name(method_name)
+        if "algo" not in row:
+            raise UsageError(f"{where}: method {method_name!r} needs algo = one of {', '.join(sorted(ALGORITHMS))}")
+        algorithm(row["algo"])
+        methods[method_name] = Method(method_name, row["algo"], row.get("display", method_name),
+                                      dict(row.get("set", {})))
+    blocks = []
+    for index, row in enumerate(data.get("matrix", [])):
+        block_where = f"{where}: matrix block {index + 1}"
+        envs, names = _strings(f"{block_where} envs", row.get("envs")), _strings(f"{block_where} methods",
+                                                                                 row.get("methods"))
+        for method_name in names:
+            if method_name not in methods:
+                if method_name not in ALGORITHMS:
+                    raise unknown(f"method in {block_where} (define variants under [methods])", method_name,
+                                  set(methods) | set(ALGORITHMS))
+                methods[method_name] = registered_method(method_name)
+        for env_id in envs:
+            kind = env_spec(env_id).kind
+            wrong = [m for m in names if methods[m].kind != kind]
+            if wrong:
+                raise UsageError(f"{block_where}: {', '.join(wrong)} cannot run on {env_id} ({kind})")
+        blocks.append(Block(envs, names, _seeds(f"{block_where} seeds", row["seeds"]) if "seeds" in row else None))
+    if not blocks:
+        raise UsageError(f"{where}: an experiment needs at least one [[matrix]] block")
+    figures = []
+    for row in data.get("figures", []):
+        kind = row.get("kind", "curves")
+        if kind not in FIGURE_KINDS:
+            raise unknown(f"figure kind in {where}", kind, FIGURE_KINDS)
+        envs, names = _strings(f"{where}: figure envs", row.get("envs")), _strings(f"{where}: figure methods",
+                                                                                   row.get("methods"))
+        for method_name in names:
+            if method_name not in methods:
+                raise unknown(f"method of figure {row.get('name')!r} in {where}", method_name, methods)
+        figures.append(Figure(row.get("name", f"fig_{len(figures) + 1}"), row.get("title", ""), envs, names, kind))
+    compare = []
+    for pair in data.get("compare", []):
+        if not isinstance(pair, list) or len(pair) != 2 or any(m not in methods for m in pair):
+            raise UsageError(f"{where}: compare takes pairs of the experiment's methods, e.g. [\"amtd\", \"td3\"]; "
+                             f"got {pair!r}")
+        compare.append((pair[0], pair[1]))
+    return Experiment(name, data.get("description", ""), prof, methods, tuple(blocks), tuple(figures),
+                      tuple(compare), source)
