@@ -114,6 +114,10 @@ class ActorCritic:
                 metrics.setdefault(name, []).append(value)
         return {**{name: float(torch.stack(values).mean()) for name, values in metrics.items()}, **diagnostics}
 
+    def policy_modules(self) -> dict[str, torch.nn.Module]:
+        """What acting without exploration needs (stored alone as the run's policy.pt)."""
+        return {"actor": self.nets.actor}
+
     def state_dict(self) -> dict:
         return {"nets": self.nets.state_dict(), "actor_optimizer": self.actor_optimizer.state_dict(),
                 "critic_optimizer": self.critic_optimizer.state_dict()}

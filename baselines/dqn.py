@@ -100,6 +100,10 @@ class DQN:
             self.pending.clear()
         return metrics
 
+    def policy_modules(self) -> dict[str, torch.nn.Module]:
+        """What acting without exploration needs (stored alone as the run's policy.pt)."""
+        return {"q": self.q}
+
     def state_dict(self) -> dict:
         return {"q": self.q.state_dict(), "q_target": self.q_target.state_dict(),
                 "optimizer": self.optimizer.state_dict(), "rng": self.rng.bit_generator.state,

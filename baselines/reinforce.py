@@ -70,6 +70,10 @@ class Reinforce:
         self.policy_optimizer.step()
         return {**metrics, "losses/policy": float(policy_loss.detach()), "policy/entropy": float(entropy.detach())}
 
+    def policy_modules(self) -> dict[str, torch.nn.Module]:
+        """What acting without exploration needs (stored alone as the run's policy.pt)."""
+        return {"policy": self.policy}
+
     def state_dict(self) -> dict:
         return {"policy": self.policy.state_dict(), "value": self.value.state_dict(),
                 "policy_optimizer": self.policy_optimizer.state_dict(),

@@ -7,8 +7,10 @@ Exit status: 0 success, 1 a run failed, 2 bad input (nothing written).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -21,6 +23,18 @@ from suite import store
 from suite.errors import UsageError
 from suite.progress import progress_bar
 from suite.viewer_cli import add_view_parser, add_viewer_arguments, cmd_view, viewer_options
+
+DESCRIPTION = """\
+A benchmark suite for "Context-aware Active Multi-Step Reinforcement Learning": it trains the paper's
+method (amtd, active-ac) beside TD3, DDPG, actor-critic, REINFORCE and DQN on the paper's eleven
+environments and any gymnasium id, stores every run with its configuration and provenance, resumes any
+run exactly after a crash, runs experiments (experiments/*.toml) on local processes or Ray, tunes with
+Optuna, and turns the stored runs into the paper's table and figures. Exit status: 0 success, 1 a run
+failed, 2 bad input (nothing written). `suite COMMAND --help` describes each command."""
+
+
+class _Help(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Defaults shown after every option's help; descriptions keep their line breaks."""
 
 # Wide enough for the tables and the progress line when writing to a log file instead of a terminal.
 console = Console(width=None if sys.stdout.isatty() else 160)
@@ -52,8 +66,10 @@ def _names(text: str) -> list[str]:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="suite", description=__doc__.splitlines()[0])
-    commands = parser.add_subparsers(dest="command", required=True)
+    parser = argparse.ArgumentParser(prog="suite", description=DESCRIPTION, formatter_class=_Help)
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    original = commands.add_parser
+    commands.add_parser = lambda *a, **k: original(*a, formatter_class=_Help, **k)   # defaults in every --help
 
     run = commands.add_parser("run", help="train one algorithm on one environment, or the whole matrix (--all)")
     run.add_argument("--algo", help="algorithm name (suite list algos)")
@@ -89,13 +105,17 @@ def build_parser() -> argparse.ArgumentParser:
     matrix.add_argument("--envs", type=_names, help="only these environments, comma-separated")
     matrix.add_argument("--workers", type=int, default=os.cpu_count() or 1,
                         help="runs at once on this machine (default: the number of cores)")
-    matrix.add_argument("--executor", choices=("local", "ray"), default="local")
+    matrix.add_argument("--executor", choices=("local", "ray"), default="local",
+                        help="local: one process per run on this machine; ray: one Ray task per run")
     matrix.add_argument("--ray-address", default=None, help="auto or HOST:PORT (default: start a local Ray)")
-    matrix.add_argument("--retry-failed", action="store_true", help="run failed runs again")
+    matrix.add_argument("--retry-failed", action="store_true",
+                        help="run failed and corrupt runs again: from the last good checkpoint, else from zero")
     matrix.add_argument("--dry-run", action="store_true", help="print the plan and its compute estimate, write nothing")
 
     listing = commands.add_parser("list", help="list environments, algorithms or profiles")
-    listing.add_argument("what", choices=("envs", "algos", "profiles"))
+    listing.add_argument("what", choices=("envs", "algos", "profiles"),
+                         help="envs: the registry's environments; algos: algorithms with every config field and "
+                              "default; profiles: budgets and seeds")
 
     report = commands.add_parser("report", help="the paper's table and figures from stored runs")
     report.add_argument("--results", type=Path, default=Path("results"), help="results directory (default ./results)")
@@ -109,6 +129,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     from suite.cli_tune import add_parser as add_tune_parser
     add_tune_parser(commands)
+    from suite.cli_eval import add_parser as add_eval_parser
+    add_eval_parser(commands)
     add_view_parser(commands)
 
     status = commands.add_parser("status", help="the state of every stored run (at any depth), or of an "
@@ -125,8 +147,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if getattr(args, "results", None) is not None:
+            check_results_dir(args.results, writable=args.command in ("run", "tune") and not getattr(args, "dry_run", False))
         return {"run": cmd_run, "list": cmd_list, "status": cmd_status, "report": cmd_report,
-                "tune": cmd_tune, "view": lambda a: cmd_view(a, console)}[args.command](args)
+                "tune": cmd_tune, "view": lambda a: cmd_view(a, console), "eval": cmd_eval}[args.command](args)
     except UsageError as error:
         errors.print(f"[bold red]error:[/] {error}", highlight=False, soft_wrap=True)
         return 2
@@ -155,22 +179,83 @@ def cmd_run(args) -> int:
     console.print("[bold]resolved configuration[/]")
     console.print_json(json.dumps({**resolved_config(specs[0]), "seeds": seeds}))
     failed = []
-    for spec in specs:
-        with progress_bar(console) as bar:
-            task = bar.add_task(str(spec.key), total=spec.plan.budget, unit=spec.plan.unit)
-            state = execute(spec, args.results, on_progress=lambda done, total: bar.update(task, completed=done))
-        run_dir = spec.key.directory(args.results)
-        if state == "failed":
-            failed.append(spec.key)
-            reason = (store.read_status(run_dir) or {}).get("reason")
-            errors.print(f"[red]failed[/] {spec.key}: {reason}", highlight=False)
-        else:
+    with StopOnSignal() as stop:
+        for spec in specs:
+            run_dir = spec.key.directory(args.results)
+            with held(run_dir):
+                with progress_bar(console) as bar:
+                    task = bar.add_task(str(spec.key), total=spec.plan.budget, unit=spec.plan.unit)
+                    state = execute(spec, args.results, on_progress=lambda done, total: bar.update(task, completed=done),
+                                    stop_requested=stop.requested, retry=args.retry_failed)
             status = store.read_status(run_dir) or {}
-            final = _last_eval(run_dir)
-            console.print(f"{state}: {spec.key}  final evaluation return {final}  "
-                          f"({status.get('steps_per_second') or 0:.0f} env steps/s)", highlight=False)
+            if state == "stopped":
+                console.print(f"stopped: {spec.key} at {status.get('env_steps')} steps, episode "
+                              f"{status.get('episodes')}, checkpointed; run the same command to resume", highlight=False)
+                return 128 + stop.signal
+            if state in ("failed", "corrupt"):
+                failed.append(spec.key)
+                errors.print(f"[red]{state}[/] {spec.key}: {status.get('reason')}", highlight=False, soft_wrap=True)
+                if state == "corrupt" or not args.retry_failed:
+                    errors.print("  run the same command with --retry-failed to restart it from its last good "
+                                 "checkpoint (or from zero where none is left)", highlight=False)
+            else:
+                console.print(f"{state}: {spec.key}  final evaluation return {_last_eval(run_dir)}  "
+                              f"({status.get('steps_per_second') or 0:.0f} env steps/s)", highlight=False)
     console.print(f"results in {args.results.resolve()}/{profile_name}/{args.env}/{method.name}/")
     return 1 if failed else 0
+
+
+class StopOnSignal:
+    """SIGINT and SIGTERM ask the run to checkpoint at its next episode end and stop (exit 130 / 143); a
+    second signal ends the process at once (it resumes from the last checkpoint)."""
+
+    def __enter__(self) -> "StopOnSignal":
+        self.signal = 0
+        self.previous = {sig: signal.signal(sig, self._handle) for sig in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def _handle(self, signum, frame) -> None:
+        self.signal = signum
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
+        errors.print(f"{signal.Signals(signum).name}: stopping at the next episode end (again to stop now)")
+
+    def requested(self) -> bool:
+        return self.signal != 0
+
+    def __exit__(self, *exc) -> None:
+        for sig, handler in self.previous.items():
+            signal.signal(sig, handler)
+
+
+@contextlib.contextmanager
+def held(run_dir: Path):
+    """The run's lock, the same one a matrix worker takes; a second start is refused with the holder named."""
+    from suite.locks import RunLock
+    lock = RunLock(run_dir)
+    if not lock.acquire():
+        raise UsageError(f"{run_dir} is being run by another process ({lock.holder()}); wait for it to finish, "
+                         "or stop that process (it checkpoints and can be resumed)")
+    try:
+        yield
+    finally:
+        lock.release()
+
+
+def check_results_dir(path: Path, writable: bool) -> None:
+    """--results must be a directory (or creatable as one) and, to run, writable: checked before anything runs."""
+    if path.exists() and not path.is_dir():
+        raise UsageError(f"--results {path} is a file, not a directory; give a directory (default ./results)")
+    if not writable:
+        return
+    existing = path.absolute()
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise UsageError(f"--results {path} cannot be created: {existing} is a file")
+    if not os.access(existing, os.W_OK):
+        raise UsageError(f"--results {path} is not writable ({existing} is read-only for this user); give a "
+                         "directory you can write to")
 
 
 def _last_eval(run_dir: Path) -> str:
@@ -180,6 +265,11 @@ def _last_eval(run_dir: Path) -> str:
     import pandas as pd
     frame = pd.read_csv(path)
     return f"{frame['return_mean'].iloc[-1]:.2f}" if len(frame) else "n/a"
+
+
+def cmd_eval(args) -> int:
+    from suite.cli_eval import run_eval
+    return run_eval(args, console)
 
 
 def cmd_tune(args) -> int:

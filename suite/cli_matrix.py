@@ -16,7 +16,7 @@ from suite.errors import UsageError
 from suite.executors import LocalExecutor, RayExecutor
 from suite.matrix import DEFAULT_RATES, estimate, plan
 from suite.progress import progress_bar
-from suite.runner import config_differences, conflict_message
+from suite.runner import RETRIED, config_differences, conflict_message
 from suite.viewer_cli import viewer_options
 
 
@@ -37,8 +37,8 @@ def run_matrix(args, console: Console, errors: Console) -> int:
         print_plan(table, chosen, args, console)
         _print_conflicts(conflicts, args.results, errors)
         return 0
-    todo = [r.spec for r in runs if r.state in ("new", "partial") or (r.state == "failed" and args.retry_failed)]
-    skipped_failed = [r for r in runs if r.state == "failed" and not args.retry_failed]
+    todo = [r.spec for r in runs if r.state in ("new", "partial") or (r.state in RETRIED and args.retry_failed)]
+    skipped_failed = [r for r in runs if r.state in RETRIED and not args.retry_failed]
     console.print("[bold]resolved configuration[/] per algorithm (every run's full configuration is stored in its "
                   "config.json)")
     for algo, spec in {r.spec.key.algo: r.spec for r in runs if r.state != "conflict"}.items():
@@ -50,7 +50,7 @@ def run_matrix(args, console: Console, errors: Console) -> int:
                   f"skipped, {len(conflicts)} in conflict and left alone), "
                   f"executor {args.executor}, workers {args.workers}, results {args.results.resolve()}")
     executor = (RayExecutor(args.ray_address) if args.executor == "ray" else LocalExecutor(args.workers))
-    completed = _run_with_display(executor, todo, args.results, console)
+    completed = _run_with_display(executor, todo, args.results, console, args.retry_failed)
     return _summary(runs, chosen, args, console, errors, completed)
 
 
@@ -75,11 +75,11 @@ def print_plan(table, chosen, args, console: Console) -> None:
                   f"{DEFAULT_RATES['discrete']:.0f} episodes/s (discrete) per core. Nothing was written.")
 
 
-def _run_with_display(executor, todo, results: Path, console: Console) -> bool:
+def _run_with_display(executor, todo, results: Path, console: Console, retry: bool) -> bool:
     progress = progress_bar(console)
     overall = progress.add_task("all runs", total=len(todo), unit="runs")
     tasks: dict = {}
-    finished_states = ("done", "failed", "stopped")
+    finished_states = ("done", "failed", "stopped", "corrupt")
 
     def tick(active) -> None:
         active_keys = {spec.key for spec in active}
@@ -99,7 +99,7 @@ def _run_with_display(executor, todo, results: Path, console: Console) -> bool:
         progress.update(overall, completed=finished)
 
     with progress:
-        completed = executor.run(todo, results, tick)
+        completed = executor.run(todo, results, tick, retry)
         tick([])
     return completed
 
@@ -111,11 +111,14 @@ def _summary(runs, chosen, args, console: Console, errors: Console, completed: b
         status = store.read_status(run.key.directory(args.results)) or {}
         state = "conflict" if run.state == "conflict" else status.get("state", "new")
         states[state] = states.get(state, 0) + 1
-        if state == "failed":
-            failed.append((run.key, status.get("reason")))
+        if state in RETRIED:
+            failed.append((run.key, f"{state}: {status.get('reason')}"))
     console.print("states: " + ", ".join(f"{n} {s}" for s, n in sorted(states.items())))
     for key, reason in failed:
         errors.print(f"[red]failed[/] {key}: {reason}", highlight=False, soft_wrap=True)
+    if failed:
+        errors.print("run the same command with --retry-failed to run these again (a corrupt run from its last good "
+                     "checkpoint, else from zero)", highlight=False)
     _print_conflicts([r for r in runs if r.state == "conflict"], args.results, errors)
     if not completed:
         console.print("stopped on request: every run is resumable; run the same command again to continue")

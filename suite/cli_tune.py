@@ -40,10 +40,13 @@ def add_parser(commands) -> None:
                       help="Optuna storage: an RDB URL (sqlite:///..., postgresql://...) or journal:PATH "
                            "(default: sqlite:///<results>/tune/optuna.db)")
     tune.add_argument("--study", default=None, help="study name (default <algo>-<env>); a stored study resumes")
-    tune.add_argument("--sampler", choices=SAMPLERS, default="tpe")
+    tune.add_argument("--sampler", choices=SAMPLERS, default="tpe",
+                      help="tpe (Optuna's default), random, or grid (finite spaces only)")
     tune.add_argument("--sampler-seed", type=int, default=None,
                       help="seed of the sampler (default: random, so that parallel workers differ)")
-    tune.add_argument("--pruner", choices=PRUNERS, default="median")
+    tune.add_argument("--pruner", choices=PRUNERS, default="median",
+                      help="median: stop a trial below the median of earlier ones at the same step; halving: "
+                           "successive halving; none")
     tune.add_argument("--startup-trials", type=int, default=5,
                       help="trials that finish before the median pruner starts pruning (default 5)")
     tune.add_argument("--objective", choices=OBJECTIVES, default="auc",
@@ -52,8 +55,11 @@ def add_parser(commands) -> None:
     tune.add_argument("--results", type=Path, default=Path("results"), help="results directory (default ./results)")
     tune.add_argument("--out", type=Path, default=None, help="outputs (default reports/tune/<study>/)")
     tune.add_argument("--device", default="auto", help="auto, cpu or cuda (default auto, as suite run)")
-    tune.add_argument("--threads", type=int, default=1)
-    tune.add_argument("--checkpoint-every", type=float, default=60.0, metavar="SECONDS")
+    tune.add_argument("--threads", type=int, default=1, help="torch threads per trial run")
+    tune.add_argument("--checkpoint-every", type=float, default=60.0, metavar="SECONDS",
+                      help="a trial run checkpoints at the first episode end after this many seconds")
+    tune.add_argument("--max-failures", type=int, default=3, metavar="N",
+                      help="stop after N trials in a row have failed (default 3)")
     tune.add_argument("--heartbeat", type=float, default=30.0, metavar="SECONDS",
                       help="how often a worker marks its trial alive; a silent trial is failed after 4x this")
 
@@ -61,12 +67,14 @@ def add_parser(commands) -> None:
 def run_tune(args, seeds: list[int], console: Console) -> int:
     from suite.algos import algorithm
     from suite.runner import build_spec
-    from suite.tune import TuneSpec, counted_trials, make_sampler, open_storage, run_worker
+    from suite.tune import TooManyFailures, TuneSpec, counted_trials, make_sampler, open_storage, open_study, run_worker
 
     if args.trials < 1:
         raise UsageError(f"--trials must be >= 1, got {args.trials}")
     if args.heartbeat <= 0:
         raise UsageError(f"--heartbeat must be > 0 seconds, got {args.heartbeat}")
+    if args.max_failures < 1:
+        raise UsageError(f"--max-failures must be >= 1, got {args.max_failures}")
     study_name = args.study or f"{args.algo}-{args.env}"
     if not STUDY_NAME.match(study_name):
         raise UsageError(f"bad study name {study_name!r}: use letters, digits, '.', '_' and '-'")
@@ -84,7 +92,7 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
                     seeds=tuple(seeds), dimensions=tuple(dimensions), fixed=fixed, study=study_name, storage=storage,
                     sampler=args.sampler, pruner=args.pruner, objective=args.objective, trials=args.trials,
                     results=args.results, device=args.device, threads=args.threads,
-                    checkpoint_every_s=args.checkpoint_every, heartbeat_s=args.heartbeat,
+                    checkpoint_every_s=args.checkpoint_every, heartbeat_s=args.heartbeat, max_failures=args.max_failures,
                     sampler_seed=args.sampler_seed, startup_trials=args.startup_trials)
     make_sampler(spec.sampler, dimensions, None)
     open_storage(storage)
@@ -104,8 +112,14 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
                     tasks[key] = bar.add_task(key, total=total, unit=unit)
                 bar.update(tasks[key], completed=done)
 
-            study = run_worker(spec, say=lambda text: bar.console.print(text, highlight=False),
-                               on_progress=on_progress, stop_requested=stop.is_set)
+            try:
+                study = run_worker(spec, say=lambda text: bar.console.print(text, highlight=False),
+                                   on_progress=on_progress, stop_requested=stop.is_set)
+            except TooManyFailures as error:
+                bar.console.print(f"[red]stopped:[/] {error}", highlight=False)
+                study, gave_up = open_study(spec), True
+            else:
+                gave_up = False
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
@@ -115,4 +129,4 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
     console.print(f"study {study_name}: {counted_trials(study)} of {spec.trials} trials finished or running; "
                   f"{len(written)} files written; the index is {(out / 'README.md').resolve()}; trial runs in "
                   f"{spec.trial_root.resolve()}")
-    return 130 if stop.is_set() else 0
+    return 130 if stop.is_set() else (1 if gave_up else 0)

@@ -51,6 +51,8 @@ def _coerce(key: str, hint: Any, value: Any) -> Any:
             value = (value,)
         if not isinstance(value, (list, tuple)):
             raise UsageError(f"{key}={value!r} must be a list such as [4] or [8,4,2,1]")
+        if not value:
+            raise UsageError(f"{key}={value!r} must not be empty: give at least one value, e.g. [4]")
         return tuple(_coerce(key, item, v) for v in value)
     if hint is bool:
         if isinstance(value, bool):
@@ -80,8 +82,10 @@ def _coerce(key: str, hint: Any, value: Any) -> Any:
                 value = float(value)
             except ValueError:
                 raise UsageError(f"{key}={value!r} must be a number") from None
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise UsageError(f"{key}={value!r} must be a number")
+        if not math.isfinite(value):
+            raise UsageError(f"{key}={value!r} must be a finite number")
         return float(value)
     if hint is str:
         return str(value)

@@ -21,7 +21,8 @@ from suite.runner import execute, stored_state
 POLL_S = 0.25
 
 
-def run_planned(spec: RunSpec, results: Path, stop_requested: Callable[[], bool] | None = None) -> str:
+def run_planned(spec: RunSpec, results: Path, stop_requested: Callable[[], bool] | None = None,
+                retry: bool = False) -> str:
     """The worker's whole job, local or remote: take the run's lock, re-check its state, run or resume it.
 
     Returns the final state, or "locked" when another live process holds the run.
@@ -32,22 +33,22 @@ def run_planned(spec: RunSpec, results: Path, stop_requested: Callable[[], bool]
     try:
         if stored_state(spec, results) == "done":
             return "done"
-        return execute(spec, results, stop_requested=stop_requested)
+        return execute(spec, results, stop_requested=stop_requested, retry=retry)
     finally:
         lock.release()
 
 
-def _local_worker(spec: RunSpec, results: Path, stop_event) -> None:
+def _local_worker(spec: RunSpec, results: Path, stop_event, retry: bool) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C reaches the parent, which asks us to stop
     signal.signal(signal.SIGTERM, lambda *_: stop_event.set())
-    run_planned(spec, results, stop_requested=stop_event.is_set)
+    run_planned(spec, results, stop_requested=stop_event.is_set, retry=retry)
 
 
 def mark_dead(spec: RunSpec, results: Path, exitcode: int) -> None:
     """A worker process died without recording an outcome: record it as failed, with how it died."""
     run_dir = spec.key.directory(results)
     status = store.read_status(run_dir) or {}
-    if status.get("state") in ("done", "failed", "stopped"):
+    if status.get("state") in ("done", "failed", "stopped", "corrupt"):
         return
     how = f"signal {-exitcode}" if exitcode < 0 else f"exit code {exitcode}"
     store.write_json(run_dir / "status.json", {**status, "state": "failed",
@@ -62,7 +63,8 @@ class LocalExecutor:
         self.context = multiprocessing.get_context("forkserver")
         self.context.set_forkserver_preload(["torch", "gymnasium", "suite.harness", "suite.algos"])
 
-    def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None]) -> bool:
+    def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None],
+            retry: bool = False) -> bool:
         """Run everything (or until SIGINT/SIGTERM); returns False if it was asked to stop."""
         stop = self.context.Event()
         previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
@@ -71,7 +73,8 @@ class LocalExecutor:
             while pending or active:
                 while pending and len(active) < self.workers and not stop.is_set():
                     spec = pending.pop(0)
-                    process = self.context.Process(target=_local_worker, args=(spec, results, stop), daemon=False)
+                    process = self.context.Process(target=_local_worker, args=(spec, results, stop, retry),
+                                                   daemon=False)
                     process.start()
                     active[spec.key] = (spec, process)
                 for key, (spec, process) in list(active.items()):
@@ -90,6 +93,14 @@ class LocalExecutor:
         return not stop.is_set()
 
 
+LOCAL_RAY_ADDRESS = "127.0.0.2"
+"""The node address of a Ray started here (no --ray-address): Ray replaces 127.0.0.1 by the machine's
+interface address, but keeps any other loopback address, so a local Ray stays off the network."""
+NODE_FAILURE_RETRIES = 3
+"""Times Ray runs a task again whose worker or node died (never for an exception the run raised): the run
+resumes from its checkpoint on a live node."""
+
+
 class RayExecutor:
     """Each run a Ray task with 1 CPU, calling the same `run_planned` as a local worker.
 
@@ -100,13 +111,14 @@ class RayExecutor:
     def __init__(self, address: str | None):
         self.address = address
 
-    def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None]) -> bool:
+    def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None],
+            retry: bool = False) -> bool:
         import ray
 
-        ray.init(address=self.address, ignore_reinit_error=True, log_to_driver=False,
-                 include_dashboard=False)
-        task = ray.remote(num_cpus=1, max_retries=0)(run_planned)
-        refs = {task.remote(spec, results.resolve()): spec for spec in specs}
+        local = {} if self.address else {"_node_ip_address": LOCAL_RAY_ADDRESS, "include_dashboard": False}
+        ray.init(address=self.address, ignore_reinit_error=True, log_to_driver=False, **local)
+        task = ray.remote(num_cpus=1, max_retries=NODE_FAILURE_RETRIES)(run_planned)
+        refs = {task.remote(spec, results.resolve(), None, retry): spec for spec in specs}
         try:
             while refs:
                 done, _ = ray.wait(list(refs), timeout=POLL_S)

@@ -20,6 +20,7 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
+from suite import checksum
 from suite import config as cfg
 from suite import store
 from suite.agent import EnvInfo, Transition
@@ -36,6 +37,10 @@ STATUS_EVERY_S = 2.0
 
 class NonFiniteLoss(RuntimeError):
     """A loss or metric became NaN or infinite: the run has diverged and is marked failed."""
+
+
+class CorruptCheckpoint(RuntimeError):
+    """A stored checkpoint fails its checksum or does not load: it is never used, the run is marked corrupt."""
 
 
 @dataclass(frozen=True)
@@ -88,13 +93,19 @@ def _random_action(space, rng: np.random.Generator):
 
 
 def evaluate(agent, env, episodes: int, seed: int, index: int,
-             on_frame: Callable[[int], None] | None = None) -> dict:
-    """Mean return of the exploration-free policy over `episodes`, from a seed of this evaluation's own.
-    `on_frame(t)` is called every FRAME_EVERY steps of the first episode (rendering, which changes nothing)."""
+             on_frame: Callable[[int], None] | None = None, on_step: Callable[[int], None] | None = None,
+             seeds: list[int] | None = None) -> dict:
+    """Mean return of the exploration-free policy over `episodes`, from a seed of this evaluation's own
+    (or the given `seeds`, one per episode). `on_frame(t)` is called every FRAME_EVERY steps of the first
+    episode (the viewer's frames), `on_step(t)` after the reset and every step of every episode (a video);
+    neither changes what is computed."""
     returns, lengths = [], []
     for episode in range(episodes):
-        obs, _ = env.reset(seed=derive_seed(seed, "eval", index * 10_000 + episode))
+        episode_seed = derive_seed(seed, "eval", index * 10_000 + episode) if seeds is None else seeds[episode]
+        obs, _ = env.reset(seed=episode_seed)
         total, length, done = 0.0, 0, False
+        if on_step is not None:
+            on_step(0)
         while not done:
             obs, reward, terminated, truncated, _ = env.step(agent.act(obs, explore=False))
             total += float(reward)
@@ -102,6 +113,8 @@ def evaluate(agent, env, episodes: int, seed: int, index: int,
             done = terminated or truncated
             if on_frame is not None and episode == 0 and length % FRAME_EVERY == 1:
                 on_frame(length)
+            if on_step is not None:
+                on_step(length)
         returns.append(total)
         lengths.append(length)
     values = np.asarray(returns)
@@ -141,6 +154,7 @@ class Run:
         steps_per_second = progress.env_steps / progress.wall_time_s if progress.wall_time_s else None
         store.write_json(self.dir / "status.json", {
             "state": state, "env_steps": progress.env_steps, "episodes": progress.episodes,
+            "evaluations": len(progress.evaluations),
             "budget": self.spec.plan.budget, "unit": self.spec.plan.unit,
             "wall_time_s": progress.wall_time_s, "steps_per_second": steps_per_second,
             "peak_memory_mb": _peak_memory_mb(), "episodes_to_max_return": progress.episodes_to_max_return,
@@ -169,7 +183,10 @@ class Run:
             self.viewer.trace(trace, progress.env_steps, progress.episodes)
 
     def _save_checkpoint(self, agent, progress: Progress, rng: np.random.Generator, run_state: str = "running") -> None:
-        """Save everything needed to continue, then the tables and the run's state (`run_state`) beside it."""
+        """Save everything needed to continue, then the tables and the run's state (`run_state`) beside it.
+
+        The previous checkpoint is kept (state.prev.pt) until the new one is complete; their SHA-256 digests
+        are recorded (checksums.json) before any rename and checked when a checkpoint is read."""
         state = {"progress": progress.__dict__, "rng": rng.bit_generator.state, "agent": agent.state_dict(),
                  "torch_rng": torch.get_rng_state()}
         if torch.cuda.is_available():
@@ -178,15 +195,32 @@ class Run:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(".state.pt.tmp")
         torch.save(state, tmp)
+        previous = self.checkpoint_dir / "state.prev.pt"
+        checksum.record(self.checkpoint_dir, checksum.sha256(tmp), existing=[path, previous])
+        if path.exists():
+            os.replace(path, previous)
         os.replace(tmp, path)
         self._write_tables(progress)
         self._write_status(run_state, progress)
 
+    def _save_policy(self, agent) -> None:
+        """policy.pt: what acting needs, as a plain state_dict (`suite.policy.load_policy` reads it)."""
+        from suite.policy import POLICY_FILE, policy_state
+        path = self.dir / POLICY_FILE
+        tmp = path.with_name(f".{POLICY_FILE}.tmp")
+        torch.save(policy_state(agent), tmp)
+        os.chmod(tmp, store.FILE_MODE)
+        os.replace(tmp, path)
+
     def _load_checkpoint(self, agent, rng: np.random.Generator) -> Progress | None:
+        """The latest checkpoint, verified; the previous one where a save was cut between its two renames."""
         path = self.checkpoint_dir / "state.pt"
+        previous = self.checkpoint_dir / "state.prev.pt"
+        if not path.exists() and previous.exists():
+            path = previous
         if not path.exists():
             return None
-        state = torch.load(path, weights_only=False)
+        state = read_checkpoint(path)
         agent.load_state_dict(state["agent"])
         rng.bit_generator.state = state["rng"]
         torch.set_rng_state(state["torch_rng"])
@@ -208,6 +242,11 @@ class Run:
             self._write_tables(progress)
             self._write_status("pruned", progress, reason=str(pruned))
             return "pruned"
+        except CorruptCheckpoint as error:
+            # nothing but the state is written: the tables and the recorded progress stay as they were
+            store.write_json(self.dir / "status.json", {**(store.read_status(self.dir) or {}), "state": "corrupt",
+                                                        "reason": str(error), "traceback": None})
+            return "corrupt"
         except Exception as error:
             self._write_status("failed", progress, reason=f"{type(error).__name__}: {error}",
                                traceback=traceback.format_exc())
@@ -229,6 +268,7 @@ class Run:
         restored = self._load_checkpoint(agent, rng)
         if restored is not None:
             progress.__dict__.update(restored.__dict__)
+            print(f"resuming {spec.key} from {progress.env_steps} steps, episode {progress.episodes}", flush=True)
         self.starts = (store.read_status(self.dir) or {}).get("starts", 0) + 1
         self._write_status("running", progress)
         if spec.viewer is not None:
@@ -275,6 +315,7 @@ class Run:
         if not spec.discrete and progress.evaluations[-1]["step"] != progress.env_steps:
             record_evaluation()
         progress.wall_time_s = time.monotonic() - started
+        self._save_policy(agent)
         self._save_checkpoint(agent, progress, rng, run_state="done")  # the final agent stays, to look at later
         env.close()
         eval_env.close()
@@ -322,6 +363,16 @@ class Run:
         progress.episodes += 1
         if discrete and progress.episodes % plan.eval_every == 0:
             record_evaluation()
+
+
+def read_checkpoint(path: Path) -> dict:
+    """A checkpoint, verified against the recorded SHA-256 digests (those written before checksums have none)."""
+    if checksum.verified(path) is False:
+        raise CorruptCheckpoint(f"{path} fails its checksum (the file was changed or cut after it was written)")
+    try:
+        return torch.load(path, weights_only=False)
+    except Exception as error:  # noqa: BLE001 - any unreadable checkpoint is corrupt, whatever torch raises
+        raise CorruptCheckpoint(f"{path} cannot be read ({type(error).__name__}: {error})") from None
 
 
 def resolved_config(spec: RunSpec) -> dict:

@@ -35,6 +35,14 @@ class RunLock:
         self.handle = handle
         return True
 
+    def holder(self) -> str:
+        """Who holds the lock, as its file records it (host and pid)."""
+        try:
+            host, pid = self.path.read_text().split()
+        except (OSError, ValueError):
+            return "an unknown process"
+        return f"pid {pid} on {host}"
+
     def release(self) -> None:
         if self.handle is not None:
             fcntl.flock(self.handle, fcntl.LOCK_UN)

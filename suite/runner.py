@@ -6,6 +6,9 @@ with a different configuration.
 
 from __future__ import annotations
 
+import math
+import os
+import shutil
 from pathlib import Path
 from typing import Callable
 
@@ -16,7 +19,7 @@ from suite import store
 from suite.algos import algorithm, check_compatible
 from suite.experiment import Method, registered_method
 from suite.errors import UsageError
-from suite.harness import Run, RunSpec, resolved_config
+from suite.harness import CorruptCheckpoint, Run, RunSpec, read_checkpoint, resolved_config
 from suite.provenance import provenance
 from suite.registry import Profile, plan_env, profile
 from suite.store import RunKey
@@ -48,6 +51,8 @@ def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile 
         raise UsageError(f"seed must be >= 0, got {seed}")
     if threads < 1:
         raise UsageError(f"threads must be >= 1, got {threads}")
+    if not math.isfinite(checkpoint_every_s) or checkpoint_every_s < 0:
+        raise UsageError(f"--checkpoint-every must be a finite number of seconds >= 0, got {checkpoint_every_s}")
     plan = plan_env(env, prof)
     check_compatible(entry, env, plan.spec.kind)
     budget = None
@@ -95,7 +100,8 @@ def stored_state(spec: RunSpec, results: Path) -> str:
     status = store.read_status(run_dir) or {}
     state = status.get("state", "new")
     if state in ("running", "stopped"):
-        return "partial" if (run_dir / "checkpoint" / "state.pt").exists() else "new"
+        checkpoint = run_dir / "checkpoint"
+        return "partial" if (checkpoint / "state.pt").exists() or (checkpoint / "state.prev.pt").exists() else "new"
     return state
 
 
@@ -115,15 +121,44 @@ def record_config(spec: RunSpec, results: Path) -> None:
 
 FINISHED = ("done", "pruned")
 """States a run never leaves: executing it again changes nothing."""
+RETRIED = ("failed", "corrupt")
+"""States that `--retry-failed` runs again: a failed run from its last checkpoint, a corrupt one from its
+last good checkpoint, else from zero."""
+
+
+def recover_corrupt(run_dir: Path) -> str:
+    """Set aside every checkpoint that fails verification (as `*.corrupt`); where none is left, start the
+    run from zero. Returns where the run will resume from, for the user."""
+    checkpoint = run_dir / "checkpoint"
+    for name in ("state.pt", "state.prev.pt"):
+        path = checkpoint / name
+        if not path.exists():
+            continue
+        try:
+            read_checkpoint(path)
+        except CorruptCheckpoint:
+            os.replace(path, path.with_name(name + ".corrupt"))
+            continue
+        return f"the last good checkpoint ({name}, step {torch.load(path, weights_only=False)['progress']['env_steps']})"
+    shutil.rmtree(checkpoint, ignore_errors=True)
+    for name in ("eval.csv", "episodes.csv", "status.json"):
+        (run_dir / name).unlink(missing_ok=True)
+    shutil.rmtree(run_dir / "traces", ignore_errors=True)
+    return "zero (no good checkpoint is left)"
 
 
 def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None] | None = None,
             stop_requested: Callable[[], bool] | None = None,
-            on_evaluation: Callable[[list[dict]], None] | None = None) -> str:
-    """Run (or resume) `spec` into `results`; returns the final state. Finished runs are not redone."""
+            on_evaluation: Callable[[list[dict]], None] | None = None, retry: bool = False) -> str:
+    """Run (or resume) `spec` into `results`; returns the final state. Finished runs are not redone; a
+    corrupt run is left alone unless `retry`."""
     check_stored_config(spec, results)
     state = stored_state(spec, results)
     if state in FINISHED:
         return state
+    if state == "corrupt":
+        if not retry:
+            return state
+        print(f"{spec.key}: restarting from {recover_corrupt(spec.key.directory(results))}", flush=True)
     record_config(spec, results)
     return Run(spec, results, on_progress, stop_requested, on_evaluation).execute()

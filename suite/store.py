@@ -17,6 +17,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,7 +26,15 @@ from typing import Any, Iterator
 import numpy as np
 import pandas as pd
 
-STATES = ("running", "done", "failed", "pruned")
+from suite.errors import UsageError
+
+class UnreadableFile(UsageError):
+    """A stored file that cannot be read or does not agree with the run's recorded progress."""
+
+
+def warn(message: str) -> None:
+    """One line on stderr for a stored run that a reader skips."""
+    print(f"warning: {message}", file=sys.stderr, flush=True)
 
 
 @dataclass(frozen=True, order=True)
@@ -42,10 +51,22 @@ class RunKey:
         return f"{self.env}/{self.algo}/seed-{self.seed} ({self.profile})"
 
 
+def _file_mode() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+FILE_MODE = _file_mode()
+"""The mode of every file the store writes: the usual one under the process's umask (mkstemp's own 0600
+would make results unreadable to the others on a shared filesystem)."""
+
+
 def write_atomic(path: Path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, FILE_MODE)
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()
@@ -66,7 +87,11 @@ def write_json(path: Path, payload: Any) -> None:
 
 
 def read_json(path: Path) -> Any:
-    return json.loads(Path(path).read_text())
+    """A stored JSON file; UnreadableFile, naming it, where it is empty, garbled or not UTF-8."""
+    try:
+        return json.loads(Path(path).read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise UnreadableFile(f"{path} is not readable JSON ({type(error).__name__}: {error})") from None
 
 
 def read_json_text(text: str) -> Any:
@@ -91,47 +116,103 @@ def _key_of(run_dir: Path, config: dict) -> RunKey:
 
 def iter_run_dirs(results: Path, nested: bool = False) -> Iterator[tuple[RunKey, Path]]:
     """Every run directory under `results` (those with a config.json), in a stable order: at the store's
-    own depth (<profile>/<env>/<method>/seed-<n>), or with `nested` at any depth (tuning trials, copies)."""
+    own depth (<profile>/<env>/<method>/seed-<n>), or with `nested` at any depth (tuning trials, copies).
+    A run whose config.json cannot be read is skipped with a warning naming it."""
     results = Path(results)
     found = results.rglob("seed-*/config.json") if nested else results.glob("*/*/*/seed-*/config.json")
     for config in sorted(found):
         run_dir = config.parent
         if nested:
-            yield _key_of(run_dir, read_json(config)), run_dir
+            try:
+                yield _key_of(run_dir, read_json(config)), run_dir
+            except (UnreadableFile, KeyError, ValueError, TypeError) as error:
+                warn(f"skipping {run_dir}: {error}")
             continue
         algo_dir = run_dir.parent
         env_dir = algo_dir.parent
-        yield RunKey(env_dir.parent.name, env_dir.name, algo_dir.name, int(run_dir.name.split("-", 1)[1])), run_dir
+        try:
+            seed = int(run_dir.name.split("-", 1)[1])
+        except ValueError:
+            warn(f"skipping {run_dir}: not a seed-<n> directory")
+            continue
+        yield RunKey(env_dir.parent.name, env_dir.name, algo_dir.name, seed), run_dir
 
 
 def _key_columns(key: RunKey) -> dict:
     return {"profile": key.profile, "env": key.env, "algo": key.algo, "seed": key.seed}
 
 
+def _alive_here(status: dict) -> bool:
+    """Whether the process a `running` status names still lives (known only on its own host)."""
+    import platform
+    if status.get("host") != platform.node() or not status.get("pid"):
+        return True
+    try:
+        os.kill(int(status["pid"]), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
     """One row per run: its key (algo: the method, a registered algorithm or a named variant), the
-    algorithm, its display name, state, budget and timings."""
+    algorithm, its display name, state, budget and timings. A `running` run whose process is gone is
+    `stale`; a run with an unreadable config.json or status.json is skipped with a warning."""
     rows = []
     for key, run_dir in iter_run_dirs(results, nested):
-        status = read_status(run_dir) or {"state": "new"}
-        config = read_json(run_dir / "config.json")
-        method = config.get("method", {})
-        rows.append({**_key_columns(key), "algorithm": config["run"].get("algo", key.algo), "display": method.get("display"),
-                     "state": status.get("state"), "reason": status.get("reason"),
-                     "budget": config["run"]["budget"], "unit": config["run"]["unit"],
-                     "env_steps": status.get("env_steps"), "episodes": status.get("episodes"),
-                     "wall_time_s": status.get("wall_time_s"),
-                     "steps_per_second": status.get("steps_per_second"),
-                     "commit": config["provenance"]["commit"], "path": str(run_dir)})
+        try:
+            status = read_status(run_dir) or {"state": "new"}
+            config = read_json(run_dir / "config.json")
+            run, method = config["run"], config.get("method", {})
+            state = status.get("state")
+            if state == "running" and not _alive_here(status):
+                state = "stale"
+            rows.append({**_key_columns(key), "algorithm": run.get("algo", key.algo), "display": method.get("display"),
+                         "state": state, "reason": status.get("reason"),
+                         "budget": run["budget"], "unit": run["unit"],
+                         "env_steps": status.get("env_steps"), "episodes": status.get("episodes"),
+                         "wall_time_s": status.get("wall_time_s"),
+                         "steps_per_second": status.get("steps_per_second"),
+                         "commit": config["provenance"]["commit"], "path": str(run_dir)})
+        except (UnreadableFile, KeyError, TypeError) as error:
+            warn(f"skipping {run_dir}: {error}")
     return pd.DataFrame(rows)
+
+
+RECORDED_ROWS = {"eval.csv": "evaluations", "episodes.csv": "episodes"}
+"""The status field that a finished run's table must have as many rows as."""
+
+
+def read_table(run_dir: Path, name: str) -> pd.DataFrame | None:
+    """One stored table of a run, checked against the run's recorded progress once it is done;
+    UnreadableFile where it cannot be parsed or has lost rows. None where it does not exist or is empty."""
+    path = Path(run_dir) / name
+    if not path.exists() or path.stat().st_size == 0:
+        return None
+    try:
+        table = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as error:
+        raise UnreadableFile(f"{path} is not a readable table ({type(error).__name__}: {error})") from None
+    status = read_status(run_dir) or {}
+    recorded = status.get(RECORDED_ROWS.get(name, ""))
+    if status.get("state") == "done" and recorded is not None and len(table) != recorded:
+        raise UnreadableFile(f"{path} has {len(table)} rows, but the finished run recorded {recorded}: the file "
+                             "was cut or changed after it was written")
+    return table
 
 
 def _load_table(results: Path, name: str) -> pd.DataFrame:
     frames, keys = [], []
     for key, run_dir in iter_run_dirs(results):
-        path = run_dir / name
-        if path.exists() and path.stat().st_size > 0:
-            frames.append(pd.read_csv(path))
+        try:
+            table = read_table(run_dir, name)
+        except UnreadableFile as error:
+            warn(f"skipping {run_dir}: {error}")
+            continue
+        if table is not None:
+            frames.append(table)
             keys.append(key)
     if not frames:
         return pd.DataFrame()

@@ -58,6 +58,8 @@ class TuneSpec:
     threads: int = 1
     checkpoint_every_s: float = 60.0
     heartbeat_s: float = 30.0
+    max_failures: int = 3
+    """Consecutive failed trials after which the worker stops: settings that always fail never run forever."""
     sampler_seed: int | None = None
     startup_trials: int = 5
     """Trials that finish unpruned before the median pruner compares against them (Optuna's default)."""
@@ -106,20 +108,26 @@ def _compact(value) -> str:
 
 
 def open_storage(url: str):
-    """An Optuna storage from a URL: an RDB URL (sqlite:///, postgresql://, mysql://) or journal:PATH."""
-    if url.startswith("journal:"):
-        path = Path(url.removeprefix("journal:"))
-        path.parent.mkdir(parents=True, exist_ok=True)
-        return optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(path)))
-    if "://" not in url:
-        raise UsageError(f"bad --storage {url!r}: give an RDB URL (sqlite:///PATH, postgresql://..., mysql://...) "
-                         "or journal:PATH for a journal file")
-    if url.startswith("sqlite:///"):
-        Path(url.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
+    """An Optuna storage from a URL: an RDB URL (sqlite:///, postgresql://, mysql://) or journal:PATH.
+    Anything that cannot be opened is a UsageError naming the URL and why."""
     try:
+        if url.startswith("journal:"):
+            path = Path(url.removeprefix("journal:"))
+            path.parent.mkdir(parents=True, exist_ok=True)
+            return optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(path)))
+        if "://" not in url:
+            raise UsageError(f"bad --storage {url!r}: give an RDB URL (sqlite:///PATH, postgresql://..., "
+                             "mysql://...) or journal:PATH for a journal file")
+        if url.startswith("sqlite:///"):
+            Path(url.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
         return optuna.storages.RDBStorage(url)
+    except UsageError:
+        raise
     except (ImportError, ModuleNotFoundError) as error:
         raise UsageError(f"--storage {url!r} needs a database driver that is not installed: {error}") from None
+    except Exception as error:  # noqa: BLE001 - an unknown scheme, an unwritable path, a refused connection
+        raise UsageError(f"--storage {url!r} cannot be opened ({type(error).__name__}: {error}); give an RDB URL "
+                         "(sqlite:///PATH, postgresql://..., mysql://...) or journal:PATH in a writable place") from None
 
 
 def make_sampler(name: str, dimensions, seed: int | None):
@@ -256,6 +264,16 @@ def counted_trials(study: optuna.Study) -> int:
     return len(study.get_trials(deepcopy=False, states=COUNTED))
 
 
+def trial_directories(study: optuna.Study) -> int:
+    """Distinct trial run directories the study has made or will make (a retry reuses its first try's)."""
+    return len({t.user_attrs.get("retry_of", t.number) for t in study.get_trials(deepcopy=False)
+                if t.state != TrialState.WAITING})
+
+
+class TooManyFailures(RuntimeError):
+    """`max_failures` trials in a row failed: the space or the fixed settings need changing."""
+
+
 def run_worker(spec: TuneSpec, say: Callable[[str], None],
                on_progress: Callable[[str, int, int], None] | None = None,
                stop_requested: Callable[[], bool] | None = None) -> optuna.Study:
@@ -265,9 +283,11 @@ def run_worker(spec: TuneSpec, say: Callable[[str], None],
     grace_s = 4 * spec.heartbeat_s
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        failures_in_a_row, last_failure = 0, ""
         while not stop_requested():
             recover_stale_trials(study, grace_s, say)
-            if counted_trials(study) >= spec.trials:
+            waiting = study.get_trials(deepcopy=False, states=(TrialState.WAITING,))
+            if counted_trials(study) >= spec.trials or (trial_directories(study) >= spec.trials and not waiting):
                 break
             trial = study.ask()
             ahead = sum(1 for t in study.get_trials(deepcopy=False, states=COUNTED) if t.number < trial.number)
@@ -288,6 +308,12 @@ def run_worker(spec: TuneSpec, say: Callable[[str], None],
                 study.enqueue_trial(trial.params, user_attrs={"retry_of": root})
             say(f"trial {trial.number} {state.name.lower()}"
                 + (f": value {value:.2f}" if value is not None else f" ({note})") + f"  {trial.params}")
+            failures_in_a_row = failures_in_a_row + 1 if state == TrialState.FAIL and not stop_requested() else 0
+            last_failure = note if state == TrialState.FAIL else last_failure
+            if failures_in_a_row >= spec.max_failures:
+                raise TooManyFailures(f"{failures_in_a_row} trials in a row failed, the last one with: {last_failure}; "
+                                      "change the search space (--space, --params) or the fixed settings (--set), "
+                                      "or raise --max-failures")
     return study
 
 

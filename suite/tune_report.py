@@ -19,6 +19,10 @@ from suite.provenance import git_commit  # noqa: E402
 from suite.tune import TuneSpec  # noqa: E402
 
 
+FEW_TRIALS = 20
+"""Below this many complete trials the report says that its plots are a sketch."""
+
+
 def _save(axes, path: Path) -> Path:
     figure = axes.figure if hasattr(axes, "figure") else axes.flat[0].figure
     figure.set_size_inches(7.5, 5.0)
@@ -81,8 +85,15 @@ def write_outputs(study: optuna.Study, spec: TuneSpec, out: Path) -> list[Path]:
              "- space: " + ", ".join(f"{d.name} ~ {d.distribution}{tuple(d.arguments)}" for d in spec.dimensions),
              f"- trials: {', '.join(f'{n} {k}' for k, n in counts.items())} (asked for {spec.trials})", ""]
     if best is not None:
-        lines += [f"Best: trial {best.number}, value {best.value:.3f}, parameters {best.params}.", "",
+        lines += [f"Best: trial {best.number}, value {best.value:.3f}, parameters {best.params}. As a variant beside "
+                  f"the default (`best_variant.toml` for an experiment file):", "",
                   "```bash", spec.run_command(best.params), "```", ""]
+        if len(complete) < FEW_TRIALS:
+            lines += [f"Caveat: {len(complete)} complete trial" + ("s" if len(complete) != 1 else "")
+                      + f", one budget of {spec.steps or spec.episodes or 'the profile'} and "
+                      f"{len(spec.seeds)} seed" + ("s" if len(spec.seeds) != 1 else "") + " per trial: the best "
+                      "value is one noisy draw, and the importances and the contour are a sketch, not an estimate.",
+                      ""]
     else:
         lines += ["No trial has completed yet.", ""]
     lines += ["Every trial's runs are stored under " f"`{spec.trial_root}/trial-<n>/`; open the study in "

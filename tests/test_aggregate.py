@@ -53,3 +53,18 @@ def test_performance_profile_is_the_fraction_of_runs_above_each_threshold():
     frame = pd.DataFrame({"env": ["a"] * 4, "algo": ["x"] * 4, "normalised": [0.1, 0.4, 0.6, 0.9]})
     profile = performance_profile(frame, np.array([0.0, 0.5, 1.0]))
     assert profile["x"].tolist() == [1.0, 0.5, 0.0]
+
+
+def test_a_per_task_comparison_resolves_only_a_difference_larger_than_the_seeds_spread():
+    from suite.report.compare import per_task
+    scores = pd.DataFrame(
+        [{"env": "far", "algo": "x", "seed": s, "score": 100.0 + s} for s in range(5)]
+        + [{"env": "far", "algo": "y", "seed": s, "score": 10.0 + s} for s in range(5)]
+        + [{"env": "near", "algo": "x", "seed": s, "score": v} for s, v in enumerate([1, 9, 5, 3, 7])]
+        + [{"env": "near", "algo": "y", "seed": s, "score": v} for s, v in enumerate([2, 8, 6, 4, 5])])
+    table = per_task(scores, "x", "y").set_index("env")
+    assert table.loc["far", "difference"] == 90.0 and table.loc["far", "verdict"] == "better"
+    assert table.loc["far", "p_improvement"] == 1.0 and table.loc["far", "mann_whitney_p"] < 0.05
+    # near: means 5 and 5; pairs with x > y: 0 + 5 + 2 (and a tie, ½) + 1 + 4 = 12.5 of 25
+    assert table.loc["near", "difference"] == 0.0 and table.loc["near", "verdict"] == "not resolved"
+    assert table.loc["near", "p_improvement"] == 0.5

@@ -97,7 +97,7 @@ def test_a_failing_run_is_marked_failed_and_the_others_complete(results):
 
 
 def test_the_ray_executor_runs_a_small_matrix(results):
-    pytest.importorskip("ray")
+    pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[ray]'")
     suite_cli("run", "--all", "--profile", "smoke", "--algos", "ac", "--envs", "CartPole-v1,CliffWalking-v1",
               "--seeds", "0", "--executor", "ray", "--results", str(results), "--set", "hidden=[16]", check=True)
     for env in ("CartPole-v1", "CliffWalking-v1"):

@@ -139,6 +139,10 @@ class OffPolicyAgent(abc.ABC):
     def update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         """One gradient step on `batch`; returns loss tensors (not floats: no host sync here)."""
 
+    def policy_modules(self) -> dict[str, torch.nn.Module]:
+        """What acting without exploration needs (stored alone as the run's policy.pt)."""
+        return {"actor": self.actor}
+
     # -- state -------------------------------------------------------------------------------
     def modules(self) -> dict[str, torch.nn.Module | torch.optim.Optimizer]:
         return {"actor": self.actor, "actor_target": self.actor_target, "critic": self.critic,

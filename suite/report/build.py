@@ -19,7 +19,7 @@ from suite.errors import UsageError
 from suite.experiment import Experiment
 from suite.provenance import git_commit
 from suite.registry import env_spec, plan_env
-from suite.report import aggregate, figures, tables
+from suite.report import aggregate, compare, figures, tables
 
 
 def _select(frame: pd.DataFrame, env: str, algo: str) -> pd.DataFrame:
@@ -140,11 +140,16 @@ def _beyond_the_paper(results: Path, experiment: Experiment, evaluations, episod
                     aggregate.probability_of_improvement(normalised, better, baseline)
     table = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     table.to_csv(out / "aggregate.csv", index=False)
+    scores = aggregate.run_scores(evaluations) if not evaluations.empty else pd.DataFrame()
+    comparisons = pd.concat([compare.per_task(scores, better, baseline) for better, baseline in experiment.compare],
+                            ignore_index=True) if not scores.empty and experiment.compare else pd.DataFrame()
+    comparisons.to_csv(out / "comparisons.csv", index=False)
     figures.aggregate_figure(groups, display, thresholds, out / "fig_aggregate")
-    files = [out / "aggregate.csv", out / "fig_aggregate.png", out / "fig_aggregate.pdf"]
+    files = [out / "aggregate.csv", out / "comparisons.csv", out / "fig_aggregate.png", out / "fig_aggregate.pdf"]
     amtd = _first_method_of(experiment, "amtd")
     amtd_episodes = episodes[episodes.algo == amtd] if not episodes.empty and amtd else pd.DataFrame()
-    if figures.context_figure(amtd_episodes, out / "fig_context"):
+    env_names = {env: env_spec(env).display for env in experiment.envs()}
+    if figures.context_figure(amtd_episodes, out / "fig_context", env_names):
         files += [out / "fig_context.png", out / "fig_context.pdf"]
     selection = _selection_trace(results, done, amtd, experiment.envs())
     if selection is not None:
@@ -155,7 +160,8 @@ def _beyond_the_paper(results: Path, experiment: Experiment, evaluations, episod
     speed = done.groupby("algo")["steps_per_second"].median().rename("median env steps/s").reset_index()
     speed.to_csv(out / "steps_per_second.csv", index=False)
     files.append(out / "steps_per_second.csv")
-    return {"files": files, "aggregate": table, "improvements": improvements, "speed": speed, "left_out": left_out}
+    return {"files": files, "aggregate": table, "improvements": improvements, "speed": speed, "left_out": left_out,
+            "comparisons": comparisons}
 
 
 def _first_method_of(experiment: Experiment, algo: str) -> str | None:
@@ -219,6 +225,15 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
                   f"{', '.join(env_names.get(e, e) for e in beyond['left_out'])}.", ""]
     lines += [f"- {name}: {'n/a (missing runs)' if p is None else f'{p:.3f}'}"
               for name, p in beyond["improvements"].items()]
+    if not beyond["comparisons"].empty:
+        lines += ["", "### Per task: the difference of final scores", "", compare.__doc__.strip().replace("\n", " "), "",
+                  "| task | method | baseline | seeds | mean ± std | baseline mean ± std | difference [95% CI] | "
+                  "P(method > baseline) | Mann-Whitney p | verdict |", "|---|---|---|---|---|---|---|---|---|---|"]
+        lines += [f"| {env_names.get(r.env, r.env)} | {display[r.method]} | {display[r.baseline]} | "
+                  f"{r.seeds} vs {r.baseline_seeds} | {r.mean:.1f} ± {r.std:.1f} | {r.baseline_mean:.1f} ± "
+                  f"{r.baseline_std:.1f} | {r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | "
+                  f"{r.p_improvement:.2f} | {r.mann_whitney_p:.3f} | {r.verdict} |"
+                  for r in beyond["comparisons"].itertuples()]
     if out / "fig_context.png" in written:
         lines += ["", "### The context switches of Active Multi-step TD", "",
                   "![context](fig_context.png) ([PDF](fig_context.pdf))"]

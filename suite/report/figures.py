@@ -12,6 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 SMOOTHING = 10
 LETTERS = "abcdefgh"
@@ -23,25 +24,38 @@ def _mean_and_std(frame: pd.DataFrame, x: str, y: str) -> pd.DataFrame:
     return pd.DataFrame({"mean": table.mean(axis=1), "std": table.std(axis=1, ddof=0), "seeds": table.shape[1]})
 
 
+def _seeds(count: int) -> str:
+    return f"{count} seed" + ("" if count == 1 else "s")
+
+
 def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], x: str, y: str, title: str,
           xlabel: str, ylabel: str) -> list[str]:
-    missing = []
+    """Mean ± std over seeds per method; the legend below the axes (it never covers a curve); a note where
+    every curve coincides, since then only the top one shows."""
+    missing, means = [], []
     for method, frame in curves.items():
         if frame.empty:
             missing.append(display[method])
             continue
         stats = _mean_and_std(frame, x, y)
-        line, = ax.plot(stats.index, stats["mean"], label=f"{display[method]} ({int(stats['seeds'].iloc[0])} seeds)")
+        means.append(stats["mean"])
+        line, = ax.plot(stats.index, stats["mean"], label=f"{display[method]} ({_seeds(int(stats['seeds'].iloc[0]))})")
         ax.fill_between(stats.index, stats["mean"] - stats["std"], stats["mean"] + stats["std"],
                         color=line.get_color(), alpha=0.2)
     if missing:
         ax.text(0.5, 0.5, "missing: " + ", ".join(missing), transform=ax.transAxes, ha="center", va="center",
                 color="crimson", fontsize=9, bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "crimson"})
+    if len(means) > 1 and all(m.shape == means[0].shape and np.allclose(m.to_numpy(), means[0].to_numpy())
+                              for m in means[1:]):
+        ax.text(0.5, 0.92, "all curves coincide (nothing learnt yet to tell them apart)", transform=ax.transAxes,
+                ha="center", fontsize=8, color="dimgrey")
     ax.set_title(title)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
+    if x == "episode":
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     if len(missing) < len(curves):
-        ax.legend(fontsize=8, loc="lower right")  # not "best": its search over every data point is slow
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2, frameon=False)
     ax.grid(alpha=0.3)
     return missing
 
@@ -55,7 +69,7 @@ def smoothed_training(episodes: pd.DataFrame) -> pd.DataFrame:
 def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.DataFrame]], display: dict[str, str],
                   kind: str, suptitle: str, path: Path) -> dict[str, list[str]]:
     """One row of panels (a), (b), (c): evaluation curves (continuous) or smoothed training returns (discrete)."""
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.0))
+    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.8))
     missing = {}
     for letter, ax, (env, name) in zip(LETTERS, np.atleast_1d(axes), panels):
         if kind == "continuous":
@@ -74,7 +88,7 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
 def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame, display: dict[str, str],
                         max_return: float, name: str, path: Path) -> list[str]:
     """(a) episodes to reach the maximum return, mean ± std over seeds; (b) per seed; (c) smoothed return."""
-    fig, axes = plt.subplots(1, 3, figsize=(15.6, 4.0))
+    fig, axes = plt.subplots(1, 3, figsize=(15.6, 4.8))
     methods = list(episodes)
     labels = [display[m] for m in methods]
     ax = axes[0]
@@ -126,7 +140,7 @@ def _save(fig, path: Path) -> None:
 def aggregate_figure(groups: dict[str, tuple[pd.DataFrame, dict[str, np.ndarray]]], display: dict[str, str],
                      thresholds: np.ndarray, path: Path) -> None:
     """Per group of tasks: IQM of normalised scores with 95% CIs, and the performance profiles."""
-    fig, axes = plt.subplots(1, 2 * len(groups), figsize=(5.2 * 2 * len(groups), 4.0), squeeze=False)
+    fig, axes = plt.subplots(1, 2 * len(groups), figsize=(5.2 * 2 * len(groups), 4.4), squeeze=False)
     for column, (name, (summary, profiles)) in enumerate(groups.items()):
         ax = axes[0, 2 * column]
         if summary.empty:
@@ -134,15 +148,22 @@ def aggregate_figure(groups: dict[str, tuple[pd.DataFrame, dict[str, np.ndarray]
         for i, row in enumerate(summary.itertuples()):
             ax.errorbar(row.iqm, i, xerr=[[row.iqm - row.ci_low], [row.ci_high - row.iqm]], fmt="o", capsize=4)
         ax.set_yticks(range(len(summary)), [display[a] for a in summary["algo"]])
+        low = min([0.0, *summary["ci_low"]]) if not summary.empty else 0.0
+        ax.set_xlim(low - 0.05, 1.05)
         ax.set_xlabel("IQM of normalised score (95% stratified bootstrap CI)")
-        ax.set_title(f"({LETTERS[2 * column]}) {name}: interquartile mean")
+        single = not summary.empty and (summary["runs"] == summary["tasks"]).all()
+        ax.set_title(f"({LETTERS[2 * column]}) {name}: interquartile mean"
+                     + ("\n(one seed per task: the interval has no width)" if single else ""), fontsize=10)
         ax.grid(alpha=0.3)
         ax = axes[0, 2 * column + 1]
         for algo, fractions in profiles.items():
             ax.plot(thresholds, fractions, label=display[algo])
+        if not profiles:
+            ax.text(0.5, 0.5, "missing: no finished runs", transform=ax.transAxes, ha="center", color="crimson")
         ax.set_xlabel("normalised score τ")
         ax.set_ylabel("fraction of runs with score > τ")
-        ax.set_title(f"({LETTERS[2 * column + 1]}) {name}: performance profile")
+        ax.set_ylim(-0.02, 1.02)
+        ax.set_title(f"({LETTERS[2 * column + 1]}) {name}: performance profile", fontsize=10)
         if profiles:
             ax.legend(fontsize=8, loc="lower left")
         ax.grid(alpha=0.3)
@@ -150,9 +171,10 @@ def aggregate_figure(groups: dict[str, tuple[pd.DataFrame, dict[str, np.ndarray]
     _save(fig, path)
 
 
-def context_figure(episodes: pd.DataFrame, path: Path) -> bool:
+def context_figure(episodes: pd.DataFrame, path: Path, env_names: dict[str, str] | None = None) -> bool:
     """The fraction of each backup b_j switched on over training (amtd), mean over seeds per environment;
     environments whose runs have not updated yet are named, not drawn empty."""
+    env_names = env_names or {}
     columns = sorted(c for c in episodes.columns if c.startswith("context/b") and c.endswith("_on"))
     if episodes.empty or not columns:
         return False
@@ -167,20 +189,23 @@ def context_figure(episodes: pd.DataFrame, path: Path) -> bool:
         runs = episodes[episodes.env == env]
         for column in columns:
             series = runs.groupby("step")[column].mean().dropna()
+            j = column.removeprefix("context/b").removesuffix("_on")
             ax.plot(series.index, series.rolling(SMOOTHING, min_periods=1).mean(),
                     marker="o" if len(series) < SMOOTHING else None,
-                    label=column.removeprefix("context/").replace("_on", " on"))
+                    label=f"b{j}: the {j}-segment backup R({j})")
+            if len(series) == 1:
+                ax.set_xlim(series.index[0] * 0.5, series.index[0] * 1.5 + 1)
         ax.set_ylim(0, 1.05)
         ax.set_xlabel("environment steps")
         ax.set_ylabel("fraction of sampled backups switched on")
-        ax.set_title(f"({letter}) {env}")
+        ax.set_title(f"({letter}) {env_names.get(env, env)}")
         ax.legend(fontsize=8, loc="lower left")
         ax.grid(alpha=0.3)
     for ax in axes.flat[len(drawn):]:
         ax.set_visible(False)
-    waiting = [env for env in envs if env not in drawn]
-    fig.suptitle("Active Multi-step TD: context switches b_j"
-                 + (f"\n(no update yet, so nothing to show: {', '.join(waiting)})" if waiting else ""))
+    waiting = [env_names.get(env, env) for env in envs if env not in drawn]
+    fig.suptitle("Active Multi-step TD: how often the classifier keeps backup j on (b_j = 1; b_1 is always on)"
+                 + (f"\n(no update yet, so nothing to show: {', '.join(waiting)})" if waiting else ""), fontsize=10)
     fig.tight_layout()
     _save(fig, path)
     return True

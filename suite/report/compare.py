@@ -1,0 +1,51 @@
+"""Per-task comparison of two methods from few seeds: is the difference larger than the seeds' spread?
+
+For each task, over the runs' final scores (the mean of their last three evaluations, as the aggregate):
+each method's mean and standard deviation, the difference of the means with a 95% bootstrap interval
+(seeds resampled within each method), the probability of improvement P(X > Y) (ties ½) and the two-sided
+Mann-Whitney U p-value. The verdict only says whether the interval excludes zero: with 3–5 seeds that is
+a weak test, and the report says so.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+BOOTSTRAP = 5000
+
+
+def difference_interval(x: np.ndarray, y: np.ndarray, reps: int = BOOTSTRAP, seed: int = 0) -> tuple[float, float]:
+    """95% percentile-bootstrap interval of mean(x) − mean(y), resampling each method's seeds."""
+    rng = np.random.default_rng(seed)
+    draws = (x[rng.integers(len(x), size=(reps, len(x)))].mean(axis=1)
+             - y[rng.integers(len(y), size=(reps, len(y)))].mean(axis=1))
+    return float(np.percentile(draws, 2.5)), float(np.percentile(draws, 97.5))
+
+
+def verdict(low: float, high: float) -> str:
+    if low > 0:
+        return "better"
+    if high < 0:
+        return "worse"
+    return "not resolved"
+
+
+def per_task(scores: pd.DataFrame, better: str, baseline: str) -> pd.DataFrame:
+    """One row per task where both methods have runs: the statistics above for `better` against `baseline`."""
+    rows = []
+    for env, task in scores.groupby("env"):
+        x = task[task.algo == better]["score"].to_numpy(dtype=float)
+        y = task[task.algo == baseline]["score"].to_numpy(dtype=float)
+        if not len(x) or not len(y):
+            continue
+        low, high = difference_interval(x, y)
+        test = stats.mannwhitneyu(x, y, alternative="two-sided") if len(x) > 1 and len(y) > 1 else None
+        rows.append({"env": env, "method": better, "baseline": baseline, "seeds": len(x), "baseline_seeds": len(y),
+                     "mean": x.mean(), "std": x.std(ddof=0), "baseline_mean": y.mean(),
+                     "baseline_std": y.std(ddof=0), "difference": x.mean() - y.mean(), "ci_low": low,
+                     "ci_high": high,
+                     "p_improvement": float((x[:, None] > y[None, :]).mean() + 0.5 * (x[:, None] == y[None, :]).mean()),
+                     "mann_whitney_p": float(test.pvalue) if test else np.nan, "verdict": verdict(low, high)})
+    return pd.DataFrame(rows)

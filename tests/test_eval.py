@@ -1,0 +1,66 @@
+"""A trained agent back from its run directory: `suite eval` replays its last evaluation, writes a video,
+and `load_policy` gives the same actions from policy.pt alone."""
+
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from conftest import SMALL_NETS, suite_cli
+from suite.policy import load_policy
+from suite.registry import env_spec, make_env
+
+
+def smoke_run(results, algo: str, env: str, *sets: str) -> None:
+    suite_cli("run", "--algo", algo, "--env", env, "--profile", "smoke", "--results", str(results),
+              *(["--set", *sets] if sets else []), check=True)
+
+
+@pytest.mark.parametrize("algo, env, sets", [("td3", "InvertedPendulum-v5", SMALL_NETS),
+                                             ("dqn", "CartPole-v1", ["hidden=[16]"])])
+def test_eval_repeats_the_last_evaluation_of_a_finished_run(algo, env, sets, results):
+    smoke_run(results, algo, env, *sets)
+    run_dir = results / "smoke" / env / algo / "seed-0"
+    last = pd.read_csv(run_dir / "eval.csv")["return_mean"].iloc[-1]
+    result = suite_cli("eval", str(run_dir), check=True)
+    assert f"return {last:.2f}" in result.stdout and f"same seeds): {last:.2f}" in result.stdout
+
+
+def test_eval_writes_a_video_that_decodes_to_every_frame(results, tmp_path):
+    imageio = pytest.importorskip("imageio.v2", reason="video needs imageio[ffmpeg] (the dev extra)")
+    smoke_run(results, "ac", "CartPole-v1", "hidden=[16]")
+    run_dir = results / "smoke" / "CartPole-v1" / "ac" / "seed-0"
+    video = tmp_path / "cartpole.mp4"
+    result = suite_cli("eval", str(run_dir), "--episodes", "2", "--seed", "5", "--video", str(video), check=True)
+    frames = int(result.stdout.split("video: ")[1].split("(")[1].split()[0])
+    with imageio.get_reader(video) as reader:
+        decoded = sum(1 for _ in reader)
+    assert decoded == frames > 2
+
+
+def test_load_policy_acts_as_the_stored_agent(results):
+    smoke_run(results, "td3", "InvertedPendulum-v5", *SMALL_NETS)
+    run_dir = results / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0"
+    state = torch.load(run_dir / "policy.pt", weights_only=True)
+    assert all(isinstance(v, torch.Tensor) for v in state.values()) and any(k.startswith("actor.") for k in state)
+    policy = load_policy(run_dir)
+    env = make_env(env_spec("InvertedPendulum-v5"))
+    obs, _ = env.reset(seed=3)
+    total, done = 0.0, False
+    while not done:
+        obs, reward, terminated, truncated, _ = env.step(policy(obs))
+        total += reward
+        done = terminated or truncated
+    from suite.policy import load_agent
+    agent, *_, scratch = load_agent(run_dir)
+    obs, _ = env.reset(seed=3)
+    assert np.array_equal(policy(obs), agent.act(obs, explore=False))
+    scratch.cleanup()
+    assert total > 0
+
+
+def test_eval_of_something_that_is_not_a_run_exits_2(tmp_path):
+    result = suite_cli("eval", str(tmp_path))
+    assert result.returncode == 2 and "not a run directory" in result.stderr
