@@ -166,6 +166,14 @@ def _profile(where: str, value, seeds) -> Profile:
                                seeds=seeds or base.seeds, budgets=dict(budgets), extends=base.name)
 
 
+def _only(row: dict, allowed: set[str], where: str) -> None:
+    """A table's keys are the ones it may have: a key TOML put into the wrong table (one written after a
+    [[figures]] header belongs to that figure) is an error, not silently ignored."""
+    for key in row:
+        if key not in allowed:
+            raise unknown(f"key of {where} (a top-level key must come before the first [table])", key, allowed)
+
+
 def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     """An experiment from its TOML table, every name checked against the registries."""
     where = str(source or name)
@@ -178,6 +186,7 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     methods: dict[str, Method] = {}
     for method_name, row in data.get("methods", {}).items():
         check_method_name(method_name)
+        _only(row, {"algo", "display", "set"}, f"{where}: method {method_name!r}")
         if "algo" not in row:
             raise UsageError(f"{where}: method {method_name!r} needs algo = one of {', '.join(sorted(ALGORITHMS))}")
         algorithm(row["algo"])
@@ -186,6 +195,7 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     blocks = []
     for index, row in enumerate(data.get("matrix", [])):
         block_where = f"{where}: matrix block {index + 1}"
+        _only(row, {"envs", "methods", "seeds"}, block_where)
         envs, names = _strings(f"{block_where} envs", row.get("envs")), _strings(f"{block_where} methods",
                                                                                  row.get("methods"))
         for method_name in names:
@@ -204,6 +214,7 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
         raise UsageError(f"{where}: an experiment needs at least one [[matrix]] block")
     figures = []
     for row in data.get("figures", []):
+        _only(row, {"name", "title", "envs", "methods", "kind"}, f"{where}: figure {row.get('name')!r}")
         kind = row.get("kind", "curves")
         if kind not in FIGURE_KINDS:
             raise unknown(f"figure kind in {where}", kind, FIGURE_KINDS)

@@ -78,7 +78,7 @@ class TuneSpec:
     @property
     def variant_name(self) -> str:
         """The name the best setting runs under as a variant, beside the algorithm's default runs."""
-        return f"{self.algo}-{self.study}"
+        return f"{self.study}-best" if self.study.startswith(self.algo) else f"{self.algo}-{self.study}-best"
 
     def variant(self, params: dict) -> dict:
         """The best setting as a named variant: name, algorithm and config overrides (for experiment files)."""

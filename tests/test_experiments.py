@@ -71,7 +71,9 @@ def test_experiment_files_name_the_bad_entry_and_the_valid_choices(tmp_path):
     cases = [('[[matrix]]\nenvs = ["Hopper-v5"]\nmethods = ["sac"]\n', "unknown method"),
              ('[[matrix]]\nenvs = ["Hopper-v5"]\nmethods = ["dqn"]\n', "cannot run on Hopper-v5"),
              ('profile = "huge"\n[[matrix]]\nenvs = ["Hopper-v5"]\nmethods = ["td3"]\n', "unknown profile"),
-             ('colour = 1\n', "unknown key"), ('description = "no matrix"\n', "at least one [[matrix]]"),
+             ('colour = 1\n', "unknown key"),
+             ('[[matrix]]\nenvs = ["Hopper-v5"]\nmethods = ["td3"]\ncompare = [["td3", "td3"]]\n',
+              "must come before the first"), ('description = "no matrix"\n', "at least one [[matrix]]"),
              ('[methods.x]\ndisplay = "no algo"\n[[matrix]]\nenvs = ["Hopper-v5"]\nmethods = ["x"]\n', "needs algo")]
     for text, message in cases:
         path = tmp_path / "bad.toml"

@@ -36,6 +36,11 @@ def _display_names(experiment: Experiment, runs: pd.DataFrame) -> dict[str, str]
     return display
 
 
+def _x_of(envs) -> str:
+    """What evaluation curves are aligned on: episodes where every environment is discrete, else steps."""
+    return "episode" if all(env_spec(env).kind == "discrete" for env in envs) else "step"
+
+
 def _planned_budgets(experiment: Experiment) -> dict[str, int]:
     return {env: plan_env(env, experiment.profile).budget for env in experiment.envs()}
 
@@ -62,7 +67,8 @@ def build_report(results: Path, experiment: Experiment, out: Path) -> list[Path]
     written: list[Path] = []
     out.mkdir(parents=True, exist_ok=True)
 
-    cells_per_block = [tables.table1(evaluations, block.envs, block.methods) for block in experiment.matrix]
+    cells_per_block = [tables.table1(evaluations, block.envs, block.methods, _x_of(block.envs))
+                       for block in experiment.matrix]
     cells = {key: cell for block in cells_per_block for key, cell in block.items()}
     for name, text in (("table1.md", "\n".join(tables.render(c, display, env_names, "markdown")
                                                for c in cells_per_block)),
@@ -112,7 +118,8 @@ def _other_runs(experiment: Experiment, done, evaluations, display, env_names) -
     extra = sorted({(r.env, r.algo) for r in done.itertuples()} - planned)
     if not extra or evaluations.empty:
         return None
-    cells = {(env, method): tables.max_average_return(_select(evaluations, env, method)) for env, method in extra}
+    cells = {(env, method): tables.max_average_return(_select(evaluations, env, method), _x_of([env]))
+             for env, method in extra}
     return tables.render(cells, display, env_names, "markdown")
 
 

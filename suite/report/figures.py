@@ -225,15 +225,17 @@ def selection_figure(trace: pd.DataFrame, title: str, path: Path) -> None:
     chunk = trace["t"] // interval
     agree = {name: float((trace.groupby(chunk)[column].idxmax().values == kept.index.values).mean())
              for name, column in (("δ²", "td_term"), ("policy term", "policy_term"))}
-    td_share = trace["td_score"] if "td_score" in trace else trace["td_term"]
-    policy_share = trace["policy_score"] if "policy_score" in trace else trace["score"] - trace["td_term"]
+    normalised = "td_score" in trace          # traces stored before round 2 hold the raw sum only
+    td_share = trace["td_score"] if normalised else trace["td_term"]
+    policy_share = trace["policy_score"] if normalised else trace["score"] - trace["td_term"]
+    names = ("N(δ²)", "β·N(policy term)") if normalised else ("δ²", "β·policy term (raw sum)")
     fig, axes = plt.subplots(1, 2, figsize=(13.0, 4.4), gridspec_kw={"width_ratios": [3, 2]})
     ax = axes[0]
     ax.plot(trace["t"], trace["score"], lw=0.8, color="tab:blue", label="score of every step")
     ax.scatter(kept["t"], kept["score"], s=12, color="crimson", zorder=3,
                label=f"kept: argmax of each interval (K={interval})")
     ax.set_xlabel("time step t of the episode")
-    ax.set_ylabel("score N(δ²) + β·N(policy term)")
+    ax.set_ylabel(f"score {names[0]} + {names[1]}")
     ax.set_title(f"(a) {len(kept)} of {len(trace)} steps kept; the kept step is the argmax of\n"
                  + ", ".join(f"{name} in {share:.0%}" for name, share in agree.items())
                  + f" of intervals (chance {1 / interval:.0%})", fontsize=10)
@@ -242,9 +244,8 @@ def selection_figure(trace: pd.DataFrame, title: str, path: Path) -> None:
     ax = axes[1]
     shown = min(ZOOM_INTERVALS, int(chunk.max()) + 1)
     near = trace["t"] < shown * interval
-    ax.bar(trace["t"][near], td_share[near], color="tab:blue", label="N(δ²)")
-    ax.bar(trace["t"][near], policy_share[near], bottom=td_share[near], color="tab:orange",
-           label="β·N(policy term)")
+    ax.bar(trace["t"][near], td_share[near], color="tab:blue", label=names[0])
+    ax.bar(trace["t"][near], policy_share[near], bottom=td_share[near], color="tab:orange", label=names[1])
     near_kept = kept[kept["t"] < shown * interval]
     ax.scatter(near_kept["t"], near_kept["score"] * 1.05 + 1e-3, marker="v", color="crimson", zorder=3,
                label="kept")

@@ -29,27 +29,30 @@ class Cell:
     budget: int
 
 
-def max_average_return(curves: pd.DataFrame) -> Cell | None:
-    """`curves`: one run's evaluations per row (seed, step, return_mean) of one env × method."""
+def max_average_return(curves: pd.DataFrame, x: str = "step") -> Cell | None:
+    """`curves`: the runs' evaluations per row (seed, step, episode, return_mean) of one env × method, aligned
+    on `x`: environment steps (continuous tasks), or episodes (discrete ones, budgeted and evaluated in
+    episodes, whose step counts differ from seed to seed)."""
     if curves.empty:
         return None
-    table = curves.pivot_table(index="step", columns="seed", values="return_mean").sort_index()
+    table = curves.pivot_table(index=x, columns="seed", values="return_mean").sort_index()
     table = table[table.index > 0].dropna()
     if table.empty:
         return None
     mean = table.mean(axis=1)
     best = mean.idxmax()
     return Cell(float(mean.loc[best]), float(table.loc[best].std(ddof=0)), int(best), table.shape[1],
-                int(curves["step"].max()))
+                int(curves[x].max()))
 
 
-def table1(evaluations: pd.DataFrame, envs=PAPER_ENVS, methods=PAPER_METHODS) -> dict[tuple[str, str], Cell | None]:
+def table1(evaluations: pd.DataFrame, envs=PAPER_ENVS, methods=PAPER_METHODS,
+           x: str = "step") -> dict[tuple[str, str], Cell | None]:
     cells = {}
     for env in envs:
         for method in methods:
             rows = evaluations[(evaluations.env == env) & (evaluations.algo == method)] if not evaluations.empty \
                 else evaluations
-            cells[(env, method)] = max_average_return(rows)
+            cells[(env, method)] = max_average_return(rows, x)
     return cells
 
 
