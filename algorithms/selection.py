@@ -93,6 +93,20 @@ def selection_score(td_term: torch.Tensor, policy_term: torch.Tensor, beta: floa
     return td + policy
 
 
+def agreement(term: torch.Tensor, selected: torch.Tensor, interval: int) -> float | None:
+    """The fraction of intervals whose kept step is the argmax of `term` alone (chance: 1/K), over the
+    intervals where the term is not negligible (in a warm-up interval the policy term is zero and its
+    argmax would be the first step); None where there is no such interval."""
+    length = term.shape[0]
+    count = -(-length // interval)
+    padded = torch.zeros(count * interval, dtype=term.dtype)
+    padded[:length] = term.abs()
+    informative = padded.view(count, interval).amax(dim=1) > NEGLIGIBLE
+    if not bool(informative.any()):
+        return None
+    return float((argmax_in_intervals(term, interval) == selected)[informative].double().mean())
+
+
 class IntervalSelector:
     """Algorithm 1's outer loop for one agent: which K this episode uses, and which steps it keeps.
 
@@ -210,14 +224,12 @@ class ActiveSelection:
         diagnostics = {"selection/interval": float(interval), "selection/kept": float(selected.shape[0]),
                        "selection/mean_gap": float((ends - selected).double().mean())}
         if scored:
-            diagnostics.update({
-                "selection/td_term": float(scored["td_term"].mean()),
-                "selection/policy_term": float(scored["policy_term"].mean()),
-                # how often the kept step is the argmax of each term alone (chance: 1/K)
-                "selection/agree_td": float((argmax_in_intervals(scored["td_term"], interval) == selected)
-                                            .double().mean()),
-                "selection/agree_policy": float((argmax_in_intervals(scored["policy_term"], interval) == selected)
-                                                .double().mean())})
+            diagnostics.update({"selection/td_term": float(scored["td_term"].mean()),
+                                "selection/policy_term": float(scored["policy_term"].mean())})
+            for name in ("td", "policy"):
+                share = agreement(scored[f"{name}_term"], selected, interval)
+                if share is not None:
+                    diagnostics[f"selection/agree_{name}"] = share
         return EpisodeSelection(selected, interval, selection_trace(scored, selected, interval), diagnostics)
 
     @property

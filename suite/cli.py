@@ -94,6 +94,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--set", dest="overrides", nargs="+", action="extend", default=[], metavar="KEY=VALUE",
                      help="override config fields, e.g. --set batch_size=256 actor_hidden=[256,256]; with --all "
                           "a key applies to every selected algorithm that has it")
+    run.add_argument("--env-kwargs", nargs="+", action="extend", default=[], metavar="KEY=VALUE",
+                     help="keyword arguments for gymnasium.make, part of the run's stored configuration, e.g. "
+                          "--env-kwargs terminate_when_unhealthy=false (give the run a --name to keep it beside "
+                          "the default)")
     add_viewer_arguments(run)
     matrix = run.add_argument_group("the matrix (--all)")
     matrix.add_argument("--all", action="store_true", help="every run of the experiment (default: the paper's "
@@ -166,6 +170,7 @@ def cmd_run(args) -> int:
     if not args.algo or not args.env:
         raise UsageError("suite run needs --algo and --env (or --all for the matrix)")
     from suite.experiment import variant
+    from suite.registry import env_kwargs
 
     seeds = [s for group in args.seed or [[0]] for s in group]
     overrides = cfg.parse_assignments(args.overrides)
@@ -173,7 +178,8 @@ def cmd_run(args) -> int:
     profile_name = args.profile or "quick"
     specs = [build_spec(method, args.env, seed, profile_name, steps=args.steps, episodes=args.episodes,
                         overrides={} if args.name else overrides, device=args.device, threads=args.threads,
-                        checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args)) for seed in seeds]
+                        checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args),
+                        env_kwargs=env_kwargs(cfg.parse_assignments(args.env_kwargs))) for seed in seeds]
     for spec in specs:
         check_stored_config(spec, args.results)
     console.print("[bold]resolved configuration[/]")
@@ -292,10 +298,14 @@ def cmd_list(args) -> int:
                           f"{spec.eval_every} {unit}", f"{budgets} {unit}")
     elif args.what == "algos":
         from suite.algos import ALGORITHMS
-        table = Table("algorithm", "kind", "summary", "config (name=default)")
-        for entry in ALGORITHMS.values():
-            fields = ", ".join(f"{name}={default}" for name, _, default, _ in cfg.describe(entry.config_class()))
-            table.add_row(entry.name, entry.kind, entry.summary, fields)
+        for entry in ALGORITHMS.values():       # one table per algorithm: every config field, its default and help
+            fields = Table("field", "type", "default", "help", title=f"{entry.name} ({entry.kind}): {entry.summary}",
+                           title_justify="left")
+            for name, kind, default, text in cfg.describe(entry.config_class()):
+                fields.add_row(name, kind, json.dumps(list(default) if isinstance(default, tuple) else default),
+                               text)
+            console.print(fields)
+        return 0
     else:
         from suite.registry import profiles
         table = Table("profile", "seeds", "description")

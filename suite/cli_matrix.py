@@ -16,6 +16,7 @@ from suite.errors import UsageError
 from suite.executors import LocalExecutor, RayExecutor
 from suite.matrix import DEFAULT_RATES, estimate, plan
 from suite.progress import progress_bar
+from suite.registry import env_kwargs
 from suite.runner import RETRIED, config_differences, conflict_message
 from suite.viewer_cli import viewer_options
 
@@ -30,7 +31,8 @@ def run_matrix(args, console: Console, errors: Console) -> int:
     seeds = [s for group in args.seed for s in group] if args.seed else None
     chosen = experiment.load(args.experiment).with_profile(args.profile)
     runs = plan(chosen, args.results, args.algos, args.envs, seeds, cfg.parse_assignments(args.overrides),
-                device=args.device, checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args))
+                device=args.device, checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args),
+                env_kwargs=env_kwargs(cfg.parse_assignments(args.env_kwargs)))
     table = estimate(runs, args.results)
     conflicts = [r for r in runs if r.state == "conflict"]
     if args.dry_run:
@@ -80,6 +82,7 @@ def _run_with_display(executor, todo, results: Path, console: Console, retry: bo
     overall = progress.add_task("all runs", total=len(todo), unit="runs")
     tasks: dict = {}
     finished_states = ("done", "failed", "stopped", "corrupt")
+    started = time.time()          # a status written before this matrix (an earlier one's) is not its progress
 
     def tick(active) -> None:
         active_keys = {spec.key for spec in active}
@@ -94,8 +97,8 @@ def _run_with_display(executor, todo, results: Path, console: Console, retry: bo
             progress.update(tasks[spec.key], completed=done)
         for key in [k for k in tasks if k not in active_keys]:
             progress.remove_task(tasks.pop(key))
-        finished = sum((store.read_status(s.key.directory(results)) or {}).get("state") in finished_states
-                       for s in todo)
+        finished = sum(status.get("state") in finished_states and status.get("updated", 0) >= started
+                       for status in ((store.read_status(s.key.directory(results)) or {}) for s in todo))
         progress.update(overall, completed=finished)
 
     with progress:

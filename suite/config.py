@@ -152,17 +152,16 @@ def to_dict(config) -> dict[str, Any]:
     return {f.name: _jsonable(getattr(config, f.name)) for f in dataclasses.fields(config)}
 
 
-def from_dict(cls, data: dict[str, Any]):
-    return with_overrides(cls(), data)
-
-
 def describe(cls) -> list[tuple[str, str, Any, str]]:
     """(name, type, default, help) for every field, for `suite list algos`."""
     hints = _hints(cls)
     rows = []
     for f in dataclasses.fields(cls):
         hint = hints[f.name]
-        name = getattr(hint, "__name__", None) or str(hint).replace("typing.", "")
+        if typing.get_origin(hint) is Literal:
+            name = " | ".join(map(str, typing.get_args(hint)))
+        else:
+            name = getattr(hint, "__name__", None) or str(hint).replace("typing.", "")
         rows.append((f.name, name, f.default, f.metadata.get("help", "")))
     return rows
 

@@ -61,7 +61,11 @@ class LocalExecutor:
     def __init__(self, workers: int):
         self.workers = workers
         self.context = multiprocessing.get_context("forkserver")
-        self.context.set_forkserver_preload(["torch", "gymnasium", "suite.harness", "suite.algos"])
+        # Everything a worker runs is imported once, when the fork server starts: workers never mix the code
+        # they were started with and files edited on disk since (a matrix outlives many edits).
+        from suite.algos import ALGORITHMS
+        agents = sorted({entry.target.partition(":")[0] for entry in ALGORITHMS.values()})
+        self.context.set_forkserver_preload(["torch", "gymnasium", "suite.executors", *agents])
 
     def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None],
             retry: bool = False) -> bool:

@@ -68,6 +68,8 @@ class Block:
     envs: tuple[str, ...]
     methods: tuple[str, ...]
     seeds: tuple[int, ...] | None = None
+    env_kwargs: dict = field(default_factory=dict, hash=False)
+    """Keyword arguments for gymnasium.make on this block's environments."""
 
 
 @dataclass(frozen=True)
@@ -79,6 +81,19 @@ class Figure:
     kind: str = "curves"
 
 
+CLAIM_DIRECTIONS = ("gain", "loss")
+
+
+@dataclass(frozen=True)
+class Claim:
+    """A published claim the experiment tests: on `env`, `method` beats `baseline` (gain) or not (loss)."""
+
+    env: str
+    method: str
+    baseline: str
+    paper: str
+
+
 @dataclass(frozen=True)
 class Experiment:
     name: str
@@ -88,6 +103,7 @@ class Experiment:
     matrix: tuple[Block, ...]
     figures: tuple[Figure, ...]
     compare: tuple[tuple[str, str], ...]
+    claims: tuple[Claim, ...] = ()
     source: Path | None = None
 
     @property
@@ -177,7 +193,7 @@ def _only(row: dict, allowed: set[str], where: str) -> None:
 def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     """An experiment from its TOML table, every name checked against the registries."""
     where = str(source or name)
-    allowed = {"description", "profile", "seeds", "methods", "matrix", "figures", "compare"}
+    allowed = {"description", "profile", "seeds", "methods", "matrix", "figures", "compare", "claims"}
     for key in data:
         if key not in allowed:
             raise unknown(f"key of experiment {where}", key, allowed)
@@ -195,7 +211,7 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     blocks = []
     for index, row in enumerate(data.get("matrix", [])):
         block_where = f"{where}: matrix block {index + 1}"
-        _only(row, {"envs", "methods", "seeds"}, block_where)
+        _only(row, {"envs", "methods", "seeds", "env_kwargs"}, block_where)
         envs, names = _strings(f"{block_where} envs", row.get("envs")), _strings(f"{block_where} methods",
                                                                                  row.get("methods"))
         for method_name in names:
@@ -209,7 +225,8 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
             wrong = [m for m in names if methods[m].kind != kind]
             if wrong:
                 raise UsageError(f"{block_where}: {', '.join(wrong)} cannot run on {env_id} ({kind})")
-        blocks.append(Block(envs, names, _seeds(f"{block_where} seeds", row["seeds"]) if "seeds" in row else None))
+        blocks.append(Block(envs, names, _seeds(f"{block_where} seeds", row["seeds"]) if "seeds" in row else None,
+                            dict(row.get("env_kwargs", {}))))
     if not blocks:
         raise UsageError(f"{where}: an experiment needs at least one [[matrix]] block")
     figures = []
@@ -230,5 +247,13 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
             raise UsageError(f"{where}: compare takes pairs of the experiment's methods, e.g. [\"amtd\", \"td3\"]; "
                              f"got {pair!r}")
         compare.append((pair[0], pair[1]))
+    claims = []
+    for row in data.get("claims", []):
+        _only(row, {"env", "method", "baseline", "paper"}, f"{where}: claim")
+        if row.get("paper") not in CLAIM_DIRECTIONS or any(row.get(k) not in methods for k in ("method", "baseline")):
+            raise UsageError(f"{where}: a claim needs env, method and baseline (methods of the experiment) and "
+                             f"paper = one of {', '.join(CLAIM_DIRECTIONS)}; got {row!r}")
+        env_spec(row["env"])
+        claims.append(Claim(row["env"], row["method"], row["baseline"], row["paper"]))
     return Experiment(name, data.get("description", ""), prof, methods, tuple(blocks), tuple(figures),
-                      tuple(compare), source)
+                      tuple(compare), tuple(claims), source)

@@ -384,4 +384,6 @@ def resolved_config(spec: RunSpec) -> dict:
         "eval_episodes": plan.eval_episodes, "random_steps": plan.random_steps,
         "max_episode_steps": plan.spec.max_episode_steps, "wrappers": list(plan.spec.wrappers),
         "device": spec.device, "threads": spec.threads, "algo_config": cfg.to_dict(spec.config),
+        # only where given, so that runs stored before the option existed compare equal
+        **({"env_kwargs": dict(plan.spec.kwargs)} if plan.spec.kwargs else {}),
     }

@@ -41,7 +41,7 @@ class PlannedRun:
 
 def plan(experiment: Experiment, results: Path, methods: list[str] | None = None, envs: list[str] | None = None,
          seeds: list[int] | None = None, overrides: dict | None = None, device: str = "cpu",
-         checkpoint_every_s: float = 60.0, viewer=None) -> list[PlannedRun]:
+         checkpoint_every_s: float = 60.0, viewer=None, env_kwargs: dict | None = None) -> list[PlannedRun]:
     """Every run of the experiment's matrix with its stored state (new / partial / done / failed / conflict)."""
     for name in methods or []:
         if name not in experiment.method_names():
@@ -64,7 +64,8 @@ def plan(experiment: Experiment, results: Path, methods: list[str] | None = None
                 own = {k: v for k, v in overrides.items() if k in fields}
                 for seed in _block_seeds(block, experiment, seeds):
                     spec = build_spec(method, env_id, seed, experiment.profile, overrides=own, device=device,
-                                      checkpoint_every_s=checkpoint_every_s, viewer=viewer)
+                                      checkpoint_every_s=checkpoint_every_s, viewer=viewer,
+                                      env_kwargs={**block.env_kwargs, **(env_kwargs or {})})
                     if spec.key not in seen:
                         seen.add(spec.key)
                         runs.append(PlannedRun(spec, stored_state(spec, results)))

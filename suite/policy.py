@@ -33,9 +33,9 @@ def stored_run(run_dir: Path) -> tuple[dict, EnvSpec]:
                          "<method>/seed-<n>")
     run = store.read_json(path)["run"]
     spec = env_spec(run["env"])
-    if run.get("max_episode_steps") != spec.max_episode_steps or tuple(run.get("wrappers", ())) != spec.wrappers:
-        spec = EnvSpec(**{**spec.__dict__, "max_episode_steps": run.get("max_episode_steps"),
-                          "wrappers": tuple(run.get("wrappers", ()))})
+    spec = EnvSpec(**{**spec.__dict__, "max_episode_steps": run.get("max_episode_steps"),
+                      "wrappers": tuple(run.get("wrappers", ())),
+                      "kwargs": tuple(sorted(run.get("env_kwargs", {}).items()))})
     return run, spec
 
 

@@ -17,7 +17,8 @@ class RateColumn(ProgressColumn):
     """Units per second of a task (steps/s, episodes/s or runs/s)."""
 
     def render(self, task) -> Text:
-        speed = task.finished_speed or task.speed
+        # a finished task's rate over its whole run (rich's finished_speed is the last window's estimate)
+        speed = task.completed / task.elapsed if task.finished and task.elapsed else task.speed
         return Text(f"{speed:,.1f} {task.fields.get('unit', 'it')}/s" if speed else "-")
 
 

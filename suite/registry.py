@@ -45,7 +45,8 @@ class EnvSpec:
     max_episode_steps: int | None = None
     wrappers: tuple[str, ...] = ()
     max_return: float | None = None
-    in_registry: bool = True
+    kwargs: tuple = ()
+    """Keyword arguments for gymnasium.make, as (name, value) pairs (`--env-kwargs`)."""
 
     @property
     def budget_unit(self) -> str:
@@ -121,8 +122,36 @@ def env_spec(env_id: str) -> EnvSpec:
         random_steps=1000 if kind == "continuous" else 0,
         eval_every=5000 if kind == "continuous" else 10,
         eval_episodes=10,
-        in_registry=False,
     )
+
+
+def env_kwargs(text: dict[str, str]) -> dict:
+    """--env-kwargs values read as Python literals (true/false as booleans), else kept as strings."""
+    import ast
+    values = {}
+    for key, value in text.items():
+        lowered = value.lower() if isinstance(value, str) else value
+        if lowered in ("true", "false"):
+            values[key] = lowered == "true"
+            continue
+        try:
+            values[key] = ast.literal_eval(value) if isinstance(value, str) else value
+        except (ValueError, SyntaxError):
+            values[key] = value
+    return values
+
+
+def with_env_kwargs(spec: EnvSpec, kwargs: dict) -> EnvSpec:
+    """`spec` made with `kwargs`, checked by gymnasium itself: a keyword it rejects is a UsageError."""
+    if not kwargs:
+        return spec
+    import dataclasses
+    updated = dataclasses.replace(spec, kwargs=tuple(sorted(kwargs.items())))
+    try:
+        make_env(updated).close()
+    except TypeError as error:
+        raise UsageError(f"{spec.env_id} rejects --env-kwargs {kwargs}: {error}") from None
+    return updated
 
 
 def plan_env(env_id: str, prof: Profile | str, budget: int | None = None) -> EnvPlan:
@@ -143,7 +172,7 @@ def plan_env(env_id: str, prof: Profile | str, budget: int | None = None) -> Env
 
 def make_env(spec: EnvSpec, render_mode: str | None = None) -> gym.Env:
     route_mujoco_warnings()
-    kwargs = {"render_mode": render_mode} if render_mode else {}
+    kwargs = {**dict(spec.kwargs), **({"render_mode": render_mode} if render_mode else {})}
     if spec.max_episode_steps is not None:
         kwargs["max_episode_steps"] = spec.max_episode_steps
     env = gym.make(spec.env_id, **kwargs)

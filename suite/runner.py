@@ -6,6 +6,7 @@ with a different configuration.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import shutil
@@ -21,7 +22,7 @@ from suite.experiment import Method, registered_method
 from suite.errors import UsageError
 from suite.harness import CorruptCheckpoint, Run, RunSpec, read_checkpoint, resolved_config
 from suite.provenance import provenance
-from suite.registry import Profile, plan_env, profile
+from suite.registry import Profile, plan_env, profile, with_env_kwargs
 from suite.store import RunKey
 from suite.viewer import ViewerOptions
 
@@ -41,7 +42,7 @@ def resolve_device(device: str) -> str:
 def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile | str = "quick", *,
                steps: int | None = None, episodes: int | None = None, overrides: dict | None = None,
                device: str = "cpu", threads: int = 1, checkpoint_every_s: float = 60.0,
-               viewer: ViewerOptions | None = None) -> RunSpec:
+               viewer: ViewerOptions | None = None, env_kwargs: dict | None = None) -> RunSpec:
     """Validate every input and return the run it describes (writes nothing). `method` is a registered
     algorithm's name or a `Method` (a named variant); `overrides` apply on top of the method's own."""
     method = registered_method(method) if isinstance(method, str) else method
@@ -66,6 +67,8 @@ def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile 
         budget = episodes
     if budget is not None:
         plan = plan_env(env, prof, budget)
+    if env_kwargs:
+        plan = dataclasses.replace(plan, spec=with_env_kwargs(plan.spec, env_kwargs))
     agent_class = entry.agent_class()
     config = cfg.with_overrides(agent_class.Config(), {**method.overrides, **(overrides or {})})
     return RunSpec(key=RunKey(prof.name, env, method.name, seed), plan=plan, agent_class=agent_class,

@@ -20,7 +20,10 @@ def test_list_envs_names_all_eleven_paper_environments():
 
 
 def test_list_algos_and_profiles():
-    assert "td3" in suite_cli("list", "algos", check=True).stdout
+    algos = suite_cli("list", "algos", check=True).stdout
+    assert "td3" in algos
+    # every field with its default and help: the round-2 score settings of both active methods among them
+    assert algos.count("score_norm") == 2 and algos.count("score_terms") == 2 and "dense rank" in algos
     profiles = suite_cli("list", "profiles", check=True).stdout
     assert all(name in profiles for name in ("smoke", "quick", "paper"))
 

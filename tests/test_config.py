@@ -39,4 +39,4 @@ def test_assignment_without_equals_sign_is_refused():
 
 def test_round_trip_through_a_dict_gives_the_same_config():
     config = cfg.with_overrides(TD3Config(), {"critic_hidden": "[8]"})
-    assert cfg.from_dict(TD3Config, cfg.to_dict(config)) == config
+    assert cfg.with_overrides(TD3Config(), cfg.to_dict(config)) == config

@@ -143,3 +143,19 @@ def test_provenance_is_clean_after_a_report_and_names_changed_code(tmp_path):
     (repo / "suite" / "x.py").write_text("a = 2\n")
     commit, changed = state()
     assert commit.endswith("-dirty") and changed == ["suite/x.py"]
+
+
+def test_env_kwargs_reach_gymnasium_are_stored_and_a_rejected_one_exits_2(results):
+    common = ["run", "--algo", "td3", "--env", "Hopper-v5", "--profile", "smoke", "--steps", "300",
+              "--results", str(results), "--set", *TINY]
+    suite_cli(*common, "--name", "td3-no-termination", "--env-kwargs", "terminate_when_unhealthy=false",
+              check=True)
+    stored = json.loads((results / "smoke" / "Hopper-v5" / "td3-no-termination" / "seed-0" / "config.json")
+                        .read_text())["run"]
+    assert stored["env_kwargs"] == {"terminate_when_unhealthy": False}
+    from suite.policy import stored_run
+    from suite.registry import make_env
+    _, spec = stored_run(results / "smoke" / "Hopper-v5" / "td3-no-termination" / "seed-0")
+    assert make_env(spec).unwrapped._terminate_when_unhealthy is False     # what gymnasium was given
+    rejected = suite_cli(*common, "--env-kwargs", "colour=3")
+    assert rejected.returncode == 2 and "rejects --env-kwargs" in rejected.stderr and "colour" in rejected.stderr

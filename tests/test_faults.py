@@ -197,3 +197,12 @@ def test_a_study_whose_every_trial_fails_stops_with_a_message(tmp_path):
                        "--set", *SMALL_NETS, "--results", str(tmp_path), "--out", str(tmp_path / "out"))
     assert result.returncode == 1 and "2 trials in a row failed" in result.stdout
     assert len(list((tmp_path / "tune").glob("*/trial-*"))) <= 2
+
+
+def test_run_files_have_the_usual_permissions(tmp_path):
+    suite_cli(*smoke_run(tmp_path), check=True)
+    umask = os.umask(0)
+    os.umask(umask)
+    directory = tmp_path / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0"
+    for name in ("config.json", "status.json", "eval.csv", "episodes.csv", "policy.pt"):
+        assert (directory / name).stat().st_mode & 0o777 == 0o666 & ~umask, name

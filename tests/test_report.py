@@ -92,3 +92,19 @@ def test_without_traces_no_selection_figure_is_claimed(synthetic, tmp_path):
 def test_report_of_an_absent_profile_exits_2(synthetic, tmp_path):
     result = suite_cli("report", "--results", str(synthetic), "--profile", "paper", "--out", str(tmp_path / "r"))
     assert result.returncode == 2 and "no runs of profile 'paper'" in result.stderr and "quick" in result.stderr
+
+
+def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path):
+    """amtd's final scores (666.7 and 500) lie above every td3 run's (200, 233.3, 266.7): the paper's claimed
+    loss on Hopper is contradicted here."""
+    from suite import experiment
+    from suite.report.build import build_report
+    chosen = experiment.parse({"profile": "quick", "compare": [["amtd", "td3"]],
+                               "matrix": [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}],
+                               "claims": [{"env": "Hopper-v5", "method": "amtd", "baseline": "td3", "paper": "loss"}]},
+                              "claims-test")
+    build_report(synthetic, chosen, tmp_path / "out")
+    line = next(l for l in (tmp_path / "out" / "README.md").read_text().splitlines()
+                if l.startswith("| Active Multi-step TD loses to TD3 on Hopper"))
+    assert "3063.05 ± 357.21 vs 3564.07 ± 114.74" in line            # the published numbers, labelled
+    assert "583.3 ± 83.3 vs 233.3 ± 27.2 (2 vs 3 seeds)" in line and "**contradicted**" in line

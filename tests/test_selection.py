@@ -77,3 +77,12 @@ def test_with_every_step_selected_the_accumulated_reward_is_the_reward():
     gaps, accumulated = gaps_and_accumulated_rewards(rewards, torch.arange(3), gamma=0.99)
     assert gaps.tolist() == [1, 1, 1]
     torch.testing.assert_close(accumulated, rewards)
+
+
+def test_agreement_counts_only_intervals_where_the_term_is_not_zero():
+    from algorithms.selection import agreement
+    # K = 2: intervals [0, 1], [2, 3], [4, 5]; the first two are warm-up (zero), the third has its argmax at 5
+    term = torch.tensor([0.0, 0.0, 0.0, 0.0, 1.0, 3.0])
+    assert agreement(term, torch.tensor([0, 3, 5]), 2) == 1.0
+    assert agreement(term, torch.tensor([0, 3, 4]), 2) == 0.0
+    assert agreement(torch.zeros(6), torch.tensor([0, 2, 4]), 2) is None

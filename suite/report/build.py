@@ -193,6 +193,45 @@ def _selection_trace(results: Path, done: pd.DataFrame, method: str | None,
     return pd.read_csv(row.path), row
 
 
+def _claims_section(experiment: Experiment, comparisons: pd.DataFrame, display, env_names) -> list[str]:
+    """Claim by claim: what the paper published, what was measured, and whether this budget supports it."""
+    if not experiment.claims:
+        return []
+    published = tables.published()
+    lines = ["## The paper's claims, one by one", "",
+             "Published: the paper's Table 1 (Max Average Return at its budget; its TD3 row is the TD3 paper's, over "
+             "10 trials). Measured: the final score of each run (the mean of its last three evaluations) at this "
+             "experiment's budget; the verdict compares the two methods' final scores (the difference of the means "
+             "with a 95% bootstrap interval over seeds): *supported* where the interval lies on the claimed side of "
+             "zero, *contradicted* where it lies on the other, *not resolved* where it contains zero.", "",
+             "| claim (paper) | published | measured (final score, mean ± std) | difference [95% CI] | "
+             "P(method > baseline) | Mann-Whitney p | verdict |", "|---|---|---|---|---|---|---|"]
+    for claim in experiment.claims:
+        name = env_names.get(claim.env, claim.env)
+        method, baseline = display[claim.method], display[claim.baseline]
+        rows = published[published.env == name].set_index("method")
+        text = lambda m: (f"{rows.loc[m, 'max_average_return']:g}" + ("" if pd.isna(rows.loc[m, 'std'])
+                          else f" ± {rows.loc[m, 'std']:g}")) if m in rows.index else "—"
+        said = f"{method} {'beats' if claim.paper == 'gain' else 'loses to'} {baseline} on {name}"
+        row = comparisons[(comparisons.env == claim.env) & (comparisons.method == claim.method)
+                          & (comparisons.baseline == claim.baseline)] if not comparisons.empty else comparisons
+        if row.empty:
+            lines.append(f"| {said} | {text(method)} vs {text(baseline)} | no finished runs of both yet | | | | "
+                         "not measured yet |")
+            continue
+        r = row.iloc[0]
+        claimed_better = claim.paper == "gain"
+        verdict = {"better": "supported" if claimed_better else "contradicted",
+                   "worse": "contradicted" if claimed_better else "supported"}.get(r.verdict, "not resolved")
+        if r.seeds < 2 or r.baseline_seeds < 2:
+            verdict = "not resolved (one seed cannot tell)"
+        lines.append(f"| {said} | {text(method)} vs {text(baseline)} | {r['mean']:.1f} ± {r['std']:.1f} vs "
+                     f"{r.baseline_mean:.1f} ± {r.baseline_std:.1f} ({r.seeds} vs {r.baseline_seeds} seeds) | "
+                     f"{r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | {r.p_improvement:.2f} | "
+                     f"{r.mann_whitney_p:.3f} | **{verdict}** |")
+    return lines + [""]
+
+
 def _plural(count: int, word: str) -> str:
     return f"{count} {word}" + ("" if count == 1 else "s")
 
@@ -214,8 +253,9 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
              "`table1_published.*` is the paper's Table 1 **as published** (its DDPG and TD3 rows are the TD3 "
              "paper's numbers, over 10⁶ steps, 5 trials), shown for comparison and never mixed with the measured "
              "numbers. A measured cell names its number of seeds and its budget where they differ from the paper's.",
-             "", "## Max Average Return (measured)", ""]
-    lines += ["\n".join(tables.render(c, display, env_names, "markdown") for c in cells_per_block),
+             ""]
+    lines += _claims_section(experiment, beyond["comparisons"], display, env_names)
+    lines += ["## Max Average Return (measured)", "", "\n".join(tables.render(c, display, env_names, "markdown") for c in cells_per_block),
               "## Max Average Return (published, the paper's Table 1)", "", tables.render_published("markdown"),
               "## Figures", ""]
     for figure in experiment.figures:

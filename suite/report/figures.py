@@ -223,8 +223,13 @@ def selection_figure(trace: pd.DataFrame, title: str, path: Path) -> None:
     interval = int(trace["interval"].iloc[0])
     kept = trace[trace["selected"].astype(bool)]
     chunk = trace["t"] // interval
-    agree = {name: float((trace.groupby(chunk)[column].idxmax().values == kept.index.values).mean())
-             for name, column in (("δ²", "td_term"), ("policy term", "policy_term"))}
+    agree = {}
+    warm_intervals = int((trace.groupby(chunk)["policy_term"].max() <= 1e-12).sum())   # no policy term there
+    for name, column in (("δ²", "td_term"), ("policy term", "policy_term")):
+        informative = (trace.groupby(chunk)[column].max() > 1e-12).to_numpy()
+        if informative.any():
+            hits = trace.groupby(chunk)[column].idxmax().to_numpy() == kept.index.to_numpy()
+            agree[name] = float(hits[informative].mean())
     normalised = "td_score" in trace          # traces stored before round 2 hold the raw sum only
     td_share = trace["td_score"] if normalised else trace["td_term"]
     policy_share = trace["policy_score"] if normalised else trace["score"] - trace["td_term"]
@@ -238,7 +243,10 @@ def selection_figure(trace: pd.DataFrame, title: str, path: Path) -> None:
     ax.set_ylabel(f"score {names[0]} + {names[1]}")
     ax.set_title(f"(a) {len(kept)} of {len(trace)} steps kept; the kept step is the argmax of\n"
                  + ", ".join(f"{name} in {share:.0%}" for name, share in agree.items())
-                 + f" of intervals (chance {1 / interval:.0%})", fontsize=10)
+                 + f" of intervals (chance {1 / interval:.0%})"
+                 + ("" if "policy term" in agree else "; no policy term (a warm-up episode)")
+                 + (f"\n({warm_intervals} warm-up intervals left out for the policy term)"
+                    if warm_intervals and "policy term" in agree else ""), fontsize=10)
     ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.16), ncol=2, frameon=False)
     ax.grid(alpha=0.3)
     ax = axes[1]
