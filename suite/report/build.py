@@ -225,11 +225,17 @@ def _claims_section(experiment: Experiment, comparisons: pd.DataFrame, display, 
                    "worse": "contradicted" if claimed_better else "supported"}.get(r.verdict, "not resolved")
         if r.seeds < 2 or r.baseline_seeds < 2:
             verdict = "not resolved (one seed cannot tell)"
+        p_value = "—" if pd.isna(r.mann_whitney_p) else f"{r.mann_whitney_p:.3f}"
         lines.append(f"| {said} | {text(method)} vs {text(baseline)} | {r['mean']:.1f} ± {r['std']:.1f} vs "
-                     f"{r.baseline_mean:.1f} ± {r.baseline_std:.1f} ({r.seeds} vs {r.baseline_seeds} seeds) | "
+                     f"{r.baseline_mean:.1f} ± {r.baseline_std:.1f} ({r.seeds} vs {_plural(r.baseline_seeds, 'seed')}) | "
                      f"{r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | {r.p_improvement:.2f} | "
-                     f"{r.mann_whitney_p:.3f} | **{verdict}** |")
+                     f"{p_value} | **{verdict}** |")
     return lines + [""]
+
+
+def planned_runs(experiment: Experiment) -> int:
+    """How many runs the experiment's matrix plans (blocks without seeds of their own take the experiment's)."""
+    return sum(len(block.envs) * len(block.methods) * len(block.seeds or experiment.seeds) for block in experiment.matrix)
 
 
 def _plural(count: int, word: str) -> str:
@@ -246,6 +252,8 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
              f"Profile `{profile.name}`: {profile.description}.", "",
              f"Generated {datetime.date.today().isoformat()} by `suite report` at commit {git_commit()}, from "
              f"{_plural(len(runs), 'stored run')} (commits of the runs: {', '.join(c[:12] for c in commits)}).",
+             "", f"Finished: {int((runs.state == 'done').sum())} of the experiment's {planned_runs(experiment)} "
+             "planned runs (the others are listed at the end).",
              "", f"Seeds: {', '.join(map(str, seeds))}. Budgets: "
              + "; ".join(f"{env_names.get(env, env)} {budget:,} {env_spec(env).budget_unit}"
                          for env, budget in budgets.items()) + ".", "",
@@ -279,7 +287,8 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
         lines += [f"| {env_names.get(r.env, r.env)} | {display[r.method]} | {display[r.baseline]} | "
                   f"{r.seeds} vs {r.baseline_seeds} | {r.mean:.1f} ± {r.std:.1f} | {r.baseline_mean:.1f} ± "
                   f"{r.baseline_std:.1f} | {r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | "
-                  f"{r.p_improvement:.2f} | {r.mann_whitney_p:.3f} | {r.verdict} |"
+                  f"{r.p_improvement:.2f} | {'—' if pd.isna(r.mann_whitney_p) else f'{r.mann_whitney_p:.3f}'} | "
+                  f"{r.verdict} |"
                   for r in beyond["comparisons"].itertuples()]
     if out / "fig_context.png" in written:
         lines += ["", "### The context switches of Active Multi-step TD", "",
