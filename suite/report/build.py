@@ -83,6 +83,7 @@ def build_report(results: Path, experiment: Experiment, out: Path) -> list[Path]
     written += [out / "table1.csv", out / "table1_published.csv"]
 
     missing: dict[str, list[str]] = {}
+    reached: list[str] = []
     for figure in experiment.figures:
         path = out / figure.name
         if figure.kind == "episodes-to-max":
@@ -94,6 +95,8 @@ def build_report(results: Path, experiment: Experiment, out: Path) -> list[Path]
             missing[env] = figures.cliffwalking_figure({m: _select(episodes, env, m) for m in figure.methods},
                                                        to_max, display, env_spec(env).max_return, env_names[env],
                                                        path)
+            reached += _episodes_to_max_table(to_max, figure.methods, display, env_names[env],
+                                              env_spec(env).max_return)
         else:
             discrete = all(env_spec(env).kind == "discrete" for env in figure.envs)
             source = episodes if discrete else evaluations
@@ -107,7 +110,7 @@ def build_report(results: Path, experiment: Experiment, out: Path) -> list[Path]
     written += beyond.pop("files")
     others = _other_runs(experiment, done, evaluations, display, env_names)
     (out / "README.md").write_text(_index(experiment, runs, off_budget, budgets, cells_per_block, display, env_names,
-                                          missing, written, out, beyond, others))
+                                          missing, written, out, beyond, others, reached))
     written.append(out / "README.md")
     return written
 
@@ -233,6 +236,18 @@ def _claims_section(experiment: Experiment, comparisons: pd.DataFrame, display, 
     return lines + [""]
 
 
+def _episodes_to_max_table(to_max: pd.DataFrame, methods, display, name: str, max_return: float) -> list[str]:
+    """Per method: how many seeds reached the task's maximum training return, and after how many episodes."""
+    lines = [f"### {name}: training episodes until the return first reached {max_return:g}", "",
+             "| method | seeds that reached it | episodes, per seed (— never) |", "|---|---|---|"]
+    for method in methods:
+        runs = to_max[to_max.algo == method].sort_values("seed")
+        values = ", ".join(f"{int(v)}" if pd.notna(v) else "—" for v in runs["episodes_to_max_return"])
+        lines.append(f"| {display[method]} | {int(runs['episodes_to_max_return'].notna().sum())} of {len(runs)} | "
+                     f"{values or 'no finished run'} |")
+    return lines + [""]
+
+
 def planned_runs(experiment: Experiment) -> int:
     """How many runs the experiment's matrix plans (blocks without seeds of their own take the experiment's)."""
     return sum(len(block.envs) * len(block.methods) * len(block.seeds or experiment.seeds) for block in experiment.matrix)
@@ -243,7 +258,7 @@ def _plural(count: int, word: str) -> str:
 
 
 def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_names, missing, written, out,
-           beyond, others) -> str:
+           beyond, others, reached) -> str:
     profile = experiment.profile
     commits = sorted(set(runs["commit"]))
     seeds = sorted(set(runs.seed))
@@ -268,6 +283,7 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
               "## Figures", ""]
     for figure in experiment.figures:
         lines += [f"### {figure.title}", "", f"![{figure.name}]({figure.name}.png) ([PDF]({figure.name}.pdf))", ""]
+    lines += reached
     lines += ["## Beyond the paper: aggregate scores", "", aggregate.__doc__.strip().replace("\n", " "), "",
               "![aggregate](fig_aggregate.png) ([PDF](fig_aggregate.pdf))", ""]
     if not beyond["aggregate"].empty:
