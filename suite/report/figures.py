@@ -4,6 +4,7 @@ panel, never silently left out."""
 from __future__ import annotations
 
 import math
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -90,7 +91,7 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
     """(a) episodes to reach the maximum return, mean ± std over seeds; (b) per seed; (c) smoothed return."""
     fig, axes = plt.subplots(1, 3, figsize=(15.6, 4.8))
     methods = list(episodes)
-    labels = [display[m] for m in methods]
+    labels = [textwrap.fill(display[m], 16) for m in methods]      # long variant names on several lines
     ax = axes[0]
     for i, method in enumerate(methods):
         reached = to_max[to_max.algo == method]["episodes_to_max_return"].dropna()
@@ -98,7 +99,7 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
         if len(reached):
             ax.bar(i, reached.mean(), yerr=reached.std(ddof=0), capsize=4)
         ax.text(i, 0, f"{len(reached)}/{total} seeds\nreached", ha="center", va="bottom", fontsize=8)
-    ax.set_xticks(range(len(methods)), labels, rotation=15)
+    ax.set_xticks(range(len(methods)), labels, fontsize=8)
     ax.set_xlim(-0.6, len(methods) - 0.4)
     ax.set_ylabel(f"episodes to a training return of {max_return:g}")
     ax.set_title("(a) episodes to reach the maximum return")
@@ -114,7 +115,7 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
         if never:
             ax.text(i, 0.92, f"{never} never", ha="center", color="crimson", fontsize=8,
                     transform=ax.get_xaxis_transform())
-    ax.set_xticks(range(len(methods)), labels, rotation=15)
+    ax.set_xticks(range(len(methods)), labels, fontsize=8)
     ax.set_xlim(-0.6, len(methods) - 0.4)
     if to_max["episodes_to_max_return"].isna().all():
         ax.set_ylim(0, 1)
