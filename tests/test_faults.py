@@ -14,7 +14,7 @@ import pandas as pd
 import pytest
 
 from conftest import ROOT, SMALL_NETS, read_curve, suite_cli
-from test_resume import assert_every_file_loads, kill_midway, run_args, run_dir
+from test_resume import assert_kill_and_resume_is_exact, kill_midway, run_args, run_dir
 
 WRAPPING = {"td3": "buffer_size=400", "amtd": "buffer_size=300", "dqn": "buffer_size=500"}
 """Buffers that fill and wrap several times inside the resume tests' budgets."""
@@ -26,15 +26,7 @@ def state(directory: Path) -> dict:
 
 @pytest.mark.parametrize("algo", sorted(WRAPPING))
 def test_exact_resume_after_the_replay_buffer_has_wrapped(algo, tmp_path):
-    straight, killed = tmp_path / "straight", tmp_path / "killed"
-    args = lambda results: [*run_args(algo, results), WRAPPING[algo]]
-    suite_cli(*args(straight), check=True)
-    kill_midway(args(killed), run_dir(killed, algo), min_episodes=40)
-    suite_cli(*args(killed), check=True)
-    pd.testing.assert_frame_equal(read_curve(run_dir(killed, algo)), read_curve(run_dir(straight, algo)))
-    train = ["episode", "step", "return", "length"]
-    pd.testing.assert_frame_equal(pd.read_csv(run_dir(killed, algo) / "episodes.csv")[train],
-                                  pd.read_csv(run_dir(straight, algo) / "episodes.csv")[train])
+    assert_kill_and_resume_is_exact(algo, tmp_path, extra=(WRAPPING[algo],), min_episodes=40)
 
 
 def test_a_checkpoint_changed_on_disk_is_never_used_and_retry_resumes_from_the_last_good_one(tmp_path):

@@ -75,18 +75,23 @@ def kill_midway(args: list[str], directory: Path, min_episodes: int) -> None:
         process.wait()
 
 
-@pytest.mark.parametrize("algo", sorted(RUN))
-def test_killed_run_resumes_to_exactly_the_uninterrupted_numbers(algo, tmp_path):
+def assert_kill_and_resume_is_exact(algo: str, tmp_path: Path, extra: tuple[str, ...] = (), min_episodes: int = 30):
+    """Run straight; run again, SIGKILL it after a checkpoint past `min_episodes`, resume: the same numbers."""
     straight, killed = tmp_path / "straight", tmp_path / "killed"
-    suite_cli(*run_args(algo, straight), check=True)
-    kill_midway(run_args(algo, killed), run_dir(killed, algo), min_episodes=30)
+    suite_cli(*run_args(algo, straight), *extra, check=True)
+    kill_midway([*run_args(algo, killed), *extra], run_dir(killed, algo), min_episodes=min_episodes)
     assert_every_file_loads(run_dir(killed, algo))
     assert json.loads((run_dir(killed, algo) / "status.json").read_text())["state"] == "running"
-    suite_cli(*run_args(algo, killed), check=True)
+    suite_cli(*run_args(algo, killed), *extra, check=True)
     pd.testing.assert_frame_equal(read_curve(run_dir(killed, algo)), read_curve(run_dir(straight, algo)))
     train_columns = ["episode", "step", "return", "length"]
     pd.testing.assert_frame_equal(pd.read_csv(run_dir(killed, algo) / "episodes.csv")[train_columns],
                                   pd.read_csv(run_dir(straight, algo) / "episodes.csv")[train_columns])
+
+
+@pytest.mark.parametrize("algo", sorted(RUN))
+def test_killed_run_resumes_to_exactly_the_uninterrupted_numbers(algo, tmp_path):
+    assert_kill_and_resume_is_exact(algo, tmp_path)
 
 
 def test_same_seed_gives_identical_curves_and_another_seed_a_different_one(tmp_path):
