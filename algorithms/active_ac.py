@@ -18,7 +18,7 @@ import torch
 from algorithms.selection import ActiveSelection, SelectionConfig, SelectionTrace
 from baselines.ac import ACConfig, ActorCritic
 from baselines.common.policies import td0_error
-from suite.config import param
+from suite.core.config import param
 
 
 @dataclass(frozen=True)

@@ -25,9 +25,9 @@ from baselines.common.episode import EpisodeBuffer
 from baselines.common.networks import Critic, adam
 from baselines.common.targets import clipped_double_q_target
 from baselines.td3 import TD3, TD3Config
-from suite.agent import Transition
-from suite.config import param
-from suite.errors import UsageError
+from suite.core.agent import Transition
+from suite.core.config import param
+from suite.core.errors import UsageError
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from typing import Callable, Literal, NamedTuple
 
 import torch
 
-from suite.config import param
+from suite.core.config import param
 
 ScoreNorm = Literal["rank", "mean", "none"]
 ScoreTerms = Literal["both", "td", "policy"]

@@ -24,8 +24,8 @@ import torch.nn.functional as F
 from baselines.common.episode import EpisodeBuffer
 from baselines.common.networks import adam, soft_update
 from baselines.common.policies import SoftmaxPolicy, StateValue, td0_target
-from suite.agent import EnvInfo, Transition
-from suite.config import param
+from suite.core.agent import EnvInfo, Transition
+from suite.core.config import param
 
 
 @dataclass(frozen=True)

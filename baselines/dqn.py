@@ -18,9 +18,9 @@ import torch.nn.functional as F
 from baselines.common.networks import adam, mlp
 from baselines.common.replay import ReplayBuffer
 from baselines.common.targets import q_learning_target
-from suite.agent import EnvInfo, Transition
-from suite.config import param
-from suite.seeding import derive_seed
+from suite.core.agent import EnvInfo, Transition
+from suite.core.config import param
+from suite.core.seeding import derive_seed
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,8 @@ import torch.nn.functional as F
 from baselines.common.episode import EpisodeBuffer
 from baselines.common.networks import adam
 from baselines.common.policies import SoftmaxPolicy, StateValue, returns_to_go
-from suite.agent import EnvInfo, Transition
-from suite.config import param
+from suite.core.agent import EnvInfo, Transition
+from suite.core.config import param
 
 
 @dataclass(frozen=True)

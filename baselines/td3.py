@@ -10,7 +10,7 @@ import torch.nn.functional as F
 from baselines.common.networks import frozen, soft_update
 from baselines.common.off_policy import OffPolicyAgent, OffPolicyConfig
 from baselines.common.targets import clipped_double_q_target, smoothed_target_action
-from suite.config import param
+from suite.core.config import param
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,8 @@ import gymnasium as gym
 import torch
 from torch.profiler import ProfilerActivity, profile
 
-from suite.agent import EnvInfo, Transition
-from suite.algos import algorithm
+from suite.core.agent import EnvInfo, Transition
+from suite.methods.registry import algorithm
 
 
 def build(algo: str, env_id: str, workdir: Path):

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from suite import store
-from suite.registry import environments
+from suite.run import store
+from suite.envs.registry import environments
 from suite.report.build import CONTINUOUS_METHODS, DISCRETE_METHODS, build_report
 
 

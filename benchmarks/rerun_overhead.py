@@ -16,11 +16,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from suite import store
-from suite.provenance import git_commit
-from suite.runner import build_spec, execute
-from suite import viewer
-from suite.viewer import ViewerOptions
+from suite.run import store
+from suite.run.provenance import git_commit
+from suite.run.runner import build_spec, execute
+from suite.viewer import rerun_log as viewer
+from suite.viewer.rerun_log import ViewerOptions
 
 
 def time_inside_viewer(algo: str, env: str, steps: int) -> tuple[float, float, float]:

@@ -13,9 +13,9 @@ import dataclasses
 import tempfile
 from pathlib import Path
 
-from suite import store
-from suite.provenance import git_commit
-from suite.runner import build_spec, execute
+from suite.run import store
+from suite.run.provenance import git_commit
+from suite.run.runner import build_spec, execute
 
 VARIANTS = {
     "td3": ("td3", {}),

@@ -26,8 +26,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from suite.provenance import git_commit
-from suite.runner import build_spec, execute
+from suite.run.provenance import git_commit
+from suite.run.runner import build_spec, execute
 
 BATCH = 100
 HIDDEN = (400, 300)

@@ -17,9 +17,9 @@ import sys
 import time
 from pathlib import Path
 
-from suite import experiment
-from suite.locks import RunLock
-from suite.matrix import plan
+from suite.matrix import experiment
+from suite.run.locks import RunLock
+from suite.matrix.plan import plan
 
 
 def held_elsewhere(run_dir: Path) -> bool:

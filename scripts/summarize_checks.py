@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from suite.store import load_episodes, load_evaluations, load_runs
+from suite.run.store import load_episodes, load_evaluations, load_runs
 
 
 def main(root: Path) -> None:

@@ -12,7 +12,7 @@ import torch
 from algorithms.amtd import AMTD, AMTDConfig
 from algorithms.thinning import gaps_and_accumulated_rewards
 from conftest import SMALL_NETS, suite_cli
-from suite.agent import EnvInfo
+from suite.core.agent import EnvInfo
 
 GAMMA = 0.5
 

@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 from conftest import SMALL_NETS, suite_cli
-from suite.registry import environments
+from suite.envs.registry import environments
 
 PAPER_ENVS = ["CliffWalking-v1", "CartPole-v1", "Acrobot-v1", "MountainCar-v0", "HalfCheetah-v5", "Hopper-v5",
               "Walker2d-v5", "Ant-v5", "Reacher-v5", "InvertedPendulum-v5", "BipedalWalker-v3"]
@@ -93,7 +93,7 @@ def test_discrete_baselines_run_on_the_smoke_profile(algo, env, results):
 
 
 def test_cliffwalking_observations_are_one_hot_and_episodes_time_limited():
-    from suite.registry import env_spec, make_env
+    from suite.envs.registry import env_spec, make_env
     env = make_env(env_spec("CliffWalking-v1"))
     obs, _ = env.reset(seed=0)
     assert obs.shape == (48,) and obs.sum() == 1.0 and obs[36] == 1.0   # the start state, row 3 column 0

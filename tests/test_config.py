@@ -1,8 +1,8 @@
 import pytest
 
 from baselines.td3 import TD3Config
-from suite import config as cfg
-from suite.errors import UsageError
+from suite.core import config as cfg
+from suite.core.errors import UsageError
 
 
 def test_overrides_are_coerced_to_the_field_types():

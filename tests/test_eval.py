@@ -9,8 +9,8 @@ import pytest
 import torch
 
 from conftest import SMALL_NETS, suite_cli
-from suite.policy import load_policy
-from suite.registry import env_spec, make_env
+from suite.run.policy import load_policy
+from suite.envs.registry import env_spec, make_env
 
 
 def smoke_run(results, algo: str, env: str, *sets: str) -> None:
@@ -53,7 +53,7 @@ def test_load_policy_acts_as_the_stored_agent(results):
         obs, reward, terminated, truncated, _ = env.step(policy(obs))
         total += reward
         done = terminated or truncated
-    from suite.policy import load_agent
+    from suite.run.policy import load_agent
     agent, *_, scratch = load_agent(run_dir)
     obs, _ = env.reset(seed=3)
     assert np.array_equal(policy(obs), agent.act(obs, explore=False))

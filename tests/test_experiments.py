@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 
 from conftest import suite_cli
-from suite import experiment
-from suite.errors import UsageError
+from suite.matrix import experiment
+from suite.core.errors import UsageError
 
 TINY = ["actor_hidden=[16]", "critic_hidden=[16]"]
 
@@ -90,14 +90,14 @@ def test_the_shipped_experiments_load_and_plan(results):
         assert result.returncode == 0, result.stderr
     claims = experiment.load("claims")
     assert claims.profile.name == "claims" and claims.seeds == (0, 1, 2, 3, 4)
-    from suite.registry import plan_env
+    from suite.envs.registry import plan_env
     assert plan_env("Walker2d-v5", claims.profile).budget == 100_000
     assert plan_env("Walker2d-v5", claims.profile).eval_every == 5000
 
 
 def test_a_method_the_report_code_never_heard_of_is_drawn_or_marked_missing(tmp_path, monkeypatch):
     """An algorithm registered here, in the test, and named by an experiment: its panel marks it missing."""
-    from suite import algos
+    from suite.methods import registry as algos
     from suite.report.build import build_report
     monkeypatch.setitem(algos.ALGORITHMS, "td3-copy", algos.Algorithm(
         "td3-copy", "continuous", "baselines.td3:TD3", "TD3 under another name", "TD3 (copy)"))
@@ -119,10 +119,10 @@ def test_provenance_is_clean_after_a_report_and_names_changed_code(tmp_path):
     import importlib.util
     import subprocess
     repo = tmp_path / "repo"
-    for folder in ("suite", "reports"):
+    for folder in ("suite/run", "reports"):
         (repo / folder).mkdir(parents=True)
     (repo / "suite" / "x.py").write_text("a = 1\n")
-    (repo / "suite" / "provenance.py").write_text((Path(__file__).resolve().parents[1] / "suite" / "provenance.py")
+    (repo / "suite" / "run" / "provenance.py").write_text((Path(__file__).resolve().parents[1] / "suite" / "run" / "provenance.py")
                                                   .read_text())
     (repo / "reports" / "index.md").write_text("old\n")
     git = lambda *args: subprocess.run(["git", "-c", "user.email=t@t", "-c", "user.name=t", *args], cwd=repo,
@@ -132,7 +132,7 @@ def test_provenance_is_clean_after_a_report_and_names_changed_code(tmp_path):
     git("commit", "-qm", "init")
 
     def state():
-        spec = importlib.util.spec_from_file_location("provenance_copy", repo / "suite" / "provenance.py")
+        spec = importlib.util.spec_from_file_location("provenance_copy", repo / "suite" / "run" / "provenance.py")
         module = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(module)
         return module.git_commit(), module.changed_code()
@@ -153,8 +153,8 @@ def test_env_kwargs_reach_gymnasium_are_stored_and_a_rejected_one_exits_2(result
     stored = json.loads((results / "smoke" / "Hopper-v5" / "td3-no-termination" / "seed-0" / "config.json")
                         .read_text())["run"]
     assert stored["env_kwargs"] == {"terminate_when_unhealthy": False}
-    from suite.policy import stored_run
-    from suite.registry import make_env
+    from suite.run.policy import stored_run
+    from suite.envs.registry import make_env
     _, spec = stored_run(results / "smoke" / "Hopper-v5" / "td3-no-termination" / "seed-0")
     assert make_env(spec).unwrapped._terminate_when_unhealthy is False     # what gymnasium was given
     rejected = suite_cli(*common, "--env-kwargs", "colour=3")

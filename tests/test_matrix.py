@@ -105,8 +105,9 @@ def test_the_ray_executor_runs_a_small_matrix(results):
 
 
 def test_the_estimate_takes_rates_from_the_same_profile_then_a_stand_in_never_from_smoke(tmp_path):
-    from suite import experiment, store
-    from suite.matrix import DEFAULT_RATES, estimate, plan
+    from suite.matrix import experiment
+    from suite.run import store
+    from suite.matrix.plan import DEFAULT_RATES, estimate, plan
 
     def finished(profile: str, steps: int, seconds: float) -> None:
         directory = tmp_path / profile / "Hopper-v5" / "td3" / "seed-0"

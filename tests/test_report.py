@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 from conftest import suite_cli
-from suite import store
+from suite.run import store
 from suite.report.tables import Cell, max_average_return
 
 # Hopper: td3 has seeds 0, 1, 2; amtd has seeds 0 and 1 only (a seed missing); amtd's seed 1 curve is shorter.
@@ -97,7 +97,7 @@ def test_report_of_an_absent_profile_exits_2(synthetic, tmp_path):
 def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path):
     """amtd's final scores (666.7 and 500) lie above every td3 run's (200, 233.3, 266.7): the paper's claimed
     loss on Hopper is contradicted here."""
-    from suite import experiment
+    from suite.matrix import experiment
     from suite.report.build import build_report
     chosen = experiment.parse({"profile": "quick", "compare": [["amtd", "td3"]],
                                "matrix": [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}],

@@ -13,9 +13,9 @@ import pytest
 import torch
 
 from conftest import ROOT, SMALL_NETS, read_curve, suite_cli
-from suite.agent import EnvInfo
-from suite.harness import evaluate, make_env
-from suite.runner import build_spec
+from suite.core.agent import EnvInfo
+from suite.run.loop import evaluate, make_env
+from suite.run.runner import build_spec
 
 RUN = {
     "td3": ("InvertedPendulum-v5", ["--steps", "3000"], SMALL_NETS),

@@ -14,9 +14,9 @@ import pytest
 from optuna.trial import TrialState
 
 from conftest import ROOT, SMALL_NETS, suite_cli
-from suite.errors import UsageError
-from suite.tune import area_under_curve, trial_value
-from suite.tune_space import build_space, parse_dimension, to_overrides
+from suite.core.errors import UsageError
+from suite.tune.study import area_under_curve, trial_value
+from suite.tune.space import build_space, parse_dimension, to_overrides
 from algorithms.amtd import AMTDConfig
 from baselines.td3 import TD3Config
 

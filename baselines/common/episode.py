@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from suite.agent import Transition
+from suite.core.agent import Transition
 
 
 class EpisodeBuffer:

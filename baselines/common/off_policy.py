@@ -16,9 +16,9 @@ import torch
 
 from baselines.common.networks import DeterministicActor, TwinCritic, adam
 from baselines.common.replay import ReplayBuffer
-from suite.agent import EnvInfo, Transition
-from suite.config import param
-from suite.seeding import derive_seed
+from suite.core.agent import EnvInfo, Transition
+from suite.core.config import param
+from suite.core.seeding import derive_seed
 
 Schedule = Literal["per-episode", "per-step"]
 

@@ -13,12 +13,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from suite import store
-from suite.algos import ALGORITHMS
-from suite.errors import UsageError
-from suite.experiment import Experiment
-from suite.provenance import git_commit
-from suite.registry import env_spec, plan_env
+from suite.run import store
+from suite.methods.registry import ALGORITHMS
+from suite.core.errors import UsageError
+from suite.matrix.experiment import Experiment
+from suite.run.provenance import git_commit
+from suite.envs.registry import env_spec, plan_env
 from suite.report import aggregate, compare, figures, tables
 
 

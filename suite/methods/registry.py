@@ -9,7 +9,7 @@ from __future__ import annotations
 import importlib
 from dataclasses import dataclass
 
-from suite.errors import UsageError, unknown
+from suite.core.errors import UsageError, unknown
 
 
 @dataclass(frozen=True)

@@ -18,11 +18,11 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from suite import config as cfg
-from suite import store
-from suite.errors import UsageError
-from suite.progress import progress_bar
-from suite.viewer_cli import add_view_parser, add_viewer_arguments, cmd_view, viewer_options
+from suite.core import config as cfg
+from suite.run import store
+from suite.core.errors import UsageError
+from suite.cli.progress import progress_bar
+from suite.cli.view import add_view_parser, add_viewer_arguments, cmd_view, viewer_options
 
 DESCRIPTION = """\
 A benchmark suite for "Context-aware Active Multi-Step Reinforcement Learning": it trains the paper's
@@ -131,9 +131,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="output directory (default reports/<profile>/ for the paper's experiment, "
                              "reports/<experiment>/ otherwise)")
 
-    from suite.cli_tune import add_parser as add_tune_parser
+    from suite.cli.tune import add_parser as add_tune_parser
     add_tune_parser(commands)
-    from suite.cli_eval import add_parser as add_eval_parser
+    from suite.cli.eval import add_parser as add_eval_parser
     add_eval_parser(commands)
     add_view_parser(commands)
 
@@ -161,16 +161,16 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def cmd_run(args) -> int:
-    from suite.harness import resolved_config
-    from suite.runner import build_spec, check_stored_config, execute
+    from suite.run.loop import resolved_config
+    from suite.run.runner import build_spec, check_stored_config, execute
 
     if args.all:
-        from suite.cli_matrix import run_matrix
+        from suite.cli.matrix import run_matrix
         return run_matrix(args, console, errors)
     if not args.algo or not args.env:
         raise UsageError("suite run needs --algo and --env (or --all for the matrix)")
-    from suite.experiment import variant
-    from suite.registry import env_kwargs
+    from suite.matrix.experiment import variant
+    from suite.envs.registry import env_kwargs
 
     seeds = [s for group in args.seed or [[0]] for s in group]
     overrides = cfg.parse_assignments(args.overrides)
@@ -237,7 +237,7 @@ class StopOnSignal:
 @contextlib.contextmanager
 def held(run_dir: Path):
     """The run's lock, the same one a matrix worker takes; a second start is refused with the holder named."""
-    from suite.locks import RunLock
+    from suite.run.locks import RunLock
     lock = RunLock(run_dir)
     if not lock.acquire():
         raise UsageError(f"{run_dir} is being run by another process ({lock.holder()}); wait for it to finish, "
@@ -274,12 +274,12 @@ def _last_eval(run_dir: Path) -> str:
 
 
 def cmd_eval(args) -> int:
-    from suite.cli_eval import run_eval
+    from suite.cli.eval import run_eval
     return run_eval(args, console)
 
 
 def cmd_tune(args) -> int:
-    from suite.cli_tune import run_tune
+    from suite.cli.tune import run_tune
     try:
         seeds = _seeds(args.seeds)
     except argparse.ArgumentTypeError as error:
@@ -289,7 +289,7 @@ def cmd_tune(args) -> int:
 
 def cmd_list(args) -> int:
     if args.what == "envs":
-        from suite.registry import environments
+        from suite.envs.registry import environments
         table = Table("id", "paper name", "kind", "random steps", "eval every", "budget (smoke/quick/paper)")
         for spec in environments().values():
             unit = spec.budget_unit
@@ -297,7 +297,7 @@ def cmd_list(args) -> int:
             table.add_row(spec.env_id, spec.display, spec.kind, str(spec.random_steps),
                           f"{spec.eval_every} {unit}", f"{budgets} {unit}")
     elif args.what == "algos":
-        from suite.algos import ALGORITHMS
+        from suite.methods.registry import ALGORITHMS
         for entry in ALGORITHMS.values():       # one table per algorithm: every config field, its default and help
             fields = Table("field", "type", "default", "help", title=f"{entry.name} ({entry.kind}): {entry.summary}",
                            title_justify="left")
@@ -307,7 +307,7 @@ def cmd_list(args) -> int:
             console.print(fields)
         return 0
     else:
-        from suite.registry import profiles
+        from suite.envs.registry import profiles
         table = Table("profile", "seeds", "description")
         for prof in profiles().values():
             table.add_row(prof.name, ",".join(map(str, prof.seeds)), prof.description)
@@ -316,7 +316,7 @@ def cmd_list(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from suite import experiment
+    from suite.matrix import experiment
     from suite.report.build import build_report
     chosen = experiment.load(args.experiment).with_profile(args.profile)
     out = args.out or Path("reports") / chosen.report_dir_name()
@@ -349,8 +349,8 @@ def cmd_status(args) -> int:
 
 def _status_of_experiment(args) -> int:
     """The experiment's planned runs with their stored state, `conflict` included (reads only)."""
-    from suite import experiment
-    from suite.matrix import plan
+    from suite.matrix import experiment
+    from suite.matrix.plan import plan
     chosen = experiment.load(args.experiment).with_profile(args.profile)
     runs = plan(chosen, args.results)
     rows = []

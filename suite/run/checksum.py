@@ -11,7 +11,7 @@ import hashlib
 import json
 from pathlib import Path
 
-from suite.store import write_atomic
+from suite.run.store import write_atomic
 
 MANIFEST = "checksums.json"
 KEEP = 3

@@ -14,11 +14,11 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from suite.algos import ALGORITHMS, algorithm
-from suite.errors import UsageError, unknown
-from suite.registry import Profile, env_spec, profile
+from suite.methods.registry import ALGORITHMS, algorithm
+from suite.core.errors import UsageError, unknown
+from suite.envs.registry import Profile, env_spec, profile
 
-EXPERIMENTS_DIR = Path(__file__).resolve().parent.parent / "experiments"
+EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
 """The experiments shipped with the suite (the repository's experiments/ folder)."""
 DEFAULT_EXPERIMENT = "paper"
 FIGURE_KINDS = ("curves", "episodes-to-max")

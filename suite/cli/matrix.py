@@ -9,16 +9,16 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
-from suite import config as cfg
-from suite import experiment
-from suite import store
-from suite.errors import UsageError
-from suite.executors import LocalExecutor, RayExecutor
-from suite.matrix import DEFAULT_RATES, estimate, plan
-from suite.progress import progress_bar
-from suite.registry import env_kwargs
-from suite.runner import RETRIED, config_differences, conflict_message
-from suite.viewer_cli import viewer_options
+from suite.core import config as cfg
+from suite.matrix import experiment
+from suite.run import store
+from suite.core.errors import UsageError
+from suite.matrix.executors import LocalExecutor, RayExecutor
+from suite.matrix.plan import DEFAULT_RATES, estimate, plan
+from suite.cli.progress import progress_bar
+from suite.envs.registry import env_kwargs
+from suite.run.runner import RETRIED, config_differences, conflict_message
+from suite.cli.view import viewer_options
 
 
 def run_matrix(args, console: Console, errors: Console) -> int:

@@ -26,11 +26,11 @@ import optuna
 import pandas as pd
 from optuna.trial import TrialState
 
-from suite import store
-from suite.errors import UsageError
-from suite.harness import RunPruned
-from suite.runner import build_spec, execute
-from suite.tune_space import Dimension, to_overrides
+from suite.run import store
+from suite.core.errors import UsageError
+from suite.run.loop import RunPruned
+from suite.run.runner import build_spec, execute
+from suite.tune.space import Dimension, to_overrides
 
 MAX_RETRIES = 2
 COUNTED = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING)

@@ -20,15 +20,15 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
-from suite import checksum
-from suite import config as cfg
-from suite import store
-from suite.agent import EnvInfo, Transition
-from suite.registry import EnvPlan, make_env
-from suite.seeding import derive_seed
-from suite.experiment import Method
-from suite.store import RunKey
-from suite.viewer import FRAME_EVERY, RENDER_HELP, RunViewer, ViewerOptions
+from suite.run import checksum
+from suite.core import config as cfg
+from suite.run import store
+from suite.core.agent import EnvInfo, Transition
+from suite.envs.registry import EnvPlan, make_env
+from suite.core.seeding import derive_seed
+from suite.matrix.experiment import Method
+from suite.run.store import RunKey
+from suite.viewer.rerun_log import FRAME_EVERY, RENDER_HELP, RunViewer, ViewerOptions
 
 
 STATUS_EVERY_S = 2.0
@@ -204,8 +204,8 @@ class Run:
         self._write_status(run_state, progress)
 
     def _save_policy(self, agent) -> None:
-        """policy.pt: what acting needs, as a plain state_dict (`suite.policy.load_policy` reads it)."""
-        from suite.policy import POLICY_FILE, policy_state
+        """policy.pt: what acting needs, as a plain state_dict (`suite.run.policy.load_policy` reads it)."""
+        from suite.run.policy import POLICY_FILE, policy_state
         path = self.dir / POLICY_FILE
         tmp = path.with_name(f".{POLICY_FILE}.tmp")
         torch.save(policy_state(agent), tmp)

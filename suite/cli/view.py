@@ -8,8 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from suite.errors import UsageError
-from suite.viewer import MODES, ViewerOptions
+from suite.core.errors import UsageError
+from suite.viewer.rerun_log import MODES, ViewerOptions
 
 
 def add_viewer_arguments(run) -> None:

@@ -51,7 +51,7 @@ class Agent(Protocol):
 
     def policy_modules(self) -> dict[str, Any]:
         """The torch modules that `act(obs, explore=False)` uses; a finished run stores their weights alone
-        as policy.pt, and `suite.policy.load_policy` puts them back into a fresh agent."""
+        as policy.pt, and `suite.run.policy.load_policy` puts them back into a fresh agent."""
 
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue exactly: networks, optimisers, RNGs, buffer cursor."""

@@ -13,10 +13,10 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from suite import store
-from suite.harness import RunSpec
-from suite.locks import RunLock
-from suite.runner import execute, stored_state
+from suite.run import store
+from suite.run.loop import RunSpec
+from suite.run.locks import RunLock
+from suite.run.runner import execute, stored_state
 
 POLL_S = 0.25
 
@@ -63,9 +63,9 @@ class LocalExecutor:
         self.context = multiprocessing.get_context("forkserver")
         # Everything a worker runs is imported once, when the fork server starts: workers never mix the code
         # they were started with and files edited on disk since (a matrix outlives many edits).
-        from suite.algos import ALGORITHMS
+        from suite.methods.registry import ALGORITHMS
         agents = sorted({entry.target.partition(":")[0] for entry in ALGORITHMS.values()})
-        self.context.set_forkserver_preload(["torch", "gymnasium", "suite.executors", *agents])
+        self.context.set_forkserver_preload(["torch", "gymnasium", "suite.matrix.executors", *agents])
 
     def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None],
             retry: bool = False) -> bool:

@@ -13,13 +13,13 @@ from pathlib import Path
 
 import pandas as pd
 
-from suite import store
-from suite.algos import algorithm
-from suite.config import describe
-from suite.errors import UsageError, unknown
-from suite.experiment import Experiment
-from suite.harness import RunSpec
-from suite.runner import build_spec, stored_state
+from suite.run import store
+from suite.methods.registry import algorithm
+from suite.core.config import describe
+from suite.core.errors import UsageError, unknown
+from suite.matrix.experiment import Experiment
+from suite.run.loop import RunSpec
+from suite.run.runner import build_spec, stored_state
 
 DEFAULT_RATES = {"continuous": 60.0, "discrete": 4.0}
 """Budget units per second per core when no run of a pairing has been measured yet: env steps/s of td3

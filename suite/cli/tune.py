@@ -11,9 +11,9 @@ from pathlib import Path
 
 from rich.console import Console
 
-from suite import config as cfg
-from suite.errors import UsageError
-from suite.tune_space import OBJECTIVES, PRUNERS, SAMPLERS, build_space
+from suite.core import config as cfg
+from suite.core.errors import UsageError
+from suite.tune.space import OBJECTIVES, PRUNERS, SAMPLERS, build_space
 
 STUDY_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -65,9 +65,9 @@ def add_parser(commands) -> None:
 
 
 def run_tune(args, seeds: list[int], console: Console) -> int:
-    from suite.algos import algorithm
-    from suite.runner import build_spec
-    from suite.tune import TooManyFailures, TuneSpec, counted_trials, make_sampler, open_storage, open_study, run_worker
+    from suite.methods.registry import algorithm
+    from suite.run.runner import build_spec
+    from suite.tune.study import TooManyFailures, TuneSpec, counted_trials, make_sampler, open_storage, open_study, run_worker
 
     if args.trials < 1:
         raise UsageError(f"--trials must be >= 1, got {args.trials}")
@@ -102,7 +102,7 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
                                    "startup_trials": spec.startup_trials, "trial_runs": str(spec.trial_root)}))
     stop = threading.Event()
     previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
-    from suite.progress import progress_bar
+    from suite.cli.progress import progress_bar
     try:
         with progress_bar(console) as bar:
             tasks: dict[str, int] = {}
@@ -123,7 +123,7 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
-    from suite.tune_report import write_outputs
+    from suite.tune.report import write_outputs
     out = args.out or Path("reports") / "tune" / study_name
     written = write_outputs(study, spec, out)
     console.print(f"study {study_name}: {counted_trials(study)} of {spec.trials} trials finished or running; "

@@ -19,7 +19,7 @@ CODE_PATHS = ("suite", "algorithms", "baselines", "experiments", "pyproject.toml
 @cache
 def _git_state() -> tuple[str, tuple[str, ...]]:
     """The commit of the source tree the suite runs from, and the code files that differ from it."""
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True,
                                 text=True, check=True, timeout=10).stdout.strip()

@@ -9,9 +9,9 @@ from importlib import resources
 
 import gymnasium as gym
 
-from suite.errors import UsageError, unknown
-from suite.simulator_warnings import route_mujoco_warnings
-from suite.wrappers import WRAPPERS
+from suite.core.errors import UsageError, unknown
+from suite.envs.simulator_warnings import route_mujoco_warnings
+from suite.envs.wrappers import WRAPPERS
 
 KINDS = ("discrete", "continuous")
 

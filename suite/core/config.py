@@ -13,7 +13,7 @@ import types
 import typing
 from typing import Any, Literal
 
-from suite.errors import UsageError, unknown
+from suite.core.errors import UsageError, unknown
 
 
 def param(default: Any, help: str, *, low: float | None = None, high: float | None = None,

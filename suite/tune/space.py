@@ -12,8 +12,8 @@ import dataclasses
 import re
 from dataclasses import dataclass
 
-from suite import config as cfg
-from suite.errors import UsageError
+from suite.core import config as cfg
+from suite.core.errors import UsageError
 
 DISTRIBUTIONS = ("uniform", "loguniform", "int", "logint", "choice")
 SAMPLERS = ("tpe", "random", "grid")

@@ -26,7 +26,7 @@ from typing import Any, Iterator
 import numpy as np
 import pandas as pd
 
-from suite.errors import UsageError
+from suite.core.errors import UsageError
 
 class UnreadableFile(UsageError):
     """A stored file that cannot be read or does not agree with the run's recorded progress."""

@@ -15,12 +15,12 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
-from suite import config as cfg
-from suite import store
-from suite.agent import EnvInfo
-from suite.algos import algorithm
-from suite.errors import UsageError
-from suite.registry import EnvSpec, env_spec, make_env
+from suite.core import config as cfg
+from suite.run import store
+from suite.core.agent import EnvInfo
+from suite.methods.registry import algorithm
+from suite.core.errors import UsageError
+from suite.envs.registry import EnvSpec, env_spec, make_env
 
 POLICY_FILE = "policy.pt"
 
@@ -57,7 +57,7 @@ def _fresh_agent(run: dict, spec: EnvSpec, workdir: Path, device: str = "cpu"):
 def load_agent(run_dir: Path, device: str = "cpu") -> tuple[Any, dict, EnvSpec, tempfile.TemporaryDirectory]:
     """The agent of a run's latest checkpoint (a finished run's is its final agent), its stored run
     configuration and environment. The scratch directory must outlive the agent."""
-    from suite.harness import read_checkpoint
+    from suite.run.loop import read_checkpoint
     run, spec = stored_run(run_dir)
     checkpoint = Path(run_dir) / "checkpoint" / "state.pt"
     if not checkpoint.exists():

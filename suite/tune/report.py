@@ -15,8 +15,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import optuna  # noqa: E402
 from optuna.trial import TrialState  # noqa: E402
 
-from suite.provenance import git_commit  # noqa: E402
-from suite.tune import TuneSpec  # noqa: E402
+from suite.run.provenance import git_commit  # noqa: E402
+from suite.tune.study import TuneSpec  # noqa: E402
 
 
 FEW_TRIALS = 20

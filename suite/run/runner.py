@@ -15,16 +15,16 @@ from typing import Callable
 
 import torch
 
-from suite import config as cfg
-from suite import store
-from suite.algos import algorithm, check_compatible
-from suite.experiment import Method, registered_method
-from suite.errors import UsageError
-from suite.harness import CorruptCheckpoint, Run, RunSpec, read_checkpoint, resolved_config
-from suite.provenance import provenance
-from suite.registry import Profile, plan_env, profile, with_env_kwargs
-from suite.store import RunKey
-from suite.viewer import ViewerOptions
+from suite.core import config as cfg
+from suite.run import store
+from suite.methods.registry import algorithm, check_compatible
+from suite.matrix.experiment import Method, registered_method
+from suite.core.errors import UsageError
+from suite.run.loop import CorruptCheckpoint, Run, RunSpec, read_checkpoint, resolved_config
+from suite.run.provenance import provenance
+from suite.envs.registry import Profile, plan_env, profile, with_env_kwargs
+from suite.run.store import RunKey
+from suite.viewer.rerun_log import ViewerOptions
 
 DEVICES = ("auto", "cpu", "cuda")
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 from rich.console import Console
 
-from suite.errors import UsageError
+from suite.core.errors import UsageError
 
 RENDER_ADVICE = ("MuJoCo renders headless with MUJOCO_GL=egl (or osmesa where OSMesa is installed); Box2D and "
                  "classic-control tasks render through pygame")
@@ -43,10 +43,10 @@ def _writer(path: Path, fps: int):
 
 
 def run_eval(args, console: Console) -> int:
-    from suite.harness import evaluate
-    from suite.policy import load_agent
-    from suite.registry import make_env
-    from suite.store import read_table
+    from suite.run.loop import evaluate
+    from suite.run.policy import load_agent
+    from suite.envs.registry import make_env
+    from suite.run.store import read_table
 
     if args.episodes is not None and args.episodes < 1:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")

@@ -1,0 +1,5 @@
+"""The `suite` command line: one module per subcommand, `main` the parser and dispatch."""
+
+from suite.cli.main import main
+
+__all__ = ["main"]
