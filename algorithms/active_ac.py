@@ -15,8 +15,9 @@ from typing import Literal
 
 import torch
 
-from algorithms.selection import ActiveSelection, SelectionConfig, SelectionTrace
+from algorithms.selection import SelectionConfig, SelectsSteps
 from baselines.ac import ACConfig, ActorCritic
+from baselines.common.batch import Batch
 from baselines.common.policies import td0_error
 from suite.core.config import param
 
@@ -28,39 +29,27 @@ class ActiveACConfig(ACConfig, SelectionConfig):
                  "⌈T / batch⌉, cycling over the kept steps); selected = epochs passes over the kept steps only")
 
 
-class ActiveActorCritic(ActorCritic):
+class ActiveActorCritic(SelectsSteps, ActorCritic):
     Config = ActiveACConfig
 
     def __init__(self, config: ActiveACConfig, info):
         super().__init__(config, info)
-        self.active_selection = ActiveSelection(config, info.seed)
-        self.last_trace: SelectionTrace | None = None
+        self.init_selection(config, info.seed)
 
-    def selection_terms(self, episode: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+    def selection_terms(self, episode: Batch) -> tuple[torch.Tensor, torch.Tensor]:
         """δ_t² and H(π(·|s_t)) for every step of the episode, with the current networks."""
         with torch.no_grad():
             critic = self.nets.critic
-            td_error = td0_error(episode["reward"], episode["terminated"], critic(episode["obs"]),
-                                 critic(episode["next_obs"]), self.config.gamma)
-            entropy = self.nets.actor.distribution(episode["obs"]).entropy()
+            td_error = td0_error(episode.reward, episode.terminated, critic(episode.obs), critic(episode.next_obs),
+                                 self.config.gamma)
+            entropy = self.nets.actor.distribution(episode.obs).entropy()
         return td_error.square(), entropy
 
-    def transitions_to_learn_from(self, episode: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], dict]:
-        choice = self.active_selection.choose(episode["reward"].shape[0], lambda: self.selection_terms(episode))
-        self.last_trace = choice.trace
-        return {name: values[choice.selected] for name, values in episode.items()}, choice.diagnostics
+    def transitions_to_learn_from(self, episode: Batch) -> tuple[Batch, dict[str, float]]:
+        choice = self.select_steps(episode.size, lambda: self.selection_terms(episode))
+        return episode.rows(choice.selected), choice.diagnostics
 
     def gradient_steps(self, episode_length: int, kept: int) -> int:
         batches = kept if self.config.updates == "selected" else episode_length
         return self.config.epochs * math.ceil(batches / self.config.batch_size)
 
-    def episode_trace(self) -> SelectionTrace | None:
-        """How the episode just ended was scored and which steps were kept; None when not scored."""
-        return self.last_trace
-
-    def state_dict(self) -> dict:
-        return {**super().state_dict(), "selector": self.active_selection.state_dict()}
-
-    def load_state_dict(self, state: dict) -> None:
-        super().load_state_dict(state)
-        self.active_selection.load_state_dict(state["selector"])

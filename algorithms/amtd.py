@@ -18,13 +18,14 @@ import torch.nn.functional as F
 
 from algorithms.adaptive_target import adaptive_target, multi_step_backups
 from algorithms.policy_norms import deterministic_policy_gradient_sqnorm, gaussian_log_prob_sqnorm
-from algorithms.selection import ActiveSelection, SelectionConfig, SelectionTrace
-from algorithms.thinned_replay import ThinnedReplay
+from algorithms.selection import SelectionConfig, SelectsSteps
+from algorithms.thinned_replay import SequenceBatch, Sequences, ThinnedReplay
 from algorithms.thinning import gaps_and_accumulated_rewards
+from baselines.common.batch import Batch
 from baselines.common.episode import EpisodeBuffer
 from baselines.common.networks import Critic, adam
 from baselines.common.targets import clipped_double_q_target
-from baselines.td3 import TD3, TD3Config
+from baselines.td3 import TD3, Target, TD3Config
 from suite.core.agent import Transition
 from suite.core.config import param
 from suite.core.errors import UsageError
@@ -49,7 +50,7 @@ class AMTDConfig(TD3Config, SelectionConfig):
                              f"(got schedule={self.schedule!r})")
 
 
-class AMTD(TD3):
+class AMTD(SelectsSteps, TD3):
     Config = AMTDConfig
 
     def __init__(self, config: AMTDConfig, info):
@@ -57,9 +58,7 @@ class AMTD(TD3):
         self.episode = EpisodeBuffer()
         self.episode_noise: list[np.ndarray] = []
         self.episode_warm_up: list[bool] = []
-        self.active_selection = ActiveSelection(config, info.seed)
-        self.selected_in_episode = 0
-        self.last_trace: SelectionTrace | None = None
+        self.init_selection(config, info.seed)
         self.uses_classifier = config.context == "on" and config.lookahead > 1
         if self.uses_classifier:
             self.classifier = Critic(self.obs_dim, self.act_dim, config.critic_hidden, out_dim=2).to(self.device)
@@ -79,102 +78,93 @@ class AMTD(TD3):
         self.episode_warm_up.append(warm_up)
         self.episode_noise.append(np.zeros(self.act_dim, np.float32) if warm_up else self.last_exploration)
 
-    def selection_terms(self, episode: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
+    def selection_terms(self, episode: Batch, noise: torch.Tensor,
+                        warm_up: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """δ_t² and the policy term for every step of the episode, in one batched pass (current networks).
         Warm-up steps have no policy term: ∇θ log π = 0 for the uniform behaviour policy."""
-        obs, actions = episode["obs"], episode["action"]
         with torch.no_grad():
-            q = self.critic.q1(obs, actions)
-            next_q = self.critic.q1(episode["next_obs"], self.actor(episode["next_obs"]))
-            td_error = episode["reward"] + self.config.gamma * (1.0 - episode["terminated"]) * next_q - q
+            q = self.critic.q1(episode.obs, episode.action)
+            next_q = self.critic.q1(episode.next_obs, self.actor(episode.next_obs))
+            td_error = episode.reward + self.config.gamma * (1.0 - episode.terminated) * next_q - q
         if self.config.policy_term == "gaussian":
-            policy_term = gaussian_log_prob_sqnorm(self.actor, obs, episode["noise"], self.exploration_sigma)
+            policy_term = gaussian_log_prob_sqnorm(self.actor, episode.obs, noise, self.exploration_sigma)
         else:
-            policy_term = deterministic_policy_gradient_sqnorm(self.actor, self.critic.q1, obs)
-        return td_error.square(), torch.where(episode["warm_up"], 0.0, policy_term.detach())
+            policy_term = deterministic_policy_gradient_sqnorm(self.actor, self.critic.q1, episode.obs)
+        return td_error.square(), torch.where(warm_up, 0.0, policy_term.detach())
 
     def end_episode(self) -> dict[str, float]:
         episode = self.episode.tensors(self.device)
-        episode["noise"] = torch.as_tensor(np.stack(self.episode_noise), device=self.device)
-        episode["warm_up"] = torch.as_tensor(self.episode_warm_up, device=self.device)
+        noise = torch.as_tensor(np.stack(self.episode_noise), device=self.device)
+        warm_up = torch.as_tensor(self.episode_warm_up, device=self.device)
         self.episode.clear()
         self.episode_noise.clear()
         self.episode_warm_up.clear()
-        choice = self.active_selection.choose(episode["reward"].shape[0], lambda: self.selection_terms(episode))
-        self.last_trace = choice.trace
-        gaps, accumulated = gaps_and_accumulated_rewards(episode["reward"], choice.selected, self.config.gamma)
-        ended_terminated = float(episode["terminated"][-1])
+        choice = self.select_steps(episode.size, lambda: self.selection_terms(episode, noise, warm_up))
+        gaps, accumulated = gaps_and_accumulated_rewards(episode.reward, choice.selected, self.config.gamma)
+        ended_terminated = float(episode.terminated[-1])
         for n, t in enumerate(choice.selected.tolist()):
-            self.buffer.add(obs=episode["obs"][t], action=episode["action"][t], reward=episode["reward"][t],
-                            next_obs=episode["next_obs"][t], terminated=episode["terminated"][t],
+            self.buffer.add(obs=episode.obs[t], action=episode.action[t], reward=episode.reward[t],
+                            next_obs=episode.next_obs[t], terminated=episode.terminated[t],
                             accumulated=accumulated[n], gap=gaps[n], episode=self.active_selection.episodes_seen,
                             episode_terminated=ended_terminated)
-        self.selected_in_episode = choice.selected.shape[0]
-        return {**super().end_episode(), **choice.diagnostics}
-
-    def episode_trace(self) -> SelectionTrace | None:
-        """How the episode just ended was scored and which steps were kept; None when not scored."""
-        return self.last_trace
-
-    def updates_for_episode(self, episode_steps: int) -> int:
-        return episode_steps if self.config.updates == "steps" else self.selected_in_episode
+        steps = self.take_episode_steps()
+        updates = steps if self.config.updates == "steps" else choice.selected.shape[0]
+        return {**self.learn_at_episode_end(updates), **choice.diagnostics}
 
     # -- Algorithm 2: the adaptive multi-step target -------------------------------------------
-    def sample_batch(self) -> dict[str, torch.Tensor]:
+    def sample_batch(self) -> SequenceBatch:
         return self.buffer.sample_sequences(self.config.batch_size, self.config.lookahead, self.device)
 
-    def critic_target_values(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    def critic_target_values(self, batch: SequenceBatch) -> Target:
         lookahead = self.config.lookahead
         if lookahead == 1:
             return super().critic_target_values(batch)
         with torch.no_grad():
-            size = batch["reward"].shape[0]
+            size, seq = batch.reward.shape[0], batch.seq
             # One pass of the target actor and twin target critics over every state bootstrapped from:
             # s_{tᵢ+1} for R⁽¹⁾ and s_{t_{i+1}} … s_{t_{i+l−1}} for R⁽²⁾ … R⁽ˡ⁾.
-            states = torch.cat([batch["next_obs"], batch["seq_obs"][:, 1:].transpose(0, 1).reshape(-1, self.obs_dim)])
+            states = torch.cat([batch.next_obs, seq.obs[:, 1:].transpose(0, 1).reshape(-1, self.obs_dim)])
             next_q1, next_q2 = self.critic_target(states, self.target_action(states))
-            one_step = clipped_double_q_target(batch["reward"], batch["terminated"], next_q1[:size], next_q2[:size],
+            one_step = clipped_double_q_target(batch.reward, batch.terminated, next_q1[:size], next_q2[:size],
                                                self.config.gamma)
             mean_q = ((next_q1[size:] + next_q2[size:]) / 2).view(lookahead - 1, size).transpose(0, 1)
             # Column c is backup j = c + 2: it sums segments i..i+c and bootstraps from tuple i+c+1.
-            valid = batch["seq_valid"]                  # tuple i+m is stored and in tuple i's episode
+            valid = seq.valid                           # tuple i+m is stored and in tuple i's episode
             segments_exist, bootstrap_exists = valid[:, :-1], valid[:, 1:]
             # Past the episode's end: after a termination every higher backup is the full return (the n-step
             # convention, method.md §5); after a truncation it would need s_T and is unavailable.
-            terminal = ~bootstrap_exists & (batch["seq_episode_terminated"][:, :1] > 0)
+            terminal = ~bootstrap_exists & (seq.episode_terminated[:, :1] > 0)
             available = bootstrap_exists | terminal
-            backups = multi_step_backups(torch.where(segments_exist, batch["seq_accumulated"][:, :-1], 0.0),
-                                         torch.where(segments_exist, batch["seq_gap"][:, :-1], 0),
+            backups = multi_step_backups(torch.where(segments_exist, seq.accumulated[:, :-1], 0.0),
+                                         torch.where(segments_exist, seq.gap[:, :-1], 0),
                                          torch.where(bootstrap_exists, mean_q, torch.zeros_like(mean_q)),
                                          terminal.to(mean_q.dtype), self.config.gamma)
-            switches = self.context_switches(batch, bootstrap_exists)
-            self.backup_on_fraction = (available & switches).to(mean_q.dtype).mean(dim=0)
-            return adaptive_target(one_step, backups, available, switches)
+            switches = self.context_switches(seq, bootstrap_exists)
+            backup_on = (available & switches).to(mean_q.dtype).mean(dim=0)
+            return Target(adaptive_target(one_step, backups, available, switches),
+                          {f"context/b{j}_on": fraction for j, fraction in enumerate(backup_on, start=2)})
 
-    def context_switches(self, batch: dict[str, torch.Tensor], bootstrap_exists: torch.Tensor) -> torch.Tensor:
+    def context_switches(self, seq: Sequences, bootstrap_exists: torch.Tensor) -> torch.Tensor:
         """b_j = [f(s_{tᵢ}, a_{tᵢ}) == f(s_{t_{i+j−1}}, a_{t_{i+j−1}})]; 1 where the context is off or the
         episode has ended before tuple i+j−1."""
         if not self.uses_classifier:
             return torch.ones_like(bootstrap_exists)
         size, lookahead = bootstrap_exists.shape[0], self.config.lookahead
-        obs = batch["seq_obs"].transpose(0, 1).reshape(-1, self.obs_dim)
-        actions = batch["seq_action"].transpose(0, 1).reshape(-1, self.act_dim)
+        obs = seq.obs.transpose(0, 1).reshape(-1, self.obs_dim)
+        actions = seq.action.transpose(0, 1).reshape(-1, self.act_dim)
         labels = self.classifier(obs, actions).argmax(dim=-1).view(lookahead, size).transpose(0, 1)
         same = labels[:, 1:] == labels[:, :1]
         return same | ~bootstrap_exists
 
-    def update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def update(self, batch: SequenceBatch) -> dict[str, torch.Tensor]:
         metrics = super().update(batch)
         if self.uses_classifier:
             metrics.update(self.train_classifier(batch))
-        if self.config.lookahead > 1:
-            for j, fraction in enumerate(self.backup_on_fraction, start=2):
-                metrics[f"context/b{j}_on"] = fraction
         return metrics
 
-    def train_classifier(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def train_classifier(self, batch: SequenceBatch) -> dict[str, torch.Tensor]:
         """Cross-entropy on y = 1[Q₁(s, a) − Q₁(s, μ(s)) > 0], the sign of the advantage (Algorithm 2)."""
-        obs, actions = batch["obs"], batch["action"]
+        obs, actions = batch.obs, batch.action
         with torch.no_grad():
             label = (self.critic.q1(obs, actions) > self.critic.q1(obs, self.actor(obs))).long()
         logits = self.classifier(obs, actions)
@@ -192,9 +182,3 @@ class AMTD(TD3):
             modules.update(classifier=self.classifier, classifier_optimizer=self.classifier_optimizer)
         return modules
 
-    def state_dict(self) -> dict:
-        return {**super().state_dict(), "selector": self.active_selection.state_dict()}
-
-    def load_state_dict(self, state: dict) -> None:
-        super().load_state_dict(state)
-        self.active_selection.load_state_dict(state["selector"])

@@ -241,3 +241,30 @@ class ActiveSelection:
 
     def load_state_dict(self, state: dict) -> None:
         self.selector.load_state_dict(state)
+
+
+class SelectsSteps:
+    """The selector plumbing `amtd` and `active-ac` share, mixed in ahead of their base agent: the episode's
+    selection (`select_steps`), its trace for the harness (`episode_trace`, the ExplainsEpisodes protocol),
+    and the selector's state inside the agent's checkpoint."""
+
+    def init_selection(self, config: SelectionConfig, seed: int) -> None:
+        self.active_selection = ActiveSelection(config, seed)
+        self.last_trace: SelectionTrace | None = None
+
+    def select_steps(self, length: int, terms: Callable[[], tuple[torch.Tensor, torch.Tensor]]) -> EpisodeSelection:
+        """Algorithm 1 over the episode just ended; its trace is kept for `episode_trace`."""
+        choice = self.active_selection.choose(length, terms)
+        self.last_trace = choice.trace
+        return choice
+
+    def episode_trace(self) -> SelectionTrace | None:
+        """How the episode just ended was scored and which steps were kept; None when not scored."""
+        return self.last_trace
+
+    def state_dict(self) -> dict:
+        return {**super().state_dict(), "selector": self.active_selection.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        super().load_state_dict(state)
+        self.active_selection.load_state_dict(state["selector"])

@@ -2,7 +2,7 @@
 
 A softmax actor and a state-value critic, one hidden layer of 20 units each, Adam 1e-3 (actor) and
 1e-2 (critic), batch 100: the paper's discrete setup; its critic target network runs at τ = 0.1, not the
-paper's 0.001 (see the config field). It learns
+paper's 0.001 (docs/method.md, readings, has the measurements). It learns
 on-policy, as the paper's "in the on-policy case, we can immediately update the model with TD(0)": at
 each episode end, from that episode's transitions, in consecutive batches of up to 100, `epochs` times.
 (Replaying old transitions without importance weights lets −log π(a|s)·δ of actions the policy has
@@ -21,6 +21,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from baselines.common.batch import Batch
 from baselines.common.episode import EpisodeBuffer
 from baselines.common.networks import adam, soft_update
 from baselines.common.policies import SoftmaxPolicy, StateValue, td0_target
@@ -34,12 +35,10 @@ class ACConfig:
     actor_lr: float = param(1e-3, "Adam learning rate of the actor (paper)", low=0, low_open=True)
     critic_lr: float = param(1e-2, "Adam learning rate of the critic (paper)", low=0, low_open=True)
     batch_size: int = param(100, "transitions per gradient step (paper)", low=1)
-    epochs: int = param(4, "passes over each episode's transitions at its end (measured: 1 barely learns CartPole "
-                           "in 500 episodes, 4 solves it)", low=1)
+    epochs: int = param(4, "passes over each episode's transitions at its end (why 4: docs/method.md, readings)", low=1)
     gamma: float = param(0.99, "discount factor", low=0, high=1)
-    tau: float = param(0.1, "Polyak rate of the critic's target network (the paper's 0.001 leaves the target "
-                          "critic still at this agent's few updates per episode; measured, see docs/method.md)",
-                       low=0, high=1)
+    tau: float = param(0.1, "Polyak rate of the critic's target network (the paper's 0.001, and why not: "
+                            "docs/method.md, readings)", low=0, high=1)
     entropy_coef: float = param(0.0, "weight of the entropy bonus in the actor loss", low=0)
 
 
@@ -51,17 +50,17 @@ class ActorCriticNets(torch.nn.Module):
         self.critic_target = copy.deepcopy(self.critic)
 
 
-def actor_critic_update(nets: ActorCriticNets, actor_optimizer, critic_optimizer, batch: dict[str, torch.Tensor],
+def actor_critic_update(nets: ActorCriticNets, actor_optimizer, critic_optimizer, batch: Batch,
                         config: ACConfig) -> dict[str, torch.Tensor]:
     """One TD(0) step on a batch of transitions: critic to r + γ(1−term)V'(s′), actor along δ·∇log π."""
     with torch.no_grad():
-        target = td0_target(batch["reward"], batch["terminated"], nets.critic_target(batch["next_obs"]), config.gamma)
-    value = nets.critic(batch["obs"])
+        target = td0_target(batch.reward, batch.terminated, nets.critic_target(batch.next_obs), config.gamma)
+    value = nets.critic(batch.obs)
     critic_loss = F.mse_loss(value, target)
     advantage = (target - value).detach()
-    distribution = nets.actor.distribution(batch["obs"])
+    distribution = nets.actor.distribution(batch.obs)
     entropy = distribution.entropy().mean()
-    actor_loss = -(distribution.log_prob(batch["action"]) * advantage).mean() - config.entropy_coef * entropy
+    actor_loss = -(distribution.log_prob(batch.action) * advantage).mean() - config.entropy_coef * entropy
     critic_optimizer.zero_grad(set_to_none=True)
     critic_loss.backward()
     critic_optimizer.step()
@@ -91,7 +90,7 @@ class ActorCritic:
     def observe(self, transition: Transition) -> None:
         self.episode.add(transition)
 
-    def transitions_to_learn_from(self, episode: dict[str, torch.Tensor]) -> tuple[dict[str, torch.Tensor], dict]:
+    def transitions_to_learn_from(self, episode: Batch) -> tuple[Batch, dict[str, float]]:
         """The transitions an episode contributes (all of them here) and diagnostics about the choice."""
         return episode, {}
 
@@ -104,11 +103,11 @@ class ActorCritic:
         self.episode.clear()
         kept, diagnostics = self.transitions_to_learn_from(episode)
         metrics: dict[str, list[torch.Tensor]] = {}
-        size, batch_size = kept["reward"].shape[0], self.config.batch_size
+        size, batch_size = kept.size, self.config.batch_size
         batches = math.ceil(size / batch_size)
-        for step in range(self.gradient_steps(episode["reward"].shape[0], size)):
+        for step in range(self.gradient_steps(episode.size, size)):
             start = (step % batches) * batch_size   # consecutive batches, cycling over the transitions
-            batch = {name: values[start:start + batch_size] for name, values in kept.items()}
+            batch = kept.rows(slice(start, start + batch_size))
             for name, value in actor_critic_update(self.nets, self.actor_optimizer, self.critic_optimizer,
                                                    batch, self.config).items():
                 metrics.setdefault(name, []).append(value)

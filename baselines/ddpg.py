@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 
+from baselines.common.batch import Batch
 from baselines.common.networks import Critic, frozen, soft_update
 from baselines.common.off_policy import OffPolicyAgent, OffPolicyConfig
 from baselines.common.targets import one_step_target
@@ -27,18 +28,17 @@ class DDPG(OffPolicyAgent):
     def build_critic(self) -> torch.nn.Module:
         return Critic(self.obs_dim, self.act_dim, self.config.critic_hidden)
 
-    def update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
         with torch.no_grad():
-            next_obs = batch["next_obs"]
-            next_q = self.critic_target(next_obs, self.actor_target(next_obs)).squeeze(-1)
-            target = one_step_target(batch["reward"], batch["terminated"], next_q, self.config.gamma)
-        q = self.critic(batch["obs"], batch["action"]).squeeze(-1)
+            next_q = self.critic_target(batch.next_obs, self.actor_target(batch.next_obs)).squeeze(-1)
+            target = one_step_target(batch.reward, batch.terminated, next_q, self.config.gamma)
+        q = self.critic(batch.obs, batch.action).squeeze(-1)
         critic_loss = F.mse_loss(q, target)
         self.critic_optimizer.zero_grad(set_to_none=True)
         critic_loss.backward()
         self.critic_optimizer.step()
         with frozen(self.critic):
-            actor_loss = -self.critic(batch["obs"], self.actor(batch["obs"])).mean()
+            actor_loss = -self.critic(batch.obs, self.actor(batch.obs)).mean()
         self.actor_optimizer.zero_grad(set_to_none=True)
         actor_loss.backward()
         self.actor_optimizer.step()

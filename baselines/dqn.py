@@ -15,6 +15,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from baselines.common.batch import Batch
+from baselines.common.metrics import mean_metrics
 from baselines.common.networks import adam, mlp
 from baselines.common.replay import ReplayBuffer
 from baselines.common.targets import q_learning_target
@@ -76,15 +78,14 @@ class DQN:
         self.env_steps += 1
         if self.env_steps >= self.config.learning_starts and self.env_steps % self.config.train_every == 0:
             for _ in range(self.config.gradient_steps):
-                self.pending.append(self.update(self.buffer.sample(self.config.batch_size, self.device)))
+                self.pending.append(self.update(Batch.of(self.buffer.sample(self.config.batch_size, self.device))))
         if self.env_steps % self.config.target_update_every == 0:
             self.q_target.load_state_dict(self.q.state_dict())
 
-    def update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
         with torch.no_grad():
-            target = q_learning_target(batch["reward"], batch["terminated"], self.q_target(batch["next_obs"]),
-                                       self.config.gamma)
-        q = self.q(batch["obs"]).gather(1, batch["action"].unsqueeze(1)).squeeze(1)
+            target = q_learning_target(batch.reward, batch.terminated, self.q_target(batch.next_obs), self.config.gamma)
+        q = self.q(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
         loss = F.smooth_l1_loss(q, target)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
@@ -93,11 +94,8 @@ class DQN:
         return {"losses/td": loss.detach(), "values/q": q.detach().mean()}
 
     def end_episode(self) -> dict[str, float]:
-        metrics = {"explore/epsilon": epsilon_at(self.env_steps, self.config)}
-        if self.pending:
-            for name in self.pending[0]:
-                metrics[name] = float(torch.stack([m[name] for m in self.pending]).mean())
-            self.pending.clear()
+        metrics = {"explore/epsilon": epsilon_at(self.env_steps, self.config), **mean_metrics(self.pending)}
+        self.pending.clear()
         return metrics
 
     def policy_modules(self) -> dict[str, torch.nn.Module]:

@@ -49,11 +49,11 @@ class Reinforce:
     def end_episode(self) -> dict[str, float]:
         batch = self.episode.tensors(self.device)
         self.episode.clear()
-        returns = returns_to_go(batch["reward"], self.config.gamma)
+        returns = returns_to_go(batch.reward, self.config.gamma)
         metrics = {}
         advantage = returns
         if self.config.baseline:
-            value = self.value(batch["obs"])
+            value = self.value(batch.obs)
             value_loss = F.mse_loss(value, returns)
             self.value_optimizer.zero_grad(set_to_none=True)
             value_loss.backward()
@@ -62,9 +62,9 @@ class Reinforce:
             metrics["losses/value"] = float(value_loss.detach())
         if self.config.normalize_advantages and advantage.numel() > 1:
             advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-8)
-        distribution = self.policy.distribution(batch["obs"])
+        distribution = self.policy.distribution(batch.obs)
         entropy = distribution.entropy().mean()
-        policy_loss = -(distribution.log_prob(batch["action"]) * advantage).mean() - self.config.entropy_coef * entropy
+        policy_loss = -(distribution.log_prob(batch.action) * advantage).mean() - self.config.entropy_coef * entropy
         self.policy_optimizer.zero_grad(set_to_none=True)
         policy_loss.backward()
         self.policy_optimizer.step()

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import torch
 import torch.nn.functional as F
 
+from baselines.common.batch import Batch
 from baselines.common.networks import frozen, soft_update
 from baselines.common.off_policy import OffPolicyAgent, OffPolicyConfig
 from baselines.common.targets import clipped_double_q_target, smoothed_target_action
@@ -20,6 +22,13 @@ class TD3Config(OffPolicyConfig):
     policy_delay: int = param(2, "critic updates per actor and target update", low=1)
 
 
+class Target(NamedTuple):
+    """The critics' regression target, and metrics about how it was formed (amtd's: which backups were on)."""
+
+    values: torch.Tensor
+    metrics: dict[str, torch.Tensor] = {}
+
+
 class TD3(OffPolicyAgent):
     Config = TD3Config
 
@@ -30,16 +39,15 @@ class TD3(OffPolicyAgent):
         return smoothed_target_action(target_action, noise, self.config.noise_clip * self.action_scale,
                                       self.low, self.high)
 
-    def critic_target_values(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    def critic_target_values(self, batch: Batch) -> Target:
+        """The critics' regression target for every row of `batch` (a hook: amtd's is its adaptive target)."""
         with torch.no_grad():
-            next_obs = batch["next_obs"]
-            next_q1, next_q2 = self.critic_target(next_obs, self.target_action(next_obs))
-            return clipped_double_q_target(batch["reward"], batch["terminated"], next_q1, next_q2,
-                                           self.config.gamma)
+            next_q1, next_q2 = self.critic_target(batch.next_obs, self.target_action(batch.next_obs))
+            return Target(clipped_double_q_target(batch.reward, batch.terminated, next_q1, next_q2, self.config.gamma))
 
-    def update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        target = self.critic_target_values(batch)
-        q1, q2 = self.critic(batch["obs"], batch["action"])
+    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
+        target, target_metrics = self.critic_target_values(batch)
+        q1, q2 = self.critic(batch.obs, batch.action)
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
         self.critic_optimizer.zero_grad(set_to_none=True)
         critic_loss.backward()
@@ -48,11 +56,11 @@ class TD3(OffPolicyAgent):
                    "td/abs_error": (target - q1.detach()).abs().mean()}
         if (self.updates + 1) % self.config.policy_delay == 0:
             with frozen(self.critic):
-                actor_loss = -self.critic.q1(batch["obs"], self.actor(batch["obs"])).mean()
+                actor_loss = -self.critic.q1(batch.obs, self.actor(batch.obs)).mean()
             self.actor_optimizer.zero_grad(set_to_none=True)
             actor_loss.backward()
             self.actor_optimizer.step()
             soft_update(self.critic_target, self.critic, self.config.tau)
             soft_update(self.actor_target, self.actor, self.config.tau)
             metrics["losses/actor"] = actor_loss.detach()
-        return metrics
+        return {**metrics, **target_metrics}

@@ -12,17 +12,18 @@ from pathlib import Path
 
 import numpy as np
 
-from suite.run import store
 from suite.envs.registry import environments
-from suite.report.build import CONTINUOUS_METHODS, DISCRETE_METHODS, build_report
+from suite.matrix import experiment
+from suite.methods.registry import of_kind
+from suite.report.build import build_report
+from suite.run import store
 
 
 def synthesize(results: Path, seeds: int, points: int) -> int:
     rng = np.random.default_rng(0)
     count = 0
     for env_id, spec in environments().items():
-        methods = DISCRETE_METHODS if spec.kind == "discrete" else CONTINUOUS_METHODS
-        for algo in methods:
+        for algo in of_kind(spec.kind):
             for seed in range(seeds):
                 run_dir = results / "quick" / env_id / algo / f"seed-{seed}"
                 unit = "episodes" if spec.kind == "discrete" else "steps"
@@ -48,7 +49,8 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         runs = synthesize(Path(tmp) / "results", args.seeds, args.points)
         started = time.perf_counter()
-        written = build_report(Path(tmp) / "results", "quick", Path(tmp) / "report")
+        written = build_report(Path(tmp) / "results", experiment.load("paper").with_profile("quick"),
+                               Path(tmp) / "report")
         elapsed = time.perf_counter() - started
     print(f"{runs} runs, {args.points + 1} evaluation points and {args.points * 10} episodes each: "
           f"{len(written)} files in {elapsed:.2f} s")

@@ -18,8 +18,9 @@ import time
 from pathlib import Path
 
 from suite.matrix import experiment
-from suite.run.locks import RunLock
 from suite.matrix.plan import plan
+from suite.run.locks import RunLock
+from suite.run.state import RunState
 
 
 def held_elsewhere(run_dir: Path) -> bool:
@@ -56,7 +57,7 @@ def main() -> int:
     for run in runs:
         key = run.key
         state = plan(chosen, args.results, [key.algo], [key.env], [key.seed])[0].state
-        if state in ("done", "conflict", "failed") or held_elsewhere(key.directory(args.results)):
+        if state in (RunState.DONE, RunState.CONFLICT, RunState.FAILED) or held_elsewhere(key.directory(args.results)):
             continue
         print(f"{time.strftime('%H:%M:%S')} {key}", flush=True)
         subprocess.run([sys.executable, "-m", "suite", "run", "--all", "--experiment", args.experiment,
@@ -64,9 +65,9 @@ def main() -> int:
                         "--seeds", str(key.seed), "--workers", "1"], check=False)
         after = plan(chosen, args.results, [key.algo], [key.env], [key.seed])[0].state
         print(f"{time.strftime('%H:%M:%S')} {key}: {after}", flush=True)
-        if after == "done" and not args.no_commit:
+        if after == RunState.DONE and not args.no_commit:
             commit(key.directory(args.results), f"{chosen.name} study: {key.env}/{key.algo}/seed-{key.seed} done")
-        if after in ("partial", "new") and not held_elsewhere(key.directory(args.results)):
+        if after in (RunState.PARTIAL, RunState.NEW) and not held_elsewhere(key.directory(args.results)):
             return 130                                          # stopped: resume with the same command
     return 0
 

@@ -3,7 +3,6 @@
 import sys
 from pathlib import Path
 
-import pandas as pd
 
 from suite.run.store import load_episodes, load_evaluations, load_runs
 

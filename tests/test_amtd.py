@@ -41,7 +41,7 @@ def agent_with_two_episodes(tmp_path: Path, **overrides) -> AMTD:
 
 
 def targets(agent: AMTD) -> torch.Tensor:
-    return agent.critic_target_values(agent.buffer.sequences(torch.arange(5), agent.config.lookahead))
+    return agent.critic_target_values(agent.buffer.sequences(torch.arange(5), agent.config.lookahead)).values
 
 
 def test_adaptive_target_with_termination_and_truncation_inside_the_lookahead(tmp_path):
@@ -85,7 +85,7 @@ def test_past_a_termination_inside_a_segment_every_higher_backup_is_the_full_ret
         (2.0 + 0.5 * (2.0 + 0.5 ** 4 * 3) + 0.25 * full_from_1 + 0.125 * full_from_1) / 1.875,
         # the last tuple (not itself terminal: its step 8 is followed by step 9): R1 = 2 + .5*2 ; R2..R4 = G₂ = 6
         (3.0 + 0.5 * 6.0 + 0.25 * 6.0 + 0.125 * 6.0) / 1.875])
-    torch.testing.assert_close(agent.critic_target_values(batch), expected)
+    torch.testing.assert_close(agent.critic_target_values(batch).values, expected)
 
 
 def test_context_switch_turns_a_backup_off(tmp_path):

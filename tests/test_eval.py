@@ -1,7 +1,6 @@
 """A trained agent back from its run directory: `suite eval` replays its last evaluation, writes a video,
 and `load_policy` gives the same actions from policy.pt alone."""
 
-import json
 
 import numpy as np
 import pandas as pd
@@ -9,8 +8,8 @@ import pytest
 import torch
 
 from conftest import SMALL_NETS, suite_cli
-from suite.run.policy import load_policy
 from suite.envs.registry import env_spec, make_env
+from suite.run.policy import load_policy
 
 
 def smoke_run(results, algo: str, env: str, *sets: str) -> None:

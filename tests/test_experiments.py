@@ -2,15 +2,14 @@
 a stored run with another configuration for one of its own."""
 
 import json
-import sys
 from pathlib import Path
 
 import pandas as pd
 import pytest
 
 from conftest import suite_cli
-from suite.matrix import experiment
 from suite.core.errors import UsageError
+from suite.matrix import experiment
 
 TINY = ["actor_hidden=[16]", "critic_hidden=[16]"]
 
@@ -99,8 +98,8 @@ def test_a_method_the_report_code_never_heard_of_is_drawn_or_marked_missing(tmp_
     """An algorithm registered here, in the test, and named by an experiment: its panel marks it missing."""
     from suite.methods import registry as algos
     from suite.report.build import build_report
-    monkeypatch.setitem(algos.ALGORITHMS, "td3-copy", algos.Algorithm(
-        "td3-copy", "continuous", "baselines.td3:TD3", "TD3 under another name", "TD3 (copy)"))
+    monkeypatch.setitem(algos.algorithms(), "td3-copy", algos.Algorithm(
+        "td3-copy", "continuous", "baselines.td3:TD3", "TD3 (copy)", "TD3 under another name"))
     results = tmp_path / "results"
     suite_cli("run", "--algo", "td3", "--env", "InvertedPendulum-v5", "--profile", "smoke", "--results",
               str(results), "--set", *TINY, check=True)

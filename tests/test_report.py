@@ -6,8 +6,8 @@ import pandas as pd
 import pytest
 
 from conftest import suite_cli
+from suite.report.metrics import Cell, max_average_return
 from suite.run import store
-from suite.report.tables import Cell, max_average_return
 
 # Hopper: td3 has seeds 0, 1, 2; amtd has seeds 0 and 1 only (a seed missing); amtd's seed 1 curve is shorter.
 CURVES = {

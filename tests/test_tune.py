@@ -13,12 +13,13 @@ import pandas as pd
 import pytest
 from optuna.trial import TrialState
 
-from conftest import ROOT, SMALL_NETS, suite_cli
-from suite.core.errors import UsageError
-from suite.tune.study import area_under_curve, trial_value
-from suite.tune.space import build_space, parse_dimension, to_overrides
 from algorithms.amtd import AMTDConfig
 from baselines.td3 import TD3Config
+from conftest import ROOT, SMALL_NETS, suite_cli
+from suite.core.errors import UsageError
+from suite.report.metrics import area_under_curve
+from suite.tune.space import build_space, parse_dimension, to_overrides
+from suite.tune.study import trial_value
 
 # Tiny trials: TD3-family runs of 1,000 steps on InvertedPendulum (smoke profile: evaluation every 500 steps).
 TRIAL = ["--env", "InvertedPendulum-v5", "--profile", "smoke", "--set", *SMALL_NETS]

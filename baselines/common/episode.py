@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from baselines.common.batch import Batch
 from suite.core.agent import Transition
 
 
@@ -18,14 +19,14 @@ class EpisodeBuffer:
     def __len__(self) -> int:
         return len(self.transitions)
 
-    def tensors(self, device: str = "cpu") -> dict[str, torch.Tensor]:
-        """obs, action, reward, next_obs, terminated, truncated of the episode, in time order."""
+    def tensors(self, device: str = "cpu") -> Batch:
+        """The episode's transitions, in time order."""
         t = self.transitions
         as_float = lambda values: torch.as_tensor(np.asarray(values, dtype=np.float32), device=device)
-        return {"obs": as_float([x.obs for x in t]), "action": torch.as_tensor(np.asarray([x.action for x in t]),
-                                                                                 device=device),
-                "reward": as_float([x.reward for x in t]), "next_obs": as_float([x.next_obs for x in t]),
-                "terminated": as_float([x.terminated for x in t]), "truncated": as_float([x.truncated for x in t])}
+        return Batch(obs=as_float([x.obs for x in t]), action=torch.as_tensor(np.asarray([x.action for x in t]),
+                                                                              device=device),
+                     reward=as_float([x.reward for x in t]), next_obs=as_float([x.next_obs for x in t]),
+                     terminated=as_float([x.terminated for x in t]))
 
     def clear(self) -> None:
         self.transitions.clear()

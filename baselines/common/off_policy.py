@@ -14,6 +14,8 @@ from typing import Literal
 import numpy as np
 import torch
 
+from baselines.common.batch import Batch
+from baselines.common.metrics import mean_metrics
 from baselines.common.networks import DeterministicActor, TwinCritic, adam
 from baselines.common.replay import ReplayBuffer
 from suite.core.agent import EnvInfo, Transition
@@ -45,7 +47,16 @@ class OffPolicyConfig:
 
 
 class OffPolicyAgent(abc.ABC):
-    """Acts with μ(s) + N(0, σ²), stores transitions, and trains on the configured schedule."""
+    """Acts with μ(s) + N(0, σ²), stores transitions, and trains on the configured schedule.
+
+    A subclass overrides these hooks (each returns what it computes):
+      build_critic() → the critic module;  build_buffer() → the replay buffer (called once, in __init__)
+      store(transition)                    after every step, in `observe`: what goes into the buffer
+      sample_batch() → a batch             before every update
+      update(batch) → metrics              one gradient step (loss tensors, not floats: no host sync)
+      end_episode() → metrics              the agent protocol's; the default is
+                                           learn_at_episode_end(take_episode_steps())
+    """
 
     Config = OffPolicyConfig
 
@@ -109,16 +120,22 @@ class OffPolicyAgent(abc.ABC):
                         next_obs=transition.next_obs, terminated=float(transition.terminated))
 
     def end_episode(self) -> dict[str, float]:
+        return self.learn_at_episode_end(self.take_episode_steps())
+
+    def take_episode_steps(self) -> int:
+        """The steps of the episode that just ended (the counter starts again for the next one)."""
         steps, self.episode_steps = self.episode_steps, 0
+        return steps
+
+    def learn_at_episode_end(self, updates: int) -> dict[str, float]:
+        """`updates` gradient steps under the per-episode schedule (none before a batch is stored), and the
+        mean of every update's metrics since the last episode end."""
         if self.config.schedule == "per-episode" and self.buffer.size >= self.config.batch_size:
-            self.pending_metrics.append(self.train(self.updates_for_episode(steps)))
-        metrics = _mean_metrics(self.pending_metrics)
+            self.pending_metrics.append(self.train(updates))
+        metrics = mean_metrics(self.pending_metrics)
         self.pending_metrics.clear()
         metrics["updates"] = float(self.updates)
         return metrics
-
-    def updates_for_episode(self, episode_steps: int) -> int:
-        return episode_steps
 
     def train(self, iterations: int) -> dict[str, torch.Tensor]:
         """`iterations` gradient updates; metrics summed as tensors so the loop never waits on the host."""
@@ -132,11 +149,11 @@ class OffPolicyAgent(abc.ABC):
             self.updates += 1
         return {name: totals[name] / counts[name] for name in totals}
 
-    def sample_batch(self) -> dict[str, torch.Tensor]:
-        return self.buffer.sample(self.config.batch_size, self.device)
+    def sample_batch(self) -> Batch:
+        return Batch.of(self.buffer.sample(self.config.batch_size, self.device))
 
     @abc.abstractmethod
-    def update(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
         """One gradient step on `batch`; returns loss tensors (not floats: no host sync here)."""
 
     def policy_modules(self) -> dict[str, torch.nn.Module]:
@@ -163,9 +180,3 @@ class OffPolicyAgent(abc.ABC):
         for name, value in state["counters"].items():
             setattr(self, name, value)
 
-
-def _mean_metrics(chunks: list[dict[str, torch.Tensor]]) -> dict[str, float]:
-    if not chunks:
-        return {}
-    names = chunks[0].keys()
-    return {name: float(torch.stack([c[name] for c in chunks if name in c]).mean()) for name in names}

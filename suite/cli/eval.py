@@ -8,8 +8,8 @@ import os
 from pathlib import Path
 
 import numpy as np
-from rich.console import Console
 
+from suite.cli.common import console
 from suite.core.errors import UsageError
 
 RENDER_ADVICE = ("MuJoCo renders headless with MUJOCO_GL=egl (or osmesa where OSMesa is installed); Box2D and "
@@ -42,7 +42,7 @@ def _writer(path: Path, fps: int):
         raise UsageError(f"--video cannot write {path}: {error}; pip install 'imageio[ffmpeg]'") from None
 
 
-def run_eval(args, console: Console) -> int:
+def run(args) -> int:
     from suite.run.loop import evaluate
     from suite.run.policy import load_agent
     from suite.envs.registry import make_env

@@ -9,16 +9,18 @@ from pathlib import Path
 from rich.console import Console
 from rich.table import Table
 
+from suite.cli.progress import progress_bar
+from suite.cli.view import viewer_options
 from suite.core import config as cfg
-from suite.matrix import experiment
-from suite.run import store
 from suite.core.errors import UsageError
+from suite.envs.registry import env_kwargs
+from suite.matrix import experiment
 from suite.matrix.executors import LocalExecutor, RayExecutor
 from suite.matrix.plan import DEFAULT_RATES, estimate, plan
-from suite.cli.progress import progress_bar
-from suite.envs.registry import env_kwargs
-from suite.run.runner import RETRIED, config_differences, conflict_message
-from suite.cli.view import viewer_options
+from suite.run import store
+from suite.run.rundir import RunDir
+from suite.run.runner import config_differences, conflict_message
+from suite.run.state import ENDED, RETRIED, TO_RUN, RunState
 
 
 def run_matrix(args, console: Console, errors: Console) -> int:
@@ -34,16 +36,16 @@ def run_matrix(args, console: Console, errors: Console) -> int:
                 device=args.device, checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args),
                 env_kwargs=env_kwargs(cfg.parse_assignments(args.env_kwargs)))
     table = estimate(runs, args.results)
-    conflicts = [r for r in runs if r.state == "conflict"]
+    conflicts = [r for r in runs if r.state == RunState.CONFLICT]
     if args.dry_run:
         print_plan(table, chosen, args, console)
         _print_conflicts(conflicts, args.results, errors)
         return 0
-    todo = [r.spec for r in runs if r.state in ("new", "partial") or (r.state in RETRIED and args.retry_failed)]
+    todo = [r.spec for r in runs if r.state in TO_RUN or (r.state in RETRIED and args.retry_failed)]
     skipped_failed = [r for r in runs if r.state in RETRIED and not args.retry_failed]
     console.print("[bold]resolved configuration[/] per algorithm (every run's full configuration is stored in its "
                   "config.json)")
-    for algo, spec in {r.spec.key.algo: r.spec for r in runs if r.state != "conflict"}.items():
+    for algo, spec in {r.spec.key.algo: r.spec for r in runs if r.state != RunState.CONFLICT}.items():
         settings = " ".join(f"{key}={json.dumps(value, separators=(',', ':'))}"
                             for key, value in cfg.to_dict(spec.config).items())
         console.print(f"  {algo}: {settings}", highlight=False, soft_wrap=True)
@@ -81,14 +83,13 @@ def _run_with_display(executor, todo, results: Path, console: Console, retry: bo
     progress = progress_bar(console)
     overall = progress.add_task("all runs", total=len(todo), unit="runs")
     tasks: dict = {}
-    finished_states = ("done", "failed", "stopped", "corrupt")
     started = time.time()          # a status written before this matrix (an earlier one's) is not its progress
 
     def tick(active) -> None:
         active_keys = {spec.key for spec in active}
         for spec in active:
             status = store.read_status(spec.key.directory(results)) or {}
-            if status.get("state") != "running":
+            if status.get("state") != RunState.RUNNING:
                 continue
             done = status.get("episodes" if spec.plan.unit == "episodes" else "env_steps", 0)
             if spec.key not in tasks:
@@ -97,7 +98,7 @@ def _run_with_display(executor, todo, results: Path, console: Console, retry: bo
             progress.update(tasks[spec.key], completed=done)
         for key in [k for k in tasks if k not in active_keys]:
             progress.remove_task(tasks.pop(key))
-        finished = sum(status.get("state") in finished_states and status.get("updated", 0) >= started
+        finished = sum(status.get("state") in ENDED and status.get("updated", 0) >= started
                        for status in ((store.read_status(s.key.directory(results)) or {}) for s in todo))
         progress.update(overall, completed=finished)
 
@@ -112,7 +113,7 @@ def _summary(runs, chosen, args, console: Console, errors: Console, completed: b
     failed = []
     for run in runs:
         status = store.read_status(run.key.directory(args.results)) or {}
-        state = "conflict" if run.state == "conflict" else status.get("state", "new")
+        state = RunState.CONFLICT if run.state == RunState.CONFLICT else RunDir(run.key.directory(args.results)).state()
         states[state] = states.get(state, 0) + 1
         if state in RETRIED:
             failed.append((run.key, f"{state}: {status.get('reason')}"))
@@ -122,8 +123,8 @@ def _summary(runs, chosen, args, console: Console, errors: Console, completed: b
     if failed:
         errors.print("run the same command with --retry-failed to run these again (a corrupt run from its last good "
                      "checkpoint, else from zero)", highlight=False)
-    _print_conflicts([r for r in runs if r.state == "conflict"], args.results, errors)
+    _print_conflicts([r for r in runs if r.state == RunState.CONFLICT], args.results, errors)
     if not completed:
         console.print("stopped on request: every run is resumable; run the same command again to continue")
     console.print(f"results in {args.results.resolve()}/{chosen.profile.name}/")
-    return 1 if failed or states.get("conflict") else (0 if completed else 130)
+    return 1 if failed or states.get(RunState.CONFLICT) else (0 if completed else 130)

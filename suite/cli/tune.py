@@ -3,6 +3,7 @@ the study's outputs."""
 
 from __future__ import annotations
 
+import argparse
 import json
 import re
 import signal
@@ -11,9 +12,10 @@ from pathlib import Path
 
 from rich.console import Console
 
+from suite.cli.common import console, seeds_arg
 from suite.core import config as cfg
 from suite.core.errors import UsageError
-from suite.tune.space import OBJECTIVES, PRUNERS, SAMPLERS, build_space
+from suite.tune.space import OBJECTIVES, PRUNERS, SAMPLERS, build_space, field_of
 
 STUDY_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -64,6 +66,14 @@ def add_parser(commands) -> None:
                       help="how often a worker marks its trial alive; a silent trial is failed after 4x this")
 
 
+def run(args) -> int:
+    try:
+        seeds = seeds_arg(args.seeds)
+    except argparse.ArgumentTypeError as error:
+        raise UsageError(str(error)) from None
+    return run_tune(args, seeds, console)
+
+
 def run_tune(args, seeds: list[int], console: Console) -> int:
     from suite.methods.registry import algorithm
     from suite.run.runner import build_spec
@@ -83,7 +93,7 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
     dimensions = build_space(entry.agent_class().Config, params, args.space)
     fixed = cfg.parse_assignments(args.overrides)
     for name in (d.name for d in dimensions):
-        if ("intervals" if name == "K" else name) in fixed:
+        if field_of(name) in fixed:
             raise UsageError(f"{name} is both searched and fixed with --set; drop one")
     unit = [build_spec(args.algo, args.env, seed, args.profile, steps=args.steps, episodes=args.episodes,
                        overrides=fixed, device=args.device, threads=args.threads).plan.unit for seed in seeds][0]

@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from suite.cli.common import console
 from suite.core.errors import UsageError
 from suite.viewer.rerun_log import MODES, ViewerOptions
 
@@ -36,7 +37,7 @@ def viewer_options(args) -> ViewerOptions | None:
     return ViewerOptions(mode=args.rerun, address=args.rerun_addr, frames=args.rerun_frames)
 
 
-def add_view_parser(commands) -> None:
+def add_parser(commands) -> None:
     view = commands.add_parser("view", help="open a run's stored rerun recording (run.rrd)")
     view.add_argument("run_dir", type=Path, help="a run directory, e.g. results/quick/Hopper-v5/amtd/seed-0")
 
@@ -45,7 +46,7 @@ def _has_display() -> bool:
     return sys.platform in ("darwin", "win32") or bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
-def cmd_view(args, console) -> int:
+def run(args) -> int:
     recording = args.run_dir / "run.rrd" if args.run_dir.is_dir() else args.run_dir
     if not recording.exists():
         raise UsageError(f"no recording at {recording}: run with --rerun save to write one")

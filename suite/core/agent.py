@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import gymnasium as gym
 import numpy as np
@@ -39,7 +39,21 @@ class Transition:
     """A time limit cut the episode: the next state still has a value."""
 
 
+@runtime_checkable
 class Agent(Protocol):
+    """What the harness calls, in this order: `Agent(config, info)` once; then per episode, `act` and
+    `observe` once per step (`act` is skipped during the random warm-up steps, `observe` never is), and
+    `end_episode` once the episode terminated or was truncated (not when the budget cuts it); `act(...,
+    explore=False)` between episodes for evaluations; `state_dict` at checkpoints, `load_state_dict` on
+    resume, straight after construction. An agent learns in `observe` or `end_episode`, as its schedule
+    says, and owns its randomness (seeded from `info.seed`, saved in its state)."""
+
+    Config: ClassVar[type]
+    """The agent's typed configuration: a frozen dataclass of `suite.core.config.param` fields."""
+
+    def __init__(self, config: Any, info: EnvInfo) -> None:
+        ...
+
     def act(self, obs: np.ndarray, explore: bool) -> Any:
         """An action for `obs`; `explore=False` is the evaluation policy (no noise, greedy)."""
 
@@ -47,7 +61,8 @@ class Agent(Protocol):
         """One environment step, in order; an agent may learn here (per-step schedules)."""
 
     def end_episode(self) -> dict[str, float]:
-        """The episode is over; learn if the schedule says so and return metrics to log."""
+        """The episode is over; learn if the schedule says so and return the metrics to log (episodes.csv,
+        one column each; a NaN or infinite value fails the run as diverged)."""
 
     def policy_modules(self) -> dict[str, Any]:
         """The torch modules that `act(obs, explore=False)` uses; a finished run stores their weights alone
@@ -60,11 +75,12 @@ class Agent(Protocol):
         ...
 
 
+@runtime_checkable
 class ExplainsEpisodes(Protocol):
     """Optional: an agent that can say, per step, how it treated the episode that just ended (amtd's
     selection scores): an object with per-step tensors `score` and `kept` and a `rows()` method for the
     stored table (algorithms.selection.SelectionTrace). The harness stores the first episode after each
     evaluation and shows the latest one in the viewer."""
 
-    def episode_trace(self):
-        ...
+    def episode_trace(self) -> Any:
+        """The trace of the episode that `end_episode` just closed, or None (called after it)."""

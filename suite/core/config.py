@@ -11,9 +11,15 @@ import dataclasses
 import math
 import types
 import typing
-from typing import Any, Literal
+from typing import Any, ClassVar, Literal, Protocol
 
 from suite.core.errors import UsageError, unknown
+
+
+class Config(Protocol):
+    """An algorithm's config: a frozen dataclass whose fields are declared with `param` (its `Agent.Config`)."""
+
+    __dataclass_fields__: ClassVar[dict[str, Any]]
 
 
 def param(default: Any, help: str, *, low: float | None = None, high: float | None = None,

@@ -13,10 +13,11 @@ import time
 from pathlib import Path
 from typing import Callable
 
-from suite.run import store
-from suite.run.loop import RunSpec
 from suite.run.locks import RunLock
+from suite.run.rundir import RunDir
 from suite.run.runner import execute, stored_state
+from suite.run.spec import RunSpec
+from suite.run.state import ENDED, RunState
 
 POLL_S = 0.25
 
@@ -25,14 +26,14 @@ def run_planned(spec: RunSpec, results: Path, stop_requested: Callable[[], bool]
                 retry: bool = False) -> str:
     """The worker's whole job, local or remote: take the run's lock, re-check its state, run or resume it.
 
-    Returns the final state, or "locked" when another live process holds the run.
+    Returns the final state, or LOCKED when another live process holds the run.
     """
     lock = RunLock(spec.key.directory(results))
     if not lock.acquire():
-        return "locked"
+        return RunState.LOCKED
     try:
-        if stored_state(spec, results) == "done":
-            return "done"
+        if stored_state(spec, results) == RunState.DONE:
+            return RunState.DONE
         return execute(spec, results, stop_requested=stop_requested, retry=retry)
     finally:
         lock.release()
@@ -46,13 +47,11 @@ def _local_worker(spec: RunSpec, results: Path, stop_event, retry: bool) -> None
 
 def mark_dead(spec: RunSpec, results: Path, exitcode: int) -> None:
     """A worker process died without recording an outcome: record it as failed, with how it died."""
-    run_dir = spec.key.directory(results)
-    status = store.read_status(run_dir) or {}
-    if status.get("state") in ("done", "failed", "stopped", "corrupt"):
+    run_dir = RunDir(spec.key.directory(results))
+    if (run_dir.status() or {}).get("state") in ENDED:
         return
     how = f"signal {-exitcode}" if exitcode < 0 else f"exit code {exitcode}"
-    store.write_json(run_dir / "status.json", {**status, "state": "failed",
-                                               "reason": f"the worker process died ({how})", "traceback": None})
+    run_dir.mark(RunState.FAILED, f"the worker process died ({how})")
 
 
 class LocalExecutor:
@@ -63,8 +62,8 @@ class LocalExecutor:
         self.context = multiprocessing.get_context("forkserver")
         # Everything a worker runs is imported once, when the fork server starts: workers never mix the code
         # they were started with and files edited on disk since (a matrix outlives many edits).
-        from suite.methods.registry import ALGORITHMS
-        agents = sorted({entry.target.partition(":")[0] for entry in ALGORITHMS.values()})
+        from suite.methods.registry import algorithms
+        agents = sorted({entry.module for entry in algorithms().values()})
         self.context.set_forkserver_preload(["torch", "gymnasium", "suite.matrix.executors", *agents])
 
     def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None],
@@ -131,9 +130,8 @@ class RayExecutor:
                     try:
                         ray.get(ref)
                     except Exception as error:   # the task's process died: Ray reports it here
-                        store.write_json(spec.key.directory(results) / "status.json", {
-                            **(store.read_status(spec.key.directory(results)) or {}), "state": "failed",
-                            "reason": f"the Ray task died: {type(error).__name__}: {error}", "traceback": None})
+                        RunDir(spec.key.directory(results)).mark(
+                            RunState.FAILED, f"the Ray task died: {type(error).__name__}: {error}")
                 on_tick(list(refs.values()))
         except KeyboardInterrupt:
             for ref in refs:

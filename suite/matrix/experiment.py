@@ -14,51 +14,15 @@ import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from suite.methods.registry import ALGORITHMS, algorithm
 from suite.core.errors import UsageError, unknown
 from suite.envs.registry import Profile, env_spec, profile
+from suite.methods.registry import algorithm, algorithms, of_kind
+from suite.methods.variant import Method, check_method_name, registered_method
 
 EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
 """The experiments shipped with the suite (the repository's experiments/ folder)."""
 DEFAULT_EXPERIMENT = "paper"
 FIGURE_KINDS = ("curves", "episodes-to-max")
-
-
-@dataclass(frozen=True)
-class Method:
-    name: str
-    """The run directory's name: the method's identity in the store."""
-    algo: str
-    display: str
-    overrides: dict = field(default_factory=dict, hash=False)
-
-    @property
-    def kind(self) -> str:
-        return algorithm(self.algo).kind
-
-    def as_record(self) -> dict:
-        return {"name": self.name, "algo": self.algo, "display": self.display, "overrides": dict(self.overrides)}
-
-
-def registered_method(name: str) -> Method:
-    """A registered algorithm as a method of its own name, without overrides."""
-    entry = algorithm(name)
-    return Method(entry.name, entry.name, entry.display)
-
-
-def variant(name: str | None, algo: str, overrides: dict, display: str | None = None) -> Method:
-    """The method a single `suite run` names: the algorithm itself, or `--name NAME` for a variant."""
-    if name is None:
-        return registered_method(algo)
-    check_method_name(name)
-    if name in ALGORITHMS and (name != algo or overrides):
-        raise UsageError(f"--name {name!r} is a registered algorithm's name; choose another name for a variant")
-    return Method(name, algo, display or name, dict(overrides))
-
-
-def check_method_name(name: str) -> None:
-    if not name or name.startswith(".") or any(c in name for c in "/\\ ") or name.startswith("seed-"):
-        raise UsageError(f"method name {name!r} must be one path component without spaces (e.g. amtd-random)")
 
 
 @dataclass(frozen=True)
@@ -190,6 +154,15 @@ def _only(row: dict, allowed: set[str], where: str) -> None:
             raise unknown(f"key of {where} (a top-level key must come before the first [table])", key, allowed)
 
 
+def _registered_for(envs: tuple[str, ...], where: str) -> tuple[str, ...]:
+    """A block without `methods`: every registered algorithm of its environments' kind, in registry order
+    (so a newly registered algorithm joins the experiment)."""
+    kinds = {env_spec(env_id).kind for env_id in envs}
+    if len(kinds) != 1:
+        raise UsageError(f"{where}: without methods, a block's environments must be of one kind; got {sorted(kinds)}")
+    return tuple(of_kind(kinds.pop()))
+
+
 def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     """An experiment from its TOML table, every name checked against the registries."""
     where = str(source or name)
@@ -204,7 +177,7 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
         check_method_name(method_name)
         _only(row, {"algo", "display", "set"}, f"{where}: method {method_name!r}")
         if "algo" not in row:
-            raise UsageError(f"{where}: method {method_name!r} needs algo = one of {', '.join(sorted(ALGORITHMS))}")
+            raise UsageError(f"{where}: method {method_name!r} needs algo = one of {', '.join(algorithms())}")
         algorithm(row["algo"])
         methods[method_name] = Method(method_name, row["algo"], row.get("display", method_name),
                                       dict(row.get("set", {})))
@@ -212,13 +185,14 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     for index, row in enumerate(data.get("matrix", [])):
         block_where = f"{where}: matrix block {index + 1}"
         _only(row, {"envs", "methods", "seeds", "env_kwargs"}, block_where)
-        envs, names = _strings(f"{block_where} envs", row.get("envs")), _strings(f"{block_where} methods",
-                                                                                 row.get("methods"))
+        envs = _strings(f"{block_where} envs", row.get("envs"))
+        names = (_strings(f"{block_where} methods", row["methods"]) if "methods" in row
+                 else _registered_for(envs, block_where))
         for method_name in names:
             if method_name not in methods:
-                if method_name not in ALGORITHMS:
+                if method_name not in algorithms():
                     raise unknown(f"method in {block_where} (define variants under [methods])", method_name,
-                                  set(methods) | set(ALGORITHMS))
+                                  set(methods) | set(algorithms()))
                 methods[method_name] = registered_method(method_name)
         for env_id in envs:
             kind = env_spec(env_id).kind
@@ -235,8 +209,9 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
         kind = row.get("kind", "curves")
         if kind not in FIGURE_KINDS:
             raise unknown(f"figure kind in {where}", kind, FIGURE_KINDS)
-        envs, names = _strings(f"{where}: figure envs", row.get("envs")), _strings(f"{where}: figure methods",
-                                                                                   row.get("methods"))
+        envs = _strings(f"{where}: figure envs", row.get("envs"))
+        names = (_strings(f"{where}: figure methods", row["methods"]) if "methods" in row
+                 else tuple(dict.fromkeys(m for block in blocks if set(block.envs) & set(envs) for m in block.methods)))
         for method_name in names:
             if method_name not in methods:
                 raise unknown(f"method of figure {row.get('name')!r} in {where}", method_name, methods)

@@ -13,13 +13,14 @@ from pathlib import Path
 
 import pandas as pd
 
-from suite.run import store
-from suite.methods.registry import algorithm
 from suite.core.config import describe
 from suite.core.errors import UsageError, unknown
 from suite.matrix.experiment import Experiment
-from suite.run.loop import RunSpec
+from suite.methods.registry import algorithm
+from suite.run import store
 from suite.run.runner import build_spec, stored_state
+from suite.run.spec import RunSpec
+from suite.run.state import RunState
 
 DEFAULT_RATES = {"continuous": 60.0, "discrete": 4.0}
 """Budget units per second per core when no run of a pairing has been measured yet: env steps/s of td3
@@ -32,7 +33,7 @@ steps and untrained (short) episodes, many times faster than training."""
 @dataclass(frozen=True)
 class PlannedRun:
     spec: RunSpec
-    state: str
+    state: RunState
 
     @property
     def key(self):
@@ -99,7 +100,7 @@ def measured_rates(results: Path) -> dict[tuple[str, str, str], float]:
     runs = store.load_runs(results)
     if runs.empty:
         return {}
-    done = runs[(runs.state == "done") & (runs.wall_time_s > 0)].copy()
+    done = runs[(runs.state == RunState.DONE) & (runs.wall_time_s > 0)].copy()
     if done.empty:
         return {}
     done["units"] = done.apply(lambda r: r.episodes if r.unit == "episodes" else r.env_steps, axis=1)
@@ -125,7 +126,7 @@ def estimate(runs: list[PlannedRun], results: Path) -> pd.DataFrame:
     for run in runs:
         spec = run.spec
         rate, source = _rate(rates, spec)
-        remaining = 0 if run.state in ("done", "conflict") else spec.plan.budget
+        remaining = 0 if run.state in (RunState.DONE, RunState.CONFLICT) else spec.plan.budget
         rows.append({"env": spec.key.env, "algo": spec.key.algo, "seed": spec.key.seed, "budget": spec.plan.budget,
                      "unit": spec.plan.unit, "state": run.state, "rate": rate, "rate_source": source,
                      "core_seconds": remaining / rate})

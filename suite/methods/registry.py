@@ -1,58 +1,82 @@
-"""The algorithm registry: a name, the kind of action space it handles, and where its agent lives.
+"""The algorithm registry, read from suite/data/algorithms.toml: a name, the kind of action space it
+handles, and where its agent lives.
 
-A new algorithm joins the suite (CLI, matrix, tuning) by a row here; the runner never names one.
-The agent class carries its typed config as `Agent.Config`.
+A new algorithm joins the suite (CLI, experiments, matrix, tuning, report) by its module and a row in
+that file; no code names one.
 """
 
 from __future__ import annotations
 
 import importlib
+import tomllib
 from dataclasses import dataclass
+from functools import cache
+from importlib import resources
 
 from suite.core.errors import UsageError, unknown
+from suite.envs.registry import KINDS
+
+FIELDS = ("kind", "agent", "display", "summary")
 
 
 @dataclass(frozen=True)
 class Algorithm:
     name: str
     kind: str
-    target: str
-    summary: str
+    agent: str
+    """'module:Class' of the agent."""
     display: str
     """The name the paper's figures and table give the method."""
+    summary: str
 
     def agent_class(self):
-        module, _, attr = self.target.partition(":")
+        module, _, attr = self.agent.partition(":")
         return getattr(importlib.import_module(module), attr)
 
     def config_class(self):
         return self.agent_class().Config
 
+    @property
+    def module(self) -> str:
+        return self.agent.partition(":")[0]
 
-ALGORITHMS = {a.name: a for a in (
-    Algorithm("td3", "continuous", "baselines.td3:TD3", "Twin Delayed DDPG (Fujimoto et al. 2018)", "TD3"),
-    Algorithm("ddpg", "continuous", "baselines.ddpg:DDPG", "DDPG as the TD3 paper's 'our DDPG'", "DDPG"),
-    Algorithm("amtd", "continuous", "algorithms.amtd:AMTD",
-              "active multi-step TD on TD3: interval selection + adaptive multi-step target (the paper)",
-              "Active Multi-step TD"),
-    Algorithm("dqn", "discrete", "baselines.dqn:DQN", "DQN with target network, epsilon-greedy, Huber loss", "DQN"),
-    Algorithm("reinforce", "discrete", "baselines.reinforce:Reinforce",
-              "Monte-Carlo policy gradient with a learned baseline", "REINFORCE"),
-    Algorithm("active-ac", "discrete", "algorithms.active_ac:ActiveActorCritic",
-              "active TD(0) actor-critic: one step per interval by δ² + β·entropy (the paper)", "Active TD"),
-    Algorithm("ac", "discrete", "baselines.ac:ActorCritic", "one-step TD(0) actor-critic (the paper's vanilla AC)",
-              "Actor-critic"),
-)}
+
+def parse(table: dict, source: str) -> dict[str, Algorithm]:
+    entries = {}
+    for name, row in table.items():
+        where = f"{source}: algorithm {name!r}"
+        for key in row:
+            if key not in FIELDS:
+                raise unknown(f"key of {where}", key, FIELDS)
+        missing = [key for key in FIELDS if key not in row]
+        if missing:
+            raise UsageError(f"{where} needs {', '.join(missing)} (the fields: {', '.join(FIELDS)})")
+        if row["kind"] not in KINDS:
+            raise unknown(f"kind of {where}", row["kind"], KINDS)
+        if ":" not in row["agent"]:
+            raise UsageError(f"{where}: agent = 'module:Class', got {row['agent']!r}")
+        entries[name] = Algorithm(name, **row)
+    return entries
+
+
+@cache
+def algorithms() -> dict[str, Algorithm]:
+    """Every registered algorithm by name, in the file's order."""
+    text = resources.files("suite.data").joinpath("algorithms.toml").read_text()
+    return parse(tomllib.loads(text), "suite/data/algorithms.toml")
 
 
 def algorithm(name: str) -> Algorithm:
-    if name not in ALGORITHMS:
-        raise unknown("algorithm", name, ALGORITHMS)
-    return ALGORITHMS[name]
+    if name not in algorithms():
+        raise unknown("algorithm", name, algorithms())
+    return algorithms()[name]
+
+
+def of_kind(kind: str) -> list[str]:
+    return [a.name for a in algorithms().values() if a.kind == kind]
 
 
 def check_compatible(algo: Algorithm, env_id: str, env_kind: str) -> None:
     if algo.kind != env_kind:
-        fitting = sorted(a.name for a in ALGORITHMS.values() if a.kind == env_kind)
         raise UsageError(f"algorithm {algo.name!r} needs a {algo.kind} action space, but {env_id} is {env_kind}; "
-                         f"algorithms for {env_kind} environments: {', '.join(fitting)}")
+                         f"algorithms for {env_kind} environments: {', '.join(sorted(of_kind(env_kind)))}")

@@ -13,13 +13,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from suite.run import store
-from suite.methods.registry import ALGORITHMS
 from suite.core.errors import UsageError
-from suite.matrix.experiment import Experiment
-from suite.run.provenance import git_commit
 from suite.envs.registry import env_spec, plan_env
+from suite.matrix.experiment import Experiment
+from suite.methods.registry import algorithms
 from suite.report import aggregate, compare, figures, tables
+from suite.run import store
+from suite.run.provenance import git_commit
+from suite.run.state import RunState
 
 
 def _select(frame: pd.DataFrame, env: str, algo: str) -> pd.DataFrame:
@@ -30,7 +31,7 @@ def _select(frame: pd.DataFrame, env: str, algo: str) -> pd.DataFrame:
 
 def _display_names(experiment: Experiment, runs: pd.DataFrame) -> dict[str, str]:
     """Method → display name: the registry's, then the stored runs' own, then the experiment's."""
-    display = {name: entry.display for name, entry in ALGORITHMS.items()}
+    display = {name: entry.display for name, entry in algorithms().items()}
     display.update({r.algo: r.display for r in runs.itertuples() if isinstance(r.display, str)})
     display.update({name: method.display for name, method in experiment.methods.items()})
     return display
@@ -57,7 +58,7 @@ def build_report(results: Path, experiment: Experiment, out: Path) -> list[Path]
     planned = runs.env.map(budgets)
     off_budget = runs[planned.notna() & (runs.budget != planned)]
     runs = runs.drop(off_budget.index)
-    done = runs[runs.state == "done"]
+    done = runs[runs.state == RunState.DONE]
     evaluations = store.load_evaluations(results)
     episodes = store.load_episodes(results)
     keep = lambda frame: frame if frame.empty else frame.merge(done[["profile", "env", "algo", "seed"]])
@@ -317,7 +318,7 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
     lines.append("")
     if others:
         lines += ["## Other finished runs of this profile (not in the experiment)", "", others]
-    not_done = runs[runs.state != "done"]
+    not_done = runs[runs.state != RunState.DONE]
     lines += ["## Missing, failed and excluded runs", ""]
     absent = [f"{env_names.get(env, env)}: {', '.join(methods)}" for env, methods in missing.items() if methods]
     for cells in cells_per_block:

@@ -15,14 +15,10 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
+from suite.report.metrics import mean_and_std  # noqa: E402
+
 SMOOTHING = 10
 LETTERS = "abcdefgh"
-
-
-def _mean_and_std(frame: pd.DataFrame, x: str, y: str) -> pd.DataFrame:
-    """Mean and std over seeds at every x that all seeds reached."""
-    table = frame.pivot_table(index=x, columns="seed", values=y).sort_index().dropna()
-    return pd.DataFrame({"mean": table.mean(axis=1), "std": table.std(axis=1, ddof=0), "seeds": table.shape[1]})
 
 
 def _seeds(count: int) -> str:
@@ -38,7 +34,7 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], x: str, 
         if frame.empty:
             missing.append(display[method])
             continue
-        stats = _mean_and_std(frame, x, y)
+        stats = mean_and_std(frame, x, y)
         means.append(stats["mean"])
         line, = ax.plot(stats.index, stats["mean"], label=f"{display[method]} ({_seeds(int(stats['seeds'].iloc[0]))})")
         ax.fill_between(stats.index, stats["mean"] - stats["std"], stats["mean"] + stats["std"],

@@ -1,48 +1,21 @@
 """Table 1 ("Max Average Return"), computed from stored evaluation curves, and its renderings.
 
-Max Average Return (method.md §3, the TD3 paper's protocol): average the seeds' evaluation curves point
-by point, take the maximum over evaluation points (the untrained point excluded), and report the
-standard deviation across seeds at that point. Only points that every seed reached are averaged, so a
-seed whose curve is shorter shortens the average instead of biasing it.
+The statistic itself is `suite.report.metrics.max_average_return` (method.md §3).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from importlib import resources
 
 import numpy as np
 import pandas as pd
 
+from suite.report.metrics import Cell, max_average_return
+
 PAPER_ENVS = ["HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5", "Reacher-v5", "InvertedPendulum-v5",
               "BipedalWalker-v3"]
 PAPER_METHODS = ["ddpg", "td3", "amtd"]
 PAPER_SEEDS = 5
-
-
-@dataclass(frozen=True)
-class Cell:
-    value: float
-    std: float
-    at_step: int
-    seeds: int
-    budget: int
-
-
-def max_average_return(curves: pd.DataFrame, x: str = "step") -> Cell | None:
-    """`curves`: the runs' evaluations per row (seed, step, episode, return_mean) of one env × method, aligned
-    on `x`: environment steps (continuous tasks), or episodes (discrete ones, budgeted and evaluated in
-    episodes, whose step counts differ from seed to seed)."""
-    if curves.empty:
-        return None
-    table = curves.pivot_table(index=x, columns="seed", values="return_mean").sort_index()
-    table = table[table.index > 0].dropna()
-    if table.empty:
-        return None
-    mean = table.mean(axis=1)
-    best = mean.idxmax()
-    return Cell(float(mean.loc[best]), float(table.loc[best].std(ddof=0)), int(best), table.shape[1],
-                int(curves[x].max()))
 
 
 def table1(evaluations: pd.DataFrame, envs=PAPER_ENVS, methods=PAPER_METHODS,

@@ -16,13 +16,14 @@ import numpy as np
 import torch
 
 from suite.core import config as cfg
-from suite.run import store
 from suite.core.agent import EnvInfo
-from suite.methods.registry import algorithm
 from suite.core.errors import UsageError
 from suite.envs.registry import EnvSpec, env_spec, make_env
+from suite.methods.registry import algorithm
+from suite.run import checkpoint
+from suite.run import store
+from suite.run.rundir import POLICY_FILE
 
-POLICY_FILE = "policy.pt"
 
 
 def stored_run(run_dir: Path) -> tuple[dict, EnvSpec]:
@@ -57,14 +58,13 @@ def _fresh_agent(run: dict, spec: EnvSpec, workdir: Path, device: str = "cpu"):
 def load_agent(run_dir: Path, device: str = "cpu") -> tuple[Any, dict, EnvSpec, tempfile.TemporaryDirectory]:
     """The agent of a run's latest checkpoint (a finished run's is its final agent), its stored run
     configuration and environment. The scratch directory must outlive the agent."""
-    from suite.run.loop import read_checkpoint
     run, spec = stored_run(run_dir)
-    checkpoint = Path(run_dir) / "checkpoint" / "state.pt"
-    if not checkpoint.exists():
+    path = Path(run_dir) / "checkpoint" / checkpoint.LATEST
+    if not path.exists():
         raise UsageError(f"{run_dir} has no checkpoint to load (checkpoint/state.pt): run it first")
     scratch = tempfile.TemporaryDirectory(prefix="suite-agent-")
     agent = _fresh_agent(run, spec, Path(scratch.name), device)
-    agent.load_state_dict(read_checkpoint(checkpoint)["agent"])
+    agent.load_state_dict(checkpoint.read(path)["agent"])
     return agent, run, spec, scratch
 
 

@@ -8,21 +8,23 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
-import shutil
 from pathlib import Path
 from typing import Callable
 
 import torch
 
 from suite.core import config as cfg
-from suite.run import store
-from suite.methods.registry import algorithm, check_compatible
-from suite.matrix.experiment import Method, registered_method
 from suite.core.errors import UsageError
-from suite.run.loop import CorruptCheckpoint, Run, RunSpec, read_checkpoint, resolved_config
-from suite.run.provenance import provenance
 from suite.envs.registry import Profile, plan_env, profile, with_env_kwargs
+from suite.methods.registry import algorithm, check_compatible
+from suite.methods.variant import Method, registered_method
+from suite.run import checkpoint
+from suite.run import store
+from suite.run.loop import Run
+from suite.run.provenance import provenance
+from suite.run.rundir import RunDir
+from suite.run.spec import RunSpec, resolved_config
+from suite.run.state import FINISHED, RunState
 from suite.run.store import RunKey
 from suite.viewer.rerun_log import ViewerOptions
 
@@ -82,9 +84,7 @@ def config_differences(spec: RunSpec, results: Path) -> list[str]:
     path = spec.key.directory(results) / "config.json"
     if not path.exists():
         return []
-    stored = store.read_json(path)["run"]
-    wanted = store.read_json_text(store.dumps(resolved_config(spec)))
-    return sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
+    return store.differences(store.read_json(path)["run"], resolved_config(spec))
 
 
 def conflict_message(spec: RunSpec, results: Path, differing: list[str]) -> str:
@@ -93,18 +93,16 @@ def conflict_message(spec: RunSpec, results: Path, differing: list[str]) -> str:
             "directory, or remove that run directory to start it afresh")
 
 
-def stored_state(spec: RunSpec, results: Path) -> str:
-    """new / partial / done / failed / conflict / ...: what the store holds for this run (reads only)."""
-    run_dir = spec.key.directory(results)
-    if not (run_dir / "config.json").exists():
-        return "new"
+def stored_state(spec: RunSpec, results: Path) -> RunState:
+    """What the store holds for this run (reads only): new, partial (resumable), conflict, or the stored state."""
+    run_dir = RunDir(spec.key.directory(results))
+    if not run_dir.config_path.exists():
+        return RunState.NEW
     if config_differences(spec, results):
-        return "conflict"
-    status = store.read_status(run_dir) or {}
-    state = status.get("state", "new")
-    if state in ("running", "stopped"):
-        checkpoint = run_dir / "checkpoint"
-        return "partial" if (checkpoint / "state.pt").exists() or (checkpoint / "state.prev.pt").exists() else "new"
+        return RunState.CONFLICT
+    state = run_dir.state()
+    if state in (RunState.RUNNING, RunState.STOPPED):
+        return RunState.PARTIAL if checkpoint.latest(run_dir.checkpoint) is not None else RunState.NEW
     return state
 
 
@@ -116,52 +114,25 @@ def check_stored_config(spec: RunSpec, results: Path) -> None:
 
 
 def record_config(spec: RunSpec, results: Path) -> None:
-    path = spec.key.directory(results) / "config.json"
-    if not path.exists():
-        store.write_json(path, {"run": resolved_config(spec), "method": spec.method.as_record(),
-                                "provenance": provenance()})
-
-
-FINISHED = ("done", "pruned")
-"""States a run never leaves: executing it again changes nothing."""
-RETRIED = ("failed", "corrupt")
-"""States that `--retry-failed` runs again: a failed run from its last checkpoint, a corrupt one from its
-last good checkpoint, else from zero."""
-
-
-def recover_corrupt(run_dir: Path) -> str:
-    """Set aside every checkpoint that fails verification (as `*.corrupt`); where none is left, start the
-    run from zero. Returns where the run will resume from, for the user."""
-    checkpoint = run_dir / "checkpoint"
-    for name in ("state.pt", "state.prev.pt"):
-        path = checkpoint / name
-        if not path.exists():
-            continue
-        try:
-            read_checkpoint(path)
-        except CorruptCheckpoint:
-            os.replace(path, path.with_name(name + ".corrupt"))
-            continue
-        return f"the last good checkpoint ({name}, step {torch.load(path, weights_only=False)['progress']['env_steps']})"
-    shutil.rmtree(checkpoint, ignore_errors=True)
-    for name in ("eval.csv", "episodes.csv", "status.json"):
-        (run_dir / name).unlink(missing_ok=True)
-    shutil.rmtree(run_dir / "traces", ignore_errors=True)
-    return "zero (no good checkpoint is left)"
+    """config.json: what decides the run's numbers (compared on resume), the method, and the provenance."""
+    run_dir = RunDir(spec.key.directory(results))
+    if not run_dir.config_path.exists():
+        run_dir.write_config({"run": resolved_config(spec), "method": spec.method.as_record(), "provenance": provenance()})
 
 
 def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None] | None = None,
             stop_requested: Callable[[], bool] | None = None,
-            on_evaluation: Callable[[list[dict]], None] | None = None, retry: bool = False) -> str:
+            on_evaluation: Callable[[list[dict]], None] | None = None, retry: bool = False) -> RunState:
     """Run (or resume) `spec` into `results`; returns the final state. Finished runs are not redone; a
     corrupt run is left alone unless `retry`."""
     check_stored_config(spec, results)
     state = stored_state(spec, results)
     if state in FINISHED:
         return state
-    if state == "corrupt":
+    if state == RunState.CORRUPT:
         if not retry:
             return state
-        print(f"{spec.key}: restarting from {recover_corrupt(spec.key.directory(results))}", flush=True)
+        print(f"{spec.key}: restarting from {checkpoint.recover_corrupt(RunDir(spec.key.directory(results)))}",
+              flush=True)
     record_config(spec, results)
     return Run(spec, results, on_progress, stop_requested, on_evaluation).execute()

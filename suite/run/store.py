@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from suite.core.errors import UsageError
+from suite.run.state import RunState
 
 class UnreadableFile(UsageError):
     """A stored file that cannot be read or does not agree with the run's recorded progress."""
@@ -94,8 +95,16 @@ def read_json(path: Path) -> Any:
         raise UnreadableFile(f"{path} is not readable JSON ({type(error).__name__}: {error})") from None
 
 
-def read_json_text(text: str) -> Any:
-    return json.loads(text)
+def as_stored(payload: Any) -> Any:
+    """`payload` as it reads back from JSON (tuples as lists, paths as strings)."""
+    return json.loads(dumps(payload))
+
+
+def differences(stored: dict, wanted: dict) -> list[str]:
+    """The keys in which a stored record differs from `wanted`, compared as JSON stores them (tuples as lists,
+    paths as strings): a stored run's configuration or a stored study's definition against the one asked for."""
+    wanted = as_stored(wanted)
+    return sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
 
 
 def write_table(path: Path, rows: list[dict]) -> None:
@@ -163,12 +172,12 @@ def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
     rows = []
     for key, run_dir in iter_run_dirs(results, nested):
         try:
-            status = read_status(run_dir) or {"state": "new"}
+            status = read_status(run_dir) or {"state": RunState.NEW}
             config = read_json(run_dir / "config.json")
             run, method = config["run"], config.get("method", {})
             state = status.get("state")
-            if state == "running" and not _alive_here(status):
-                state = "stale"
+            if state == RunState.RUNNING and not _alive_here(status):
+                state = RunState.STALE
             rows.append({**_key_columns(key), "algorithm": run.get("algo", key.algo), "display": method.get("display"),
                          "state": state, "reason": status.get("reason"),
                          "budget": run["budget"], "unit": run["unit"],
@@ -197,7 +206,7 @@ def read_table(run_dir: Path, name: str) -> pd.DataFrame | None:
         raise UnreadableFile(f"{path} is not a readable table ({type(error).__name__}: {error})") from None
     status = read_status(run_dir) or {}
     recorded = status.get(RECORDED_ROWS.get(name, ""))
-    if status.get("state") == "done" and recorded is not None and len(table) != recorded:
+    if status.get("state") == RunState.DONE and recorded is not None and len(table) != recorded:
         raise UnreadableFile(f"{path} has {len(table)} rows, but the finished run recorded {recorded}: the file "
                              "was cut or changed after it was written")
     return table

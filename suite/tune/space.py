@@ -20,9 +20,21 @@ SAMPLERS = ("tpe", "random", "grid")
 PRUNERS = ("median", "halving", "none")
 OBJECTIVES = ("auc", "max-average-return")
 DEFAULT_SPACE = {"K": "int(1,16)", "beta": "loguniform(1e-2,1e2)"}
-"""β on the normalised score (method.md §5): 0.01 is nearly the TD error alone, 100 nearly the policy term alone."""
-"""The paper's two knobs: the interval length K and the weight β of the policy term."""
-ALIASES = {"intervals": "K"}
+"""The paper's two knobs: the interval length K and the weight β of the policy term, β on the normalised
+score (method.md §5): 0.01 is nearly the TD error alone, 100 nearly the policy term alone."""
+SCHEDULE_FIELDS = {"K": "intervals"}
+"""Dimensions searched under the paper's name for a config field of another shape: K is the single-interval
+schedule intervals=[K]. The field's name (intervals) is accepted for the dimension's."""
+
+
+def field_of(name: str) -> str:
+    """The config field a dimension sets."""
+    return SCHEDULE_FIELDS.get(name, name)
+
+
+def dimension_of(name: str) -> str:
+    """The dimension a name given by the user means (intervals → K)."""
+    return next((dim for dim, field in SCHEDULE_FIELDS.items() if field == name), name)
 
 _PATTERN = re.compile(r"^\s*([A-Za-z_][A-Za-z0-9_]*)\s*=\s*([a-z]+)\s*\((.*)\)\s*$")
 
@@ -63,7 +75,7 @@ def parse_dimension(text: str) -> Dimension:
         raise UsageError(f"bad search space {text!r}: write NAME=DISTRIBUTION(ARGS), e.g. 'beta=loguniform(1e-3,10)'"
                          f"; distributions: {', '.join(DISTRIBUTIONS)}")
     name, distribution, body = match.groups()
-    name = ALIASES.get(name, name)
+    name = dimension_of(name)
     if distribution not in DISTRIBUTIONS:
         raise UsageError(f"unknown distribution {distribution!r} in {text!r}; valid choices: {', '.join(DISTRIBUTIONS)}")
     try:
@@ -92,8 +104,7 @@ def parse_dimension(text: str) -> Dimension:
 
 def to_overrides(params: dict) -> dict:
     """A trial's parameters as config overrides (K → intervals=[K])."""
-    return {("intervals" if name == "K" else name): ([value] if name == "K" else value)
-            for name, value in params.items()}
+    return {field_of(name): ([value] if name in SCHEDULE_FIELDS else value) for name, value in params.items()}
 
 
 def build_space(config_class, params: list[str] | None, spaces: list[str]) -> list[Dimension]:
@@ -101,9 +112,8 @@ def build_space(config_class, params: list[str] | None, spaces: list[str]) -> li
     additions, each validated against `config_class` at its extremes."""
     fields = {f.name for f in dataclasses.fields(config_class)}
     dimensions: dict[str, Dimension] = {}
-    field_of = lambda name: "intervals" if name == "K" else name
     chosen = ([name for name in DEFAULT_SPACE if field_of(name) in fields] if params is None
-              else [ALIASES.get(p, p) for p in params])
+              else [dimension_of(p) for p in params])
     for name in chosen:
         if name not in DEFAULT_SPACE:
             raise UsageError(f"--params: {name!r} has no default range; valid choices: intervals (or K), beta; "

@@ -26,10 +26,12 @@ import optuna
 import pandas as pd
 from optuna.trial import TrialState
 
-from suite.run import store
 from suite.core.errors import UsageError
+from suite.report.metrics import area_under_curve, curves_frame, max_average_return
+from suite.run import store
 from suite.run.loop import RunPruned
 from suite.run.runner import build_spec, execute
+from suite.run.state import RunState
 from suite.tune.space import Dimension, to_overrides
 
 MAX_RETRIES = 2
@@ -152,27 +154,15 @@ def open_study(spec: TuneSpec) -> optuna.Study:
                                 sampler=make_sampler(spec.sampler, spec.dimensions, spec.sampler_seed),
                                 pruner=make_pruner(spec.pruner, spec.startup_trials))
     stored = study.user_attrs.get("definition")
-    wanted = store.read_json_text(store.dumps(spec.definition()))
     if stored is None:
-        study.set_user_attr("definition", wanted)
-    elif stored != wanted:
-        differing = sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
+        study.set_user_attr("definition", store.as_stored(spec.definition()))
+    elif differing := store.differences(stored, spec.definition()):
         raise UsageError(f"study {spec.study!r} in {spec.storage} was created with a different definition "
                          f"(differs in: {', '.join(differing)}); use another --study name")
     return study
 
 
 # -- objectives ---------------------------------------------------------------------------------
-
-def area_under_curve(curve: list[dict], x: str) -> float:
-    """Trapezoidal area under the evaluation curve over its span: the average return over training, in
-    return units (a single point is its own value)."""
-    xs = np.array([point[x] for point in curve], dtype=float)
-    ys = np.array([point["return_mean"] for point in curve], dtype=float)
-    if len(xs) < 2 or xs[-1] == xs[0]:
-        return float(ys.mean())
-    return float(np.trapezoid(ys, xs) / (xs[-1] - xs[0]))
-
 
 def curve_value(objective: str, curve: list[dict], x: str) -> float:
     if objective == "auc":
@@ -185,9 +175,8 @@ def trial_value(objective: str, curves: list[list[dict]], x: str) -> float:
     """Mean over seeds of each seed's AUC; or the Max Average Return of the seeds' curves (method.md §3)."""
     if objective == "auc":
         return float(np.mean([area_under_curve(curve, x) for curve in curves]))
-    points = min(len(curve) for curve in curves)
-    mean = np.mean([[p["return_mean"] for p in curve[:points]] for curve in curves], axis=0)
-    return float(mean[1:].max()) if points > 1 else float(mean[0])
+    cell = max_average_return(curves_frame(curves), x)
+    return cell.value if cell is not None else float(np.mean([curve[0]["return_mean"] for curve in curves]))
 
 
 # -- liveness -----------------------------------------------------------------------------------
@@ -341,11 +330,11 @@ def _run_trial(spec: TuneSpec, trial: optuna.Trial, on_progress, stop_requested)
         progress = (lambda done, total, key=label: on_progress(key, done, total)) if on_progress else None
         state = execute(run, results, on_progress=progress, stop_requested=stop_requested, on_evaluation=report)
         run_dir = run.key.directory(results)
-        if state == "pruned":
+        if state == RunState.PRUNED:
             return TrialState.PRUNED, None, "pruned"
-        if state == "failed":
+        if state == RunState.FAILED:
             return TrialState.FAIL, None, f"run {run.key} failed: {(store.read_status(run_dir) or {}).get('reason')}"
-        if state == "stopped":
+        if state == RunState.STOPPED:
             return TrialState.FAIL, None, "interrupted by the user (its runs resume when the trial is retried)"
         curves.append(pd.read_csv(run_dir / "eval.csv").to_dict("records"))
     return TrialState.COMPLETE, trial_value(spec.objective, curves, x), ""

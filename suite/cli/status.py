@@ -1,0 +1,73 @@
+"""`suite status`: the state of every stored run, or of an experiment's planned runs."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from rich.table import Table
+
+from suite.cli.common import console
+from suite.run import store
+from suite.run.state import RunState
+
+
+def add_parser(commands) -> None:
+    status = commands.add_parser("status", help="the state of every stored run (at any depth), or of an "
+                                                "experiment's planned runs (--experiment)")
+    status.add_argument("--results", type=Path, default=Path("results"), help="results directory (default ./results)")
+    status.add_argument("--experiment", default=None, metavar="FILE|NAME",
+                        help="show this experiment's planned runs, conflicts included")
+    status.add_argument("--profile", default=None, help="with --experiment: another profile than its own")
+    status.add_argument("--format", choices=("table", "json"), default="table",
+                        help="table (default) or json")
+
+
+def run(args) -> int:
+    if args.experiment:
+        return _status_of_experiment(args)
+    runs = store.load_runs(args.results, nested=True)
+    if args.format == "json":
+        print(runs.to_json(orient="records", indent=2))
+    elif runs.empty:
+        console.print(f"no runs under {args.results}")
+    else:
+        table = Table("run", "state", "progress", "steps/s", "reason")
+        for row in runs.itertuples():
+            done = row.episodes if row.unit == "episodes" else row.env_steps
+            table.add_row(str(Path(row.path).relative_to(args.results)), row.state or RunState.NEW,
+                          f"{done or 0}/{row.budget} {row.unit}",
+                          f"{row.steps_per_second:.0f}" if row.steps_per_second == row.steps_per_second
+                          and row.steps_per_second else "-", str(row.reason or ""))
+        console.print(table)
+    return 1 if not runs.empty and (runs["state"] == RunState.FAILED).any() else 0
+
+
+def _status_of_experiment(args) -> int:
+    """The experiment's planned runs with their stored state, `conflict` included (reads only)."""
+    from suite.matrix import experiment
+    from suite.matrix.plan import plan
+    chosen = experiment.load(args.experiment).with_profile(args.profile)
+    runs = plan(chosen, args.results)
+    rows = []
+    for run in runs:
+        status = store.read_status(run.key.directory(args.results)) or {}
+        done = status.get("episodes" if run.spec.plan.unit == "episodes" else "env_steps", 0)
+        rows.append({"run": str(run.key.directory(args.results).relative_to(args.results)), "state": run.state,
+                     "progress": f"{done}/{run.spec.plan.budget} {run.spec.plan.unit}",
+                     "wall_time_s": status.get("wall_time_s"), "reason": status.get("reason") or ""})
+    if args.format == "json":
+        print(json.dumps(rows, indent=2))
+    else:
+        table = Table("run", "state", "progress", "wall time", "reason")
+        for row in rows:
+            wall = f"{row['wall_time_s'] / 60:.1f} min" if row["wall_time_s"] else "-"
+            table.add_row(row["run"], row["state"], row["progress"], wall, str(row["reason"]))
+        console.print(table)
+        counts = {}
+        for row in rows:
+            counts[row["state"]] = counts.get(row["state"], 0) + 1
+        console.print(f"experiment {chosen.name}, profile {chosen.profile.name}: {len(rows)} planned runs; "
+                      + ", ".join(f"{n} {state}" for state, n in sorted(counts.items())))
+    return 1 if any(r["state"] in (RunState.FAILED, RunState.CONFLICT) for r in rows) else 0
+

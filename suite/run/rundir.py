@@ -1,0 +1,87 @@
+"""One run's directory: the only writer of a run's files (layout in suite/run/store.py)."""
+
+from __future__ import annotations
+
+import os
+import platform
+import resource
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from suite.run import store
+from suite.run.state import RunState
+
+POLICY_FILE = "policy.pt"
+
+
+def peak_memory_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+class RunDir:
+    """<results>/<profile>/<env>/<method>/seed-<n>/: config, status, tables, traces, policy, checkpoint."""
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self.checkpoint = self.path / "checkpoint"
+
+    @property
+    def config_path(self) -> Path:
+        return self.path / "config.json"
+
+    def status(self) -> dict | None:
+        return store.read_status(self.path)
+
+    def state(self) -> RunState:
+        """The stored state (new where nothing is stored); UnreadableFile where status.json names no state."""
+        value = (self.status() or {}).get("state", RunState.NEW)
+        try:
+            return RunState(value)
+        except ValueError:
+            raise store.UnreadableFile(f"{self.path / 'status.json'} holds an unknown state {value!r}; valid "
+                                       f"states: {', '.join(RunState)}") from None
+
+    def write_config(self, payload: dict) -> None:
+        """config.json, written once (the runner never rewrites a stored run's configuration)."""
+        store.write_json(self.config_path, payload)
+
+    def write_status(self, state: RunState, **fields: Any) -> None:
+        """The whole status of a live run (its progress in `fields`), stamped with this process and time."""
+        store.write_json(self.path / "status.json", {
+            "state": state, "peak_memory_mb": peak_memory_mb(), "pid": os.getpid(), "host": platform.node(),
+            "updated": time.time(), **fields})
+
+    def mark(self, state: RunState, reason: str, traceback: str | None = None) -> None:
+        """Change only the state (and say why), keeping the recorded progress: for a run whose own process
+        cannot write its status (it died, or its checkpoint is corrupt)."""
+        store.write_json(self.path / "status.json", {**(self.status() or {}), "state": state, "reason": reason,
+                                                     "traceback": traceback})
+
+    def write_tables(self, evaluations: list[dict], episodes: list[dict]) -> None:
+        self.write_evaluations(evaluations)
+        store.write_table(self.path / "episodes.csv", episodes)
+
+    def write_evaluations(self, evaluations: list[dict]) -> None:
+        store.write_table(self.path / "eval.csv", evaluations)
+
+    def write_trace(self, episode: int, rows: list[dict]) -> None:
+        store.write_table(self.path / "traces" / f"episode-{episode}.csv", rows)
+
+    def write_policy(self, state: dict[str, torch.Tensor]) -> None:
+        """policy.pt: what acting needs, as a plain state_dict (`suite.run.policy.load_policy` reads it)."""
+        path = self.path / POLICY_FILE
+        tmp = path.with_name(f".{POLICY_FILE}.tmp")
+        torch.save(state, tmp)
+        os.chmod(tmp, store.FILE_MODE)
+        os.replace(tmp, path)
+
+    def forget_progress(self) -> None:
+        """Remove the tables, status and traces, for a run that restarts from zero."""
+        import shutil
+        shutil.rmtree(self.checkpoint, ignore_errors=True)
+        for name in ("eval.csv", "episodes.csv", "status.json"):
+            (self.path / name).unlink(missing_ok=True)
+        shutil.rmtree(self.path / "traces", ignore_errors=True)

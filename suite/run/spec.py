@@ -1,0 +1,48 @@
+"""What decides a run's numbers: the run specification and its resolved, comparable configuration."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from suite.core import config as cfg
+from suite.core.agent import Agent
+from suite.envs.registry import EnvPlan
+from suite.methods.variant import Method
+from suite.run.store import RunKey
+from suite.viewer.rerun_log import ViewerOptions
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that decides what a run computes (built and validated by `suite.run.runner.build_spec`)."""
+
+    key: RunKey
+    plan: EnvPlan
+    agent_class: type[Agent]
+    config: cfg.Config
+    """An instance of `agent_class.Config`, with the method's and the user's overrides applied."""
+    method: Method
+    """The registered algorithm or named variant (its name is `key.algo`, the run directory's name)."""
+    device: str = "cpu"
+    threads: int = 1
+    checkpoint_every_s: float = 60.0
+    viewer: ViewerOptions | None = None
+    """rerun logging (--rerun): how the run is shown, not what it computes."""
+
+    @property
+    def discrete(self) -> bool:
+        return self.plan.spec.kind == "discrete"
+
+
+def resolved_config(spec: RunSpec) -> dict:
+    """What decides the run's numbers, as stored in config.json["run"] and compared before a run resumes."""
+    plan = spec.plan
+    return {
+        "profile": spec.key.profile, "env": spec.key.env, "algo": spec.method.algo, "seed": spec.key.seed,
+        "budget": plan.budget, "unit": plan.unit, "eval_every": plan.eval_every,
+        "eval_episodes": plan.eval_episodes, "random_steps": plan.random_steps,
+        "max_episode_steps": plan.spec.max_episode_steps, "wrappers": list(plan.spec.wrappers),
+        "device": spec.device, "threads": spec.threads, "algo_config": cfg.to_dict(spec.config),
+        # only where given, so that runs stored before the option existed compare equal
+        **({"env_kwargs": dict(plan.spec.kwargs)} if plan.spec.kwargs else {}),
+    }

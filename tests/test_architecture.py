@@ -1,0 +1,97 @@
+"""The layout's promises: layers import only downward, and an algorithm joins the suite by one module
+and one registry row."""
+
+import ast
+import shutil
+from pathlib import Path
+
+import pandas as pd
+
+from conftest import ROOT, suite_cli
+
+LAYERS = ["core", "envs", "methods", "viewer", "run", "matrix", "report", "tune", "cli"]
+"""suite/'s packages, lowest first: each may import its own and those before it, never one after it."""
+AGENT_PACKAGES = ("baselines", "algorithms")
+"""The algorithms' packages: they may import suite.core (the agent contract) and each other, nothing else."""
+
+
+def imported(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+        elif isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+    return names
+
+
+def test_every_layer_imports_only_the_layers_below_it():
+    assert sorted(p.name for p in (ROOT / "suite").iterdir() if (p / "__init__.py").exists()) == sorted(LAYERS)
+    upward = []
+    for layer in LAYERS:
+        allowed = set(LAYERS[:LAYERS.index(layer) + 1])
+        for path in (ROOT / "suite" / layer).rglob("*.py"):
+            for name in imported(path):
+                parts = name.split(".")
+                if parts[0] == "suite" and len(parts) > 1 and parts[1] not in allowed:
+                    upward.append(f"{path.relative_to(ROOT)} imports {name}")
+                if parts[0] in AGENT_PACKAGES:
+                    upward.append(f"{path.relative_to(ROOT)} imports {name} (agents are found through the registry)")
+    for package in AGENT_PACKAGES:
+        for path in (ROOT / package).rglob("*.py"):
+            for name in imported(path):
+                if name.startswith("suite") and not name.startswith("suite.core"):
+                    upward.append(f"{path.relative_to(ROOT)} imports {name} (agents may import suite.core only)")
+    assert not upward, "\n".join(upward)
+
+
+NEW_ALGORITHM = '''"""TD3 under a name of its own, as a user's new algorithm would arrive: this module and a registry row."""
+
+from dataclasses import dataclass
+
+from baselines.td3 import TD3, TD3Config
+
+
+@dataclass(frozen=True)
+class TwinConfig(TD3Config):
+    pass
+
+
+class Twin(TD3):
+    Config = TwinConfig
+'''
+
+REGISTRY_ROW = '''
+[td3-twin]
+kind = "continuous"
+agent = "algorithms.td3_twin:Twin"
+display = "TD3 twin"
+summary = "a test's algorithm: TD3 in a module of its own"
+'''
+
+
+def test_an_algorithm_joins_the_suite_with_one_module_and_one_registry_row(tmp_path):
+    """In a copy of the project, one new file and one row appended to suite/data/algorithms.toml: the
+    algorithm is listed, runs, is in the paper's `--all` (whose blocks name no methods) and in its report."""
+    repo = tmp_path / "repo"
+    for folder in ("suite", "baselines", "algorithms", "experiments"):
+        shutil.copytree(ROOT / folder, repo / folder, ignore=shutil.ignore_patterns("__pycache__"))
+    (repo / "algorithms" / "td3_twin.py").write_text(NEW_ALGORITHM)
+    registry = repo / "suite" / "data" / "algorithms.toml"
+    registry.write_text(registry.read_text() + REGISTRY_ROW)
+    results, report = tmp_path / "results", tmp_path / "report"
+
+    listed = suite_cli("list", "algos", cwd=repo, check=True).stdout
+    assert "td3-twin (continuous): a test's algorithm" in listed and "exploration_noise" in listed
+    planned = suite_cli("run", "--all", "--profile", "smoke", "--dry-run", "--results", str(results), cwd=repo,
+                        check=True).stdout
+    assert "td3-twin" in planned and "44 runs" in planned       # the paper's 37, and one on each of its 7 continuous tasks
+    suite_cli("run", "--all", "--profile", "smoke", "--envs", "InvertedPendulum-v5", "--algos", "td3-twin,td3",
+              "--results", str(results), cwd=repo, check=True)
+    curve = pd.read_csv(results / "smoke" / "InvertedPendulum-v5" / "td3-twin" / "seed-0" / "eval.csv")
+    assert curve["step"].iloc[-1] == 1000
+    suite_cli("report", "--profile", "smoke", "--results", str(results), "--out", str(report), cwd=repo, check=True)
+    index = (report / "README.md").read_text()
+    assert "TD3 twin" in index
+    table = pd.read_csv(report / "table1.csv")
+    assert {"td3-twin", "td3"} <= set(table[table.env == "InvertedPendulum-v5"].algo)
