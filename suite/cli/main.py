@@ -1,0 +1,57 @@
+"""The `suite` command line (argparse, as rl-baselines3-zoo users know it: `--set a=1 b=2` takes
+several assignments after one flag, which argparse's nargs supports and click's options do not).
+One module per subcommand, each with `add_parser(commands)` and `run(args) -> exit status`.
+
+Exit status: 0 success, 1 a run failed, 2 bad input (nothing written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from suite.cli import eval as eval_command
+from suite.cli import listing, report, run, status, tune, view
+from suite.cli.common import check_results_dir, errors
+from suite.core.errors import UsageError
+
+DESCRIPTION = """\
+A benchmark suite for "Context-aware Active Multi-Step Reinforcement Learning": it trains the paper's
+method (amtd, active-ac) beside TD3, DDPG, actor-critic, REINFORCE and DQN on the paper's eleven
+environments and any gymnasium id, stores every run with its configuration and provenance, resumes any
+run exactly after a crash, runs experiments (experiments/*.toml) on local processes or Ray, tunes with
+Optuna, and turns the stored runs into the paper's table and figures. Exit status: 0 success, 1 a run
+failed, 2 bad input (nothing written). `suite COMMAND --help` describes each command."""
+
+COMMANDS = {"run": run, "list": listing, "report": report, "tune": tune, "eval": eval_command, "view": view,
+            "status": status}
+"""Subcommand → its module, in the order --help lists them."""
+
+
+class _Help(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Defaults shown after every option's help; descriptions keep their line breaks."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="suite", description=DESCRIPTION, formatter_class=_Help)
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    original = commands.add_parser
+    commands.add_parser = lambda *a, **k: original(*a, formatter_class=_Help, **k)   # defaults in every --help
+    for module in COMMANDS.values():
+        module.add_parser(commands)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if getattr(args, "results", None) is not None:
+            check_results_dir(args.results, writable=args.command in ("run", "tune") and not getattr(args, "dry_run", False))
+        return COMMANDS[args.command].run(args)
+    except UsageError as error:
+        errors.print(f"[bold red]error:[/] {error}", highlight=False, soft_wrap=True)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

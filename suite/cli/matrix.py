@@ -1,0 +1,130 @@
+"""`suite run --all`: plan the matrix, show it (--dry-run) or run what is left with a live display."""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+from suite.cli.progress import progress_bar
+from suite.cli.view import viewer_options
+from suite.core import config as cfg
+from suite.core.errors import UsageError
+from suite.envs.registry import env_kwargs
+from suite.matrix import experiment
+from suite.matrix.executors import LocalExecutor, RayExecutor
+from suite.matrix.plan import DEFAULT_RATES, estimate, plan
+from suite.run import store
+from suite.run.rundir import RunDir
+from suite.run.runner import config_differences, conflict_message
+from suite.run.state import ENDED, RETRIED, TO_RUN, RunState
+
+
+def run_matrix(args, console: Console, errors: Console) -> int:
+    if args.algo or args.env or args.name:
+        raise UsageError("--all runs the matrix: filter it with --algos and --envs, not --algo, --env or --name")
+    if args.steps is not None or args.episodes is not None:
+        raise UsageError("--all takes its budgets from the profile; --steps and --episodes are for single runs")
+    if args.workers < 1:
+        raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    seeds = [s for group in args.seed for s in group] if args.seed else None
+    chosen = experiment.load(args.experiment).with_profile(args.profile)
+    runs = plan(chosen, args.results, args.algos, args.envs, seeds, cfg.parse_assignments(args.overrides),
+                device=args.device, checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args),
+                env_kwargs=env_kwargs(cfg.parse_assignments(args.env_kwargs)))
+    table = estimate(runs, args.results)
+    conflicts = [r for r in runs if r.state == RunState.CONFLICT]
+    if args.dry_run:
+        print_plan(table, chosen, args, console)
+        _print_conflicts(conflicts, args.results, errors)
+        return 0
+    todo = [r.spec for r in runs if r.state in TO_RUN or (r.state in RETRIED and args.retry_failed)]
+    skipped_failed = [r for r in runs if r.state in RETRIED and not args.retry_failed]
+    console.print("[bold]resolved configuration[/] per algorithm (every run's full configuration is stored in its "
+                  "config.json)")
+    for algo, spec in {r.spec.key.algo: r.spec for r in runs if r.state != RunState.CONFLICT}.items():
+        settings = " ".join(f"{key}={json.dumps(value, separators=(',', ':'))}"
+                            for key, value in cfg.to_dict(spec.config).items())
+        console.print(f"  {algo}: {settings}", highlight=False, soft_wrap=True)
+    console.print(f"[bold]matrix[/] experiment {chosen.name}, profile {chosen.profile.name}: {len(runs)} runs, "
+                  f"{len(todo)} to run ({(table.state == 'done').sum()} done, {len(skipped_failed)} failed and "
+                  f"skipped, {len(conflicts)} in conflict and left alone), "
+                  f"executor {args.executor}, workers {args.workers}, results {args.results.resolve()}")
+    executor = (RayExecutor(args.ray_address) if args.executor == "ray" else LocalExecutor(args.workers))
+    completed = _run_with_display(executor, todo, args.results, console, args.retry_failed)
+    return _summary(runs, chosen, args, console, errors, completed)
+
+
+def _print_conflicts(conflicts, results: Path, errors: Console) -> None:
+    for run in conflicts:
+        errors.print(f"[red]conflict[/] {run.key}: " + conflict_message(run.spec, results,
+                                                                      config_differences(run.spec, results)),
+                     highlight=False, soft_wrap=True)
+
+
+def print_plan(table, chosen, args, console: Console) -> None:
+    view = Table("env", "algo", "seed", "budget", "state", "rate /s", "core-h left")
+    for row in table.itertuples():
+        view.add_row(row.env, row.algo, str(row.seed), f"{row.budget} {row.unit}", row.state,
+                     f"{row.rate:.1f} ({row.rate_source})", f"{row.core_seconds / 3600:.2f}")
+    console.print(view)
+    core_hours = table.core_seconds.sum() / 3600
+    console.print(f"experiment {chosen.name}, profile {chosen.profile.name}: {len(table)} runs; estimated compute left: {core_hours:.1f} core-hours "
+                  f"(about {core_hours / args.workers:.1f} h on {args.workers} workers). Rates are measured "
+                  f"from finished runs in {args.results} where they exist, else the defaults "
+                  f"{DEFAULT_RATES['continuous']:.0f} env steps/s (continuous) and "
+                  f"{DEFAULT_RATES['discrete']:.0f} episodes/s (discrete) per core. Nothing was written.")
+
+
+def _run_with_display(executor, todo, results: Path, console: Console, retry: bool) -> bool:
+    progress = progress_bar(console)
+    overall = progress.add_task("all runs", total=len(todo), unit="runs")
+    tasks: dict = {}
+    started = time.time()          # a status written before this matrix (an earlier one's) is not its progress
+
+    def tick(active) -> None:
+        active_keys = {spec.key for spec in active}
+        for spec in active:
+            status = store.read_status(spec.key.directory(results)) or {}
+            if status.get("state") != RunState.RUNNING:
+                continue
+            done = status.get("episodes" if spec.plan.unit == "episodes" else "env_steps", 0)
+            if spec.key not in tasks:
+                tasks[spec.key] = progress.add_task(f"  {spec.key.env}/{spec.key.algo}/seed-{spec.key.seed}",
+                                                    total=spec.plan.budget, unit=spec.plan.unit)
+            progress.update(tasks[spec.key], completed=done)
+        for key in [k for k in tasks if k not in active_keys]:
+            progress.remove_task(tasks.pop(key))
+        finished = sum(status.get("state") in ENDED and status.get("updated", 0) >= started
+                       for status in ((store.read_status(s.key.directory(results)) or {}) for s in todo))
+        progress.update(overall, completed=finished)
+
+    with progress:
+        completed = executor.run(todo, results, tick, retry)
+        tick([])
+    return completed
+
+
+def _summary(runs, chosen, args, console: Console, errors: Console, completed: bool) -> int:
+    states = {}
+    failed = []
+    for run in runs:
+        status = store.read_status(run.key.directory(args.results)) or {}
+        state = RunState.CONFLICT if run.state == RunState.CONFLICT else RunDir(run.key.directory(args.results)).state()
+        states[state] = states.get(state, 0) + 1
+        if state in RETRIED:
+            failed.append((run.key, f"{state}: {status.get('reason')}"))
+    console.print("states: " + ", ".join(f"{n} {s}" for s, n in sorted(states.items())))
+    for key, reason in failed:
+        errors.print(f"[red]failed[/] {key}: {reason}", highlight=False, soft_wrap=True)
+    if failed:
+        errors.print("run the same command with --retry-failed to run these again (a corrupt run from its last good "
+                     "checkpoint, else from zero)", highlight=False)
+    _print_conflicts([r for r in runs if r.state == RunState.CONFLICT], args.results, errors)
+    if not completed:
+        console.print("stopped on request: every run is resumable; run the same command again to continue")
+    console.print(f"results in {args.results.resolve()}/{chosen.profile.name}/")
+    return 1 if failed or states.get(RunState.CONFLICT) else (0 if completed else 130)

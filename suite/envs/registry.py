@@ -1,0 +1,183 @@
+"""Environments and profiles, read from the tables in suite/data (data, not branches)."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field
+from functools import cache
+from importlib import resources
+
+import gymnasium as gym
+
+from suite.core.errors import UsageError, unknown
+from suite.envs.simulator_warnings import route_mujoco_warnings
+from suite.envs.wrappers import WRAPPERS
+
+KINDS = ("discrete", "continuous")
+
+
+@dataclass(frozen=True)
+class Profile:
+    name: str
+    description: str
+    seeds: tuple[int, ...]
+    default_steps: int
+    default_episodes: int
+    eval_every_steps: int | None = None
+    eval_every_episodes: int | None = None
+    eval_episodes: int | None = None
+    random_steps: int | None = None
+    budgets: dict = field(default_factory=dict, hash=False, compare=False)
+    """Per-environment budgets of this profile, ahead of the registry's (an experiment's own profile)."""
+    extends: str | None = None
+    """The registry profile whose per-environment budgets this one inherits (an experiment's own profile)."""
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    env_id: str
+    kind: str
+    display: str
+    random_steps: int
+    eval_every: int
+    eval_episodes: int
+    budget: dict = field(default_factory=dict)
+    max_episode_steps: int | None = None
+    wrappers: tuple[str, ...] = ()
+    max_return: float | None = None
+    kwargs: tuple = ()
+    """Keyword arguments for gymnasium.make, as (name, value) pairs (`--env-kwargs`)."""
+
+    @property
+    def budget_unit(self) -> str:
+        return "episodes" if self.kind == "discrete" else "steps"
+
+
+@dataclass(frozen=True)
+class EnvPlan:
+    """An environment as one run of one profile sees it: budget and evaluation resolved."""
+
+    spec: EnvSpec
+    budget: int
+    eval_every: int
+    eval_episodes: int
+    random_steps: int
+
+    @property
+    def unit(self) -> str:
+        return self.spec.budget_unit
+
+
+def _read(name: str) -> dict:
+    return tomllib.loads(resources.files("suite.data").joinpath(name).read_text())
+
+
+@cache
+def profiles() -> dict[str, Profile]:
+    return {
+        name: Profile(name=name, seeds=tuple(row.pop("seeds")), **row)
+        for name, row in _read("profiles.toml").items()
+    }
+
+
+@cache
+def environments() -> dict[str, EnvSpec]:
+    specs = {}
+    for env_id, row in _read("envs.toml").items():
+        row = dict(row)
+        row["wrappers"] = tuple(row.get("wrappers", ()))
+        specs[env_id] = EnvSpec(env_id=env_id, **row)
+        if specs[env_id].kind not in KINDS:
+            raise ValueError(f"envs.toml: {env_id} has kind {specs[env_id].kind!r}, expected one of {KINDS}")
+    return specs
+
+
+def profile(name: str) -> Profile:
+    if name not in profiles():
+        raise unknown("profile", name, profiles())
+    return profiles()[name]
+
+
+def env_spec(env_id: str) -> EnvSpec:
+    """The registry's row, or one derived from gymnasium for any other registered id."""
+    if env_id in environments():
+        return environments()[env_id]
+    if env_id not in gym.registry:
+        raise unknown("environment", env_id, environments())
+    env = gym.make(env_id)
+    try:
+        space = env.action_space
+    finally:
+        env.close()
+    if isinstance(space, gym.spaces.Discrete):
+        kind = "discrete"
+    elif isinstance(space, gym.spaces.Box):
+        kind = "continuous"
+    else:
+        raise UsageError(f"environment {env_id!r} has action space {space}; the suite supports Discrete and Box")
+    return EnvSpec(
+        env_id=env_id,
+        kind=kind,
+        display=env_id,
+        random_steps=1000 if kind == "continuous" else 0,
+        eval_every=5000 if kind == "continuous" else 10,
+        eval_episodes=10,
+    )
+
+
+def env_kwargs(text: dict[str, str]) -> dict:
+    """--env-kwargs values read as Python literals (true/false as booleans), else kept as strings."""
+    import ast
+    values = {}
+    for key, value in text.items():
+        lowered = value.lower() if isinstance(value, str) else value
+        if lowered in ("true", "false"):
+            values[key] = lowered == "true"
+            continue
+        try:
+            values[key] = ast.literal_eval(value) if isinstance(value, str) else value
+        except (ValueError, SyntaxError):
+            values[key] = value
+    return values
+
+
+def with_env_kwargs(spec: EnvSpec, kwargs: dict) -> EnvSpec:
+    """`spec` made with `kwargs`, checked by gymnasium itself: a keyword it rejects is a UsageError."""
+    if not kwargs:
+        return spec
+    import dataclasses
+    updated = dataclasses.replace(spec, kwargs=tuple(sorted(kwargs.items())))
+    try:
+        make_env(updated).close()
+    except TypeError as error:
+        raise UsageError(f"{spec.env_id} rejects --env-kwargs {kwargs}: {error}") from None
+    return updated
+
+
+def plan_env(env_id: str, prof: Profile | str, budget: int | None = None) -> EnvPlan:
+    """Resolve budget, evaluation schedule and random-start steps for one env under one profile."""
+    spec = env_spec(env_id)
+    prof = profile(prof) if isinstance(prof, str) else prof
+    discrete = spec.kind == "discrete"
+    if budget is None:
+        default = prof.default_episodes if discrete else prof.default_steps
+        budget = prof.budgets.get(env_id, spec.budget.get(prof.name, spec.budget.get(prof.extends, default)))
+    if budget <= 0:
+        raise UsageError(f"the budget must be a positive number of {spec.budget_unit}, got {budget}")
+    eval_every = (prof.eval_every_episodes if discrete else prof.eval_every_steps) or spec.eval_every
+    eval_episodes = prof.eval_episodes or spec.eval_episodes
+    random_steps = spec.random_steps if prof.random_steps is None else min(spec.random_steps, prof.random_steps)
+    return EnvPlan(spec, budget, eval_every, eval_episodes, random_steps)
+
+
+def make_env(spec: EnvSpec, render_mode: str | None = None) -> gym.Env:
+    route_mujoco_warnings()
+    kwargs = {**dict(spec.kwargs), **({"render_mode": render_mode} if render_mode else {})}
+    if spec.max_episode_steps is not None:
+        kwargs["max_episode_steps"] = spec.max_episode_steps
+    env = gym.make(spec.env_id, **kwargs)
+    for name in spec.wrappers:
+        if name not in WRAPPERS:
+            raise unknown("wrapper", name, WRAPPERS)
+        env = WRAPPERS[name](env)
+    return env

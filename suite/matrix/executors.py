@@ -1,0 +1,140 @@
+"""Executors of the matrix: local processes (default) or Ray tasks, through one worker function.
+
+Each run executes in a process of its own with one torch thread, so that a run that crashes its
+process (a segfault, the OOM killer) is marked failed while the others go on. Progress is read from
+the runs' status files, which is the same for a local process and a Ray task on another node.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import signal
+import time
+from pathlib import Path
+from typing import Callable
+
+from suite.run.locks import RunLock
+from suite.run.rundir import RunDir
+from suite.run.runner import execute, stored_state
+from suite.run.spec import RunSpec
+from suite.run.state import ENDED, RunState
+
+POLL_S = 0.25
+
+
+def run_planned(spec: RunSpec, results: Path, stop_requested: Callable[[], bool] | None = None,
+                retry: bool = False) -> str:
+    """The worker's whole job, local or remote: take the run's lock, re-check its state, run or resume it.
+
+    Returns the final state, or LOCKED when another live process holds the run.
+    """
+    lock = RunLock(spec.key.directory(results))
+    if not lock.acquire():
+        return RunState.LOCKED
+    try:
+        if stored_state(spec, results) == RunState.DONE:
+            return RunState.DONE
+        return execute(spec, results, stop_requested=stop_requested, retry=retry)
+    finally:
+        lock.release()
+
+
+def _local_worker(spec: RunSpec, results: Path, stop_event, retry: bool) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C reaches the parent, which asks us to stop
+    signal.signal(signal.SIGTERM, lambda *_: stop_event.set())
+    run_planned(spec, results, stop_requested=stop_event.is_set, retry=retry)
+
+
+def mark_dead(spec: RunSpec, results: Path, exitcode: int) -> None:
+    """A worker process died without recording an outcome: record it as failed, with how it died."""
+    run_dir = RunDir(spec.key.directory(results))
+    if (run_dir.status() or {}).get("state") in ENDED:
+        return
+    how = f"signal {-exitcode}" if exitcode < 0 else f"exit code {exitcode}"
+    run_dir.mark(RunState.FAILED, f"the worker process died ({how})")
+
+
+class LocalExecutor:
+    """Up to `workers` runs at once, each in a process started by a fork server that has the suite imported."""
+
+    def __init__(self, workers: int):
+        self.workers = workers
+        self.context = multiprocessing.get_context("forkserver")
+        # Everything a worker runs is imported once, when the fork server starts: workers never mix the code
+        # they were started with and files edited on disk since (a matrix outlives many edits).
+        from suite.methods.registry import algorithms
+        agents = sorted({entry.module for entry in algorithms().values()})
+        self.context.set_forkserver_preload(["torch", "gymnasium", "suite.matrix.executors", *agents])
+
+    def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None],
+            retry: bool = False) -> bool:
+        """Run everything (or until SIGINT/SIGTERM); returns False if it was asked to stop."""
+        stop = self.context.Event()
+        previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+        pending, active = list(specs), {}
+        try:
+            while pending or active:
+                while pending and len(active) < self.workers and not stop.is_set():
+                    spec = pending.pop(0)
+                    process = self.context.Process(target=_local_worker, args=(spec, results, stop, retry),
+                                                   daemon=False)
+                    process.start()
+                    active[spec.key] = (spec, process)
+                for key, (spec, process) in list(active.items()):
+                    if not process.is_alive():
+                        process.join()
+                        if process.exitcode != 0:
+                            mark_dead(spec, results, process.exitcode)
+                        del active[key]
+                on_tick([spec for spec, _ in active.values()])
+                if stop.is_set() and not active:
+                    break
+                time.sleep(POLL_S)
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+        return not stop.is_set()
+
+
+LOCAL_RAY_ADDRESS = "127.0.0.2"
+"""The node address of a Ray started here (no --ray-address): Ray replaces 127.0.0.1 by the machine's
+interface address, but keeps any other loopback address, so a local Ray stays off the network."""
+NODE_FAILURE_RETRIES = 3
+"""Times Ray runs a task again whose worker or node died (never for an exception the run raised): the run
+resumes from its checkpoint on a live node."""
+
+
+class RayExecutor:
+    """Each run a Ray task with 1 CPU, calling the same `run_planned` as a local worker.
+
+    Storage assumption: the results directory is a path every node sees (a shared filesystem); runs
+    write there directly, exactly as local workers do.
+    """
+
+    def __init__(self, address: str | None):
+        self.address = address
+
+    def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None],
+            retry: bool = False) -> bool:
+        import ray
+
+        local = {} if self.address else {"_node_ip_address": LOCAL_RAY_ADDRESS, "include_dashboard": False}
+        ray.init(address=self.address, ignore_reinit_error=True, log_to_driver=False, **local)
+        task = ray.remote(num_cpus=1, max_retries=NODE_FAILURE_RETRIES)(run_planned)
+        refs = {task.remote(spec, results.resolve(), None, retry): spec for spec in specs}
+        try:
+            while refs:
+                done, _ = ray.wait(list(refs), timeout=POLL_S)
+                for ref in done:
+                    spec = refs.pop(ref)
+                    try:
+                        ray.get(ref)
+                    except Exception as error:   # the task's process died: Ray reports it here
+                        RunDir(spec.key.directory(results)).mark(
+                            RunState.FAILED, f"the Ray task died: {type(error).__name__}: {error}")
+                on_tick(list(refs.values()))
+        except KeyboardInterrupt:
+            for ref in refs:
+                ray.cancel(ref)
+            return False
+        return True

@@ -1,0 +1,133 @@
+"""The benchmark matrix: which runs an experiment asks for, what the store already holds, and what is left.
+
+The runs are the experiment's (`experiments/*.toml`, by default the paper's pairing): each block's
+methods on each of its environments, times the seeds. Every planned run is compared with the stored one
+through the same function as a single run, so a run stored with another configuration is `conflict`,
+never `done`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from suite.core.config import describe
+from suite.core.errors import UsageError, unknown
+from suite.matrix.experiment import Experiment
+from suite.methods.registry import algorithm
+from suite.run import store
+from suite.run.runner import build_spec, stored_state
+from suite.run.spec import RunSpec
+from suite.run.state import RunState
+
+DEFAULT_RATES = {"continuous": 60.0, "discrete": 4.0}
+"""Budget units per second per core when no run of a pairing has been measured yet: env steps/s of td3
+on Hopper-v5 and episodes/s of the discrete baselines on CartPole, on the project's 2-core machine."""
+RATE_STAND_INS = ("paper", "quick")
+"""Profiles whose measured rates stand in for another profile's. Never smoke: its runs are mostly random
+steps and untrained (short) episodes, many times faster than training."""
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    spec: RunSpec
+    state: RunState
+
+    @property
+    def key(self):
+        return self.spec.key
+
+
+def plan(experiment: Experiment, results: Path, methods: list[str] | None = None, envs: list[str] | None = None,
+         seeds: list[int] | None = None, overrides: dict | None = None, device: str = "cpu",
+         checkpoint_every_s: float = 60.0, viewer=None, env_kwargs: dict | None = None) -> list[PlannedRun]:
+    """Every run of the experiment's matrix with its stored state (new / partial / done / failed / conflict)."""
+    for name in methods or []:
+        if name not in experiment.method_names():
+            raise unknown(f"method of experiment {experiment.name!r}", name, experiment.method_names())
+    for env_id in envs or []:
+        if env_id not in experiment.envs():
+            raise unknown(f"environment of experiment {experiment.name!r}", env_id, experiment.envs())
+    overrides = overrides or {}
+    chosen = [experiment.methods[m] for m in experiment.method_names() if not methods or m in methods]
+    _check_overrides_apply(overrides, chosen)
+    runs, seen = [], set()
+    for block in experiment.matrix:
+        for env_id in block.envs:
+            if envs and env_id not in envs:
+                continue
+            for method in chosen:
+                if method.name not in block.methods:
+                    continue
+                fields = {f for f, *_ in _describe(method.algo)}
+                own = {k: v for k, v in overrides.items() if k in fields}
+                for seed in _block_seeds(block, experiment, seeds):
+                    spec = build_spec(method, env_id, seed, experiment.profile, overrides=own, device=device,
+                                      checkpoint_every_s=checkpoint_every_s, viewer=viewer,
+                                      env_kwargs={**block.env_kwargs, **(env_kwargs or {})})
+                    if spec.key not in seen:
+                        seen.add(spec.key)
+                        runs.append(PlannedRun(spec, stored_state(spec, results)))
+    if not runs:
+        raise UsageError(f"the filters leave no run of experiment {experiment.name!r}: its methods run on "
+                         + "; ".join(f"{', '.join(b.envs)}: {', '.join(b.methods)}" for b in experiment.matrix))
+    return runs
+
+
+def _block_seeds(block, experiment: Experiment, seeds: list[int] | None) -> list[int]:
+    """A block's seeds: its own, else the experiment's; `--seeds` replaces the experiment's and filters a
+    block's own (an ablation block of 3 seeds stays at most those 3)."""
+    if block.seeds is not None:
+        return [s for s in block.seeds if seeds is None or s in seeds]
+    return list(seeds) if seeds is not None else list(experiment.seeds)
+
+
+def _describe(algo: str):
+    return describe(algorithm(algo).config_class())
+
+
+def _check_overrides_apply(overrides: dict, methods) -> None:
+    known = {f for method in methods for f, *_ in _describe(method.algo)}
+    for key in overrides:
+        if key not in known:
+            raise unknown("config key for the selected methods", key, known)
+
+
+def measured_rates(results: Path) -> dict[tuple[str, str, str], float]:
+    """Budget units per second of finished runs, per (profile, env, algo)."""
+    runs = store.load_runs(results)
+    if runs.empty:
+        return {}
+    done = runs[(runs.state == RunState.DONE) & (runs.wall_time_s > 0)].copy()
+    if done.empty:
+        return {}
+    done["units"] = done.apply(lambda r: r.episodes if r.unit == "episodes" else r.env_steps, axis=1)
+    done["rate"] = done["units"] / done["wall_time_s"]
+    return done.groupby(["profile", "env", "algo"])["rate"].median().to_dict()
+
+
+def _rate(rates: dict, spec) -> tuple[float, str]:
+    """The rate of the same profile's finished runs, else of a stand-in profile's, else the default."""
+    key = spec.key
+    if (key.profile, key.env, key.algo) in rates:
+        return rates[(key.profile, key.env, key.algo)], "measured"
+    for other in RATE_STAND_INS:
+        if (other, key.env, key.algo) in rates:
+            return rates[(other, key.env, key.algo)], f"measured on {other}"
+    return DEFAULT_RATES[spec.plan.spec.kind], "default"
+
+
+def estimate(runs: list[PlannedRun], results: Path) -> pd.DataFrame:
+    """Remaining compute per run in core-seconds: measured rates where they exist, else DEFAULT_RATES."""
+    rates = measured_rates(results)
+    rows = []
+    for run in runs:
+        spec = run.spec
+        rate, source = _rate(rates, spec)
+        remaining = 0 if run.state in (RunState.DONE, RunState.CONFLICT) else spec.plan.budget
+        rows.append({"env": spec.key.env, "algo": spec.key.algo, "seed": spec.key.seed, "budget": spec.plan.budget,
+                     "unit": spec.plan.unit, "state": run.state, "rate": rate, "rate_source": source,
+                     "core_seconds": remaining / rate})
+    return pd.DataFrame(rows)

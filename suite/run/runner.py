@@ -1,0 +1,138 @@
+"""From what a user asked for to a validated run on disk: resolve, check, record, execute.
+
+Everything is validated before anything is written, and a stored run is never overwritten by a run
+with a different configuration.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Callable
+
+import torch
+
+from suite.core import config as cfg
+from suite.core.errors import UsageError
+from suite.envs.registry import Profile, plan_env, profile, with_env_kwargs
+from suite.methods.registry import algorithm, check_compatible
+from suite.methods.variant import Method, registered_method
+from suite.run import checkpoint
+from suite.run import store
+from suite.run.loop import Run
+from suite.run.provenance import provenance
+from suite.run.rundir import RunDir
+from suite.run.spec import RunSpec, resolved_config
+from suite.run.state import FINISHED, RunState
+from suite.run.store import RunKey
+from suite.viewer.rerun_log import ViewerOptions
+
+DEVICES = ("auto", "cpu", "cuda")
+
+
+def resolve_device(device: str) -> str:
+    if device not in DEVICES:
+        raise UsageError(f"unknown device {device!r}; valid choices: {', '.join(DEVICES)}")
+    if device == "auto":
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    if device == "cuda" and not torch.cuda.is_available():
+        raise UsageError("--device cuda was asked for, but torch sees no CUDA device; use --device cpu or auto")
+    return device
+
+
+def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile | str = "quick", *,
+               steps: int | None = None, episodes: int | None = None, overrides: dict | None = None,
+               device: str = "cpu", threads: int = 1, checkpoint_every_s: float = 60.0,
+               viewer: ViewerOptions | None = None, env_kwargs: dict | None = None) -> RunSpec:
+    """Validate every input and return the run it describes (writes nothing). `method` is a registered
+    algorithm's name or a `Method` (a named variant); `overrides` apply on top of the method's own."""
+    method = registered_method(method) if isinstance(method, str) else method
+    entry = algorithm(method.algo)
+    prof = profile(profile_name) if isinstance(profile_name, str) else profile_name
+    if seed < 0:
+        raise UsageError(f"seed must be >= 0, got {seed}")
+    if threads < 1:
+        raise UsageError(f"threads must be >= 1, got {threads}")
+    if not math.isfinite(checkpoint_every_s) or checkpoint_every_s < 0:
+        raise UsageError(f"--checkpoint-every must be a finite number of seconds >= 0, got {checkpoint_every_s}")
+    plan = plan_env(env, prof)
+    check_compatible(entry, env, plan.spec.kind)
+    budget = None
+    if steps is not None:
+        if plan.spec.kind == "discrete":
+            raise UsageError(f"{env} is discrete and budgets in episodes: use --episodes, not --steps")
+        budget = steps
+    if episodes is not None:
+        if plan.spec.kind == "continuous":
+            raise UsageError(f"{env} is continuous and budgets in steps: use --steps, not --episodes")
+        budget = episodes
+    if budget is not None:
+        plan = plan_env(env, prof, budget)
+    if env_kwargs:
+        plan = dataclasses.replace(plan, spec=with_env_kwargs(plan.spec, env_kwargs))
+    agent_class = entry.agent_class()
+    config = cfg.with_overrides(agent_class.Config(), {**method.overrides, **(overrides or {})})
+    return RunSpec(key=RunKey(prof.name, env, method.name, seed), plan=plan, agent_class=agent_class,
+                   config=config, method=method, device=resolve_device(device), threads=threads,
+                   checkpoint_every_s=checkpoint_every_s, viewer=viewer)
+
+
+def config_differences(spec: RunSpec, results: Path) -> list[str]:
+    """The fields in which the stored run differs from `spec` (empty when it matches or nothing is stored).
+    The one comparison a single run and the matrix both make."""
+    path = spec.key.directory(results) / "config.json"
+    if not path.exists():
+        return []
+    return store.differences(store.read_json(path)["run"], resolved_config(spec))
+
+
+def conflict_message(spec: RunSpec, results: Path, differing: list[str]) -> str:
+    return (f"{spec.key.directory(results)} already holds this run with a different configuration (differs in: "
+            f"{', '.join(differing)}); give the variant its own name (--name), choose another --results "
+            "directory, or remove that run directory to start it afresh")
+
+
+def stored_state(spec: RunSpec, results: Path) -> RunState:
+    """What the store holds for this run (reads only): new, partial (resumable), conflict, or the stored state."""
+    run_dir = RunDir(spec.key.directory(results))
+    if not run_dir.config_path.exists():
+        return RunState.NEW
+    if config_differences(spec, results):
+        return RunState.CONFLICT
+    state = run_dir.state()
+    if state in (RunState.RUNNING, RunState.STOPPED):
+        return RunState.PARTIAL if checkpoint.latest(run_dir.checkpoint) is not None else RunState.NEW
+    return state
+
+
+def check_stored_config(spec: RunSpec, results: Path) -> None:
+    """Refuse to touch a stored run whose configuration differs from the one asked for."""
+    differing = config_differences(spec, results)
+    if differing:
+        raise UsageError(conflict_message(spec, results, differing))
+
+
+def record_config(spec: RunSpec, results: Path) -> None:
+    """config.json: what decides the run's numbers (compared on resume), the method, and the provenance."""
+    run_dir = RunDir(spec.key.directory(results))
+    if not run_dir.config_path.exists():
+        run_dir.write_config({"run": resolved_config(spec), "method": spec.method.as_record(), "provenance": provenance()})
+
+
+def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None] | None = None,
+            stop_requested: Callable[[], bool] | None = None,
+            on_evaluation: Callable[[list[dict]], None] | None = None, retry: bool = False) -> RunState:
+    """Run (or resume) `spec` into `results`; returns the final state. Finished runs are not redone; a
+    corrupt run is left alone unless `retry`."""
+    check_stored_config(spec, results)
+    state = stored_state(spec, results)
+    if state in FINISHED:
+        return state
+    if state == RunState.CORRUPT:
+        if not retry:
+            return state
+        print(f"{spec.key}: restarting from {checkpoint.recover_corrupt(RunDir(spec.key.directory(results)))}",
+              flush=True)
+    record_config(spec, results)
+    return Run(spec, results, on_progress, stop_requested, on_evaluation).execute()

@@ -1,0 +1,250 @@
+"""The results store: one directory per run, written atomically, read back as tidy DataFrames.
+
+Layout: <results>/<profile>/<env>/<method>/seed-<n>/ holding (a method: a registered algorithm or a
+named variant of one)
+  config.json    the resolved configuration, the method (name, algorithm, display name, overrides) and
+                 its provenance
+  status.json    running / done / failed (with reason and traceback), wall time, steps per second
+  eval.csv       the evaluation curve, one row per evaluation
+  episodes.csv   one row per training episode, with the agent's metrics
+  checkpoint/    the state to resume from (never in git)
+Every file is written to a temporary name beside it and renamed into place, so a process killed at
+any instant leaves either the old file or the new one, never a torn one.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+import pandas as pd
+
+from suite.core.errors import UsageError
+from suite.run.state import RunState
+
+class UnreadableFile(UsageError):
+    """A stored file that cannot be read or does not agree with the run's recorded progress."""
+
+
+def warn(message: str) -> None:
+    """One line on stderr for a stored run that a reader skips."""
+    print(f"warning: {message}", file=sys.stderr, flush=True)
+
+
+@dataclass(frozen=True, order=True)
+class RunKey:
+    profile: str
+    env: str
+    algo: str
+    seed: int
+
+    def directory(self, results: Path) -> Path:
+        return Path(results) / self.profile / self.env / self.algo / f"seed-{self.seed}"
+
+    def __str__(self) -> str:
+        return f"{self.env}/{self.algo}/seed-{self.seed} ({self.profile})"
+
+
+def _file_mode() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
+FILE_MODE = _file_mode()
+"""The mode of every file the store writes: the usual one under the process's umask (mkstemp's own 0600
+would make results unreadable to the others on a shared filesystem)."""
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.fchmod(fd, FILE_MODE)
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def dumps(payload: Any) -> str:
+    return json.dumps(payload, indent=2, sort_keys=True, default=str) + "\n"
+
+
+def write_json(path: Path, payload: Any) -> None:
+    write_atomic(path, dumps(payload).encode())
+
+
+def read_json(path: Path) -> Any:
+    """A stored JSON file; UnreadableFile, naming it, where it is empty, garbled or not UTF-8."""
+    try:
+        return json.loads(Path(path).read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise UnreadableFile(f"{path} is not readable JSON ({type(error).__name__}: {error})") from None
+
+
+def as_stored(payload: Any) -> Any:
+    """`payload` as it reads back from JSON (tuples as lists, paths as strings)."""
+    return json.loads(dumps(payload))
+
+
+def differences(stored: dict, wanted: dict) -> list[str]:
+    """The keys in which a stored record differs from `wanted`, compared as JSON stores them (tuples as lists,
+    paths as strings): a stored run's configuration or a stored study's definition against the one asked for."""
+    wanted = as_stored(wanted)
+    return sorted(k for k in set(stored) | set(wanted) if stored.get(k) != wanted.get(k))
+
+
+def write_table(path: Path, rows: list[dict]) -> None:
+    buffer = io.StringIO()
+    pd.DataFrame(rows).to_csv(buffer, index=False)
+    write_atomic(path, buffer.getvalue().encode())
+
+
+def read_status(run_dir: Path) -> dict | None:
+    path = Path(run_dir) / "status.json"
+    return read_json(path) if path.exists() else None
+
+
+def _key_of(run_dir: Path, config: dict) -> RunKey:
+    run = config["run"]
+    return RunKey(run["profile"], run["env"], run_dir.parent.name, int(run["seed"]))
+
+
+def iter_run_dirs(results: Path, nested: bool = False) -> Iterator[tuple[RunKey, Path]]:
+    """Every run directory under `results` (those with a config.json), in a stable order: at the store's
+    own depth (<profile>/<env>/<method>/seed-<n>), or with `nested` at any depth (tuning trials, copies).
+    A run whose config.json cannot be read is skipped with a warning naming it."""
+    results = Path(results)
+    found = results.rglob("seed-*/config.json") if nested else results.glob("*/*/*/seed-*/config.json")
+    for config in sorted(found):
+        run_dir = config.parent
+        if nested:
+            try:
+                yield _key_of(run_dir, read_json(config)), run_dir
+            except (UnreadableFile, KeyError, ValueError, TypeError) as error:
+                warn(f"skipping {run_dir}: {error}")
+            continue
+        algo_dir = run_dir.parent
+        env_dir = algo_dir.parent
+        try:
+            seed = int(run_dir.name.split("-", 1)[1])
+        except ValueError:
+            warn(f"skipping {run_dir}: not a seed-<n> directory")
+            continue
+        yield RunKey(env_dir.parent.name, env_dir.name, algo_dir.name, seed), run_dir
+
+
+def _key_columns(key: RunKey) -> dict:
+    return {"profile": key.profile, "env": key.env, "algo": key.algo, "seed": key.seed}
+
+
+def _alive_here(status: dict) -> bool:
+    """Whether the process a `running` status names still lives (known only on its own host)."""
+    import platform
+    if status.get("host") != platform.node() or not status.get("pid"):
+        return True
+    try:
+        os.kill(int(status["pid"]), 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
+    """One row per run: its key (algo: the method, a registered algorithm or a named variant), the
+    algorithm, its display name, state, budget and timings. A `running` run whose process is gone is
+    `stale`; a run with an unreadable config.json or status.json is skipped with a warning."""
+    rows = []
+    for key, run_dir in iter_run_dirs(results, nested):
+        try:
+            status = read_status(run_dir) or {"state": RunState.NEW}
+            config = read_json(run_dir / "config.json")
+            run, method = config["run"], config.get("method", {})
+            state = status.get("state")
+            if state == RunState.RUNNING and not _alive_here(status):
+                state = RunState.STALE
+            rows.append({**_key_columns(key), "algorithm": run.get("algo", key.algo), "display": method.get("display"),
+                         "state": state, "reason": status.get("reason"),
+                         "budget": run["budget"], "unit": run["unit"],
+                         "env_steps": status.get("env_steps"), "episodes": status.get("episodes"),
+                         "wall_time_s": status.get("wall_time_s"),
+                         "steps_per_second": status.get("steps_per_second"),
+                         "commit": config["provenance"]["commit"], "path": str(run_dir)})
+        except (UnreadableFile, KeyError, TypeError) as error:
+            warn(f"skipping {run_dir}: {error}")
+    return pd.DataFrame(rows)
+
+
+RECORDED_ROWS = {"eval.csv": "evaluations", "episodes.csv": "episodes"}
+"""The status field that a finished run's table must have as many rows as."""
+
+
+def read_table(run_dir: Path, name: str) -> pd.DataFrame | None:
+    """One stored table of a run, checked against the run's recorded progress once it is done;
+    UnreadableFile where it cannot be parsed or has lost rows. None where it does not exist or is empty."""
+    path = Path(run_dir) / name
+    if not path.exists() or path.stat().st_size == 0:
+        return None
+    try:
+        table = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as error:
+        raise UnreadableFile(f"{path} is not a readable table ({type(error).__name__}: {error})") from None
+    status = read_status(run_dir) or {}
+    recorded = status.get(RECORDED_ROWS.get(name, ""))
+    if status.get("state") == RunState.DONE and recorded is not None and len(table) != recorded:
+        raise UnreadableFile(f"{path} has {len(table)} rows, but the finished run recorded {recorded}: the file "
+                             "was cut or changed after it was written")
+    return table
+
+
+def _load_table(results: Path, name: str) -> pd.DataFrame:
+    frames, keys = [], []
+    for key, run_dir in iter_run_dirs(results):
+        try:
+            table = read_table(run_dir, name)
+        except UnreadableFile as error:
+            warn(f"skipping {run_dir}: {error}")
+            continue
+        if table is not None:
+            frames.append(table)
+            keys.append(key)
+    if not frames:
+        return pd.DataFrame()
+    lengths = [len(f) for f in frames]
+    table = pd.concat(frames, ignore_index=True)
+    columns = {column: np.repeat([getattr(k, column) for k in keys], lengths)
+               for column in ("profile", "env", "algo", "seed")}
+    return pd.concat([pd.DataFrame(columns), table], axis=1)
+
+
+def load_evaluations(results: Path) -> pd.DataFrame:
+    """Every evaluation point of every run as one tidy DataFrame (profile, env, algo, seed, step, ...)."""
+    return _load_table(results, "eval.csv")
+
+
+def load_episodes(results: Path) -> pd.DataFrame:
+    """Every training episode of every run as one tidy DataFrame."""
+    return _load_table(results, "episodes.csv")
+
+
+def list_traces(results: Path) -> pd.DataFrame:
+    """One row per stored episode trace (traces/episode-<n>.csv): its run key, episode and path. Traces are
+    read one at a time, on demand, since a long run holds hundreds of them."""
+    rows = [{**_key_columns(key), "episode": int(path.stem.split("-", 1)[1]), "path": str(path)}
+            for key, run_dir in iter_run_dirs(results) for path in run_dir.glob("traces/episode-*.csv")]
+    return pd.DataFrame(rows, columns=["profile", "env", "algo", "seed", "episode", "path"])
