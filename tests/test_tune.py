@@ -151,3 +151,28 @@ def test_a_killed_worker_leaves_no_running_trial_and_the_study_completes(tmp_pat
     assert retry.params == trials[0].params and retry.state == TrialState.COMPLETE
     final = json.loads(status.read_text())
     assert final["state"] == "done" and final["starts"] == 2          # the retry resumed the killed run
+
+
+def test_a_resumed_study_draws_new_parameters_and_the_same_ones_on_every_replay(tmp_path):
+    """A sampler seeded once per process replayed its start-up suggestions after each restart (trials 8-10 of
+    the first Walker2d study repeated trials 0-2): each trial's sampler is seeded from the study's size."""
+    from suite.tune.study import TuneSpec, ask, open_study
+
+    def draws(journal: Path) -> list[dict]:
+        spec = TuneSpec(algo="amtd", env="Walker2d-v5", profile="quick", steps=30000, episodes=None, seeds=(0,),
+                        dimensions=tuple(build_space(AMTDConfig, None, [])), fixed={}, study="s",
+                        storage=f"journal:{journal}", sampler="tpe", pruner="median", objective="auc", trials=6,
+                        results=tmp_path, sampler_seed=0)
+        params = []
+        for start in range(2):                        # a worker that stops after 3 trials, then a second start
+            study = open_study(spec)
+            for _ in range(3):
+                trial = ask(study, spec)
+                values = {d.name: d.suggest(trial) for d in spec.dimensions}
+                study.tell(trial, float(values["K"]))
+                params.append(values)
+        return params
+
+    first = draws(tmp_path / "a.journal")
+    assert len({(p["K"], p["beta"]) for p in first}) == 6
+    assert draws(tmp_path / "b.journal") == first

@@ -6,7 +6,7 @@ at an episode boundary without pickling environment state.
 
 import numpy as np
 
-STREAMS = {"train-episode": 1, "eval": 2, "harness": 3, "agent": 4, "torch": 5}
+STREAMS = {"train-episode": 1, "eval": 2, "harness": 3, "agent": 4, "torch": 5, "sampler": 6}
 
 
 def derive_seed(seed: int, stream: str, index: int = 0) -> int:

@@ -27,6 +27,7 @@ import pandas as pd
 from optuna.trial import TrialState
 
 from suite.core.errors import UsageError
+from suite.core.seeding import derive_seed
 from suite.report.metrics import area_under_curve, curves_frame, max_average_return
 from suite.run import store
 from suite.run.loop import RunPruned
@@ -146,6 +147,16 @@ def make_pruner(name: str, startup_trials: int):
     if name == "halving":
         return optuna.pruners.SuccessiveHalvingPruner()
     return optuna.pruners.NopPruner()
+
+
+def ask(study: optuna.Study, spec: TuneSpec) -> optuna.Trial:
+    """The next trial, its sampler seeded from --sampler-seed and the number of trials the study holds: a
+    resumed study or a second worker draws new parameters, never the first start's again (one sampler seeded
+    once per process would replay its random start-up suggestions after every restart)."""
+    if spec.sampler_seed is not None:
+        study.sampler = make_sampler(spec.sampler, spec.dimensions,
+                                     derive_seed(spec.sampler_seed, "sampler", len(study.get_trials(deepcopy=False))))
+    return study.ask()
 
 
 def open_study(spec: TuneSpec) -> optuna.Study:
@@ -278,7 +289,7 @@ def run_worker(spec: TuneSpec, say: Callable[[str], None],
             waiting = study.get_trials(deepcopy=False, states=(TrialState.WAITING,))
             if counted_trials(study) >= spec.trials or (trial_directories(study) >= spec.trials and not waiting):
                 break
-            trial = study.ask()
+            trial = ask(study, spec)
             ahead = sum(1 for t in study.get_trials(deepcopy=False, states=COUNTED) if t.number < trial.number)
             if ahead >= spec.trials:
                 trial.set_user_attr("failed_reason", "surplus: the study reached its number of trials meanwhile")
