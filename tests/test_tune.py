@@ -176,3 +176,14 @@ def test_a_resumed_study_draws_new_parameters_and_the_same_ones_on_every_replay(
     first = draws(tmp_path / "a.journal")
     assert len({(p["K"], p["beta"]) for p in first}) == 6
     assert draws(tmp_path / "b.journal") == first
+
+
+def test_the_report_names_trials_that_repeated_an_earlier_setting():
+    from suite.tune.report import repeated_settings
+    study = optuna.create_study(direction="maximize")
+    for params, state in [({"K": 9}, TrialState.COMPLETE), ({"K": 3}, TrialState.FAIL), ({"K": 3}, TrialState.PRUNED),
+                          ({"K": 9}, TrialState.COMPLETE), ({"K": 3}, TrialState.PRUNED)]:
+        trial = study.ask()
+        trial.suggest_int("K", params["K"], params["K"])
+        study.tell(trial, 1.0 if state == TrialState.COMPLETE else None, state=state)
+    assert repeated_settings(study) == [(3, 0), (4, 2)]

@@ -32,6 +32,20 @@ def _save(axes, path: Path) -> Path:
     return path
 
 
+def repeated_settings(study: optuna.Study) -> list[tuple[int, int]]:
+    """(later, earlier) for every finished trial whose parameters an earlier finished trial already had; a retry
+    of a failed trial is not a repeat."""
+    first: dict[tuple, int] = {}
+    repeats = []
+    for trial in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED)):
+        key = tuple(sorted(trial.params.items()))
+        if key in first:
+            repeats.append((trial.number, first[key]))
+        else:
+            first[key] = trial.number
+    return repeats
+
+
 def write_outputs(study: optuna.Study, spec: TuneSpec, out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     written: list[Path] = []
@@ -83,7 +97,12 @@ def write_outputs(study: optuna.Study, spec: TuneSpec, out: Path) -> list[Path]:
                 if spec.episodes else ", the profile's budget") + f", seeds {', '.join(map(str, spec.seeds))}",
              f"- objective: {spec.objective} (maximised), sampler {spec.sampler}, pruner {spec.pruner}",
              "- space: " + ", ".join(f"{d.name} ~ {d.distribution}{tuple(d.arguments)}" for d in spec.dimensions),
-             f"- trials: {', '.join(f'{n} {k}' for k, n in counts.items())} (asked for {spec.trials})", ""]
+             f"- trials: {', '.join(f'{n} {k}' for k, n in counts.items())} (asked for {spec.trials})"]
+    repeats = repeated_settings(study)
+    if repeats:
+        lines += ["- the same parameters as an earlier trial (not a new setting): "
+                  + ", ".join(f"trial {later} as trial {earlier}" for later, earlier in repeats)]
+    lines += [""]
     if best is not None:
         lines += [f"Best: trial {best.number}, value {best.value:.3f}, parameters {best.params}. As a variant beside "
                   f"the default (`best_variant.toml` for an experiment file):", "",
