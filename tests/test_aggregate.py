@@ -68,3 +68,15 @@ def test_a_per_task_comparison_resolves_only_a_difference_larger_than_the_seeds_
     # near: means 5 and 5; pairs with x > y: 0 + 5 + 2 (and a tie, ½) + 1 + 4 = 12.5 of 25
     assert table.loc["near", "difference"] == 0.0 and table.loc["near", "verdict"] == "not resolved"
     assert table.loc["near", "p_improvement"] == 0.5
+
+
+def test_one_seed_of_either_method_resolves_nothing_however_far_apart():
+    """Its interval has zero width (nothing to resample): 'worse' from it would be a claim about one draw."""
+    from suite.report.compare import ONE_SEED, per_task
+    scores = pd.DataFrame([{"env": "t", "algo": "x", "seed": 0, "score": 100.0},
+                           {"env": "t", "algo": "y", "seed": 0, "score": 10.0}]
+                          + [{"env": "u", "algo": "x", "seed": s, "score": 100.0 + s} for s in range(3)]
+                          + [{"env": "u", "algo": "y", "seed": 0, "score": 10.0}])
+    table = per_task(scores, "x", "y").set_index("env")
+    assert (table.loc["t", "ci_low"], table.loc["t", "ci_high"]) == (90.0, 90.0)
+    assert table.loc["t", "verdict"] == ONE_SEED and table.loc["u", "verdict"] == ONE_SEED

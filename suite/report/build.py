@@ -207,7 +207,8 @@ def _claims_section(experiment: Experiment, comparisons: pd.DataFrame, display, 
              "10 trials). Measured: the final score of each run (the mean of its last three evaluations) at this "
              "experiment's budget; the verdict compares the two methods' final scores (the difference of the means "
              "with a 95% bootstrap interval over seeds): *supported* where the interval lies on the claimed side of "
-             "zero, *contradicted* where it lies on the other, *not resolved* where it contains zero.", "",
+             "zero, *contradicted* where it lies on the other, *not resolved* where it contains zero or either method has "
+             "one seed.", "",
              "| claim (paper) | published | measured (final score, mean ± std) | difference [95% CI] | "
              "P(method > baseline) | Mann-Whitney p | verdict |", "|---|---|---|---|---|---|---|"]
     for claim in experiment.claims:
@@ -226,9 +227,7 @@ def _claims_section(experiment: Experiment, comparisons: pd.DataFrame, display, 
         r = row.iloc[0]
         claimed_better = claim.paper == "gain"
         verdict = {"better": "supported" if claimed_better else "contradicted",
-                   "worse": "contradicted" if claimed_better else "supported"}.get(r.verdict, "not resolved")
-        if r.seeds < 2 or r.baseline_seeds < 2:
-            verdict = "not resolved (one seed cannot tell)"
+                   "worse": "contradicted" if claimed_better else "supported"}.get(r.verdict, r.verdict)
         p_value = "—" if pd.isna(r.mann_whitney_p) else f"{r.mann_whitney_p:.3f}"
         lines.append(f"| {said} | {text(method)} vs {text(baseline)} | {r['mean']:.1f} ± {r['std']:.1f} vs "
                      f"{r.baseline_mean:.1f} ± {r.baseline_std:.1f} ({r.seeds} vs {_plural(r.baseline_seeds, 'seed')}) | "

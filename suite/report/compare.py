@@ -4,7 +4,7 @@ For each task, over the runs' final scores (the mean of their last three evaluat
 each method's mean and standard deviation, the difference of the means with a 95% bootstrap interval
 (seeds resampled within each method), the probability of improvement P(X > Y) (ties ½) and the two-sided
 Mann-Whitney U p-value. The verdict only says whether the interval excludes zero: with 3–5 seeds that is
-a weak test, and the report says so.
+a weak test, and the report says so; with one seed of either method it says nothing.
 """
 
 from __future__ import annotations
@@ -24,7 +24,14 @@ def difference_interval(x: np.ndarray, y: np.ndarray, reps: int = BOOTSTRAP, see
     return float(np.percentile(draws, 2.5)), float(np.percentile(draws, 97.5))
 
 
-def verdict(low: float, high: float) -> str:
+ONE_SEED = "not resolved (one seed cannot tell)"
+
+
+def verdict(low: float, high: float, seeds: int, baseline_seeds: int) -> str:
+    """better / worse where the interval excludes zero; never from one seed of either method, whose zero-width
+    interval says nothing about the spread."""
+    if seeds < 2 or baseline_seeds < 2:
+        return ONE_SEED
     if low > 0:
         return "better"
     if high < 0:
@@ -47,5 +54,5 @@ def per_task(scores: pd.DataFrame, better: str, baseline: str) -> pd.DataFrame:
                      "baseline_std": y.std(ddof=0), "difference": x.mean() - y.mean(), "ci_low": low,
                      "ci_high": high,
                      "p_improvement": float((x[:, None] > y[None, :]).mean() + 0.5 * (x[:, None] == y[None, :]).mean()),
-                     "mann_whitney_p": float(test.pvalue) if test else np.nan, "verdict": verdict(low, high)})
+                     "mann_whitney_p": float(test.pvalue) if test else np.nan, "verdict": verdict(low, high, len(x), len(y))})
     return pd.DataFrame(rows)
