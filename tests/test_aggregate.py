@@ -70,13 +70,15 @@ def test_a_per_task_comparison_resolves_only_a_difference_larger_than_the_seeds_
     assert table.loc["near", "p_improvement"] == 0.5
 
 
-def test_one_seed_of_either_method_resolves_nothing_however_far_apart():
-    """Its interval has zero width (nothing to resample): 'worse' from it would be a claim about one draw."""
-    from suite.report.compare import ONE_SEED, per_task
-    scores = pd.DataFrame([{"env": "t", "algo": "x", "seed": 0, "score": 100.0},
-                           {"env": "t", "algo": "y", "seed": 0, "score": 10.0}]
-                          + [{"env": "u", "algo": "x", "seed": s, "score": 100.0 + s} for s in range(3)]
-                          + [{"env": "u", "algo": "y", "seed": 0, "score": 10.0}])
+def test_under_three_seeds_of_either_method_resolve_nothing_however_far_apart():
+    """One seed's interval has zero width, two against two give p >= 1/3: 'better' from them would be a claim
+    about a draw or two (the claims report called 2-vs-2 seeds on Walker2d 'supported')."""
+    from suite.report.compare import TOO_FEW_SEEDS, per_task
+    rows = lambda env, algo, scores: [{"env": env, "algo": algo, "seed": s, "score": v} for s, v in enumerate(scores)]
+    scores = pd.DataFrame(rows("one", "x", [100.0]) + rows("one", "y", [10.0])
+                          + rows("two", "x", [100.0, 101.0]) + rows("two", "y", [10.0, 11.0])
+                          + rows("three", "x", [100.0, 101.0, 102.0]) + rows("three", "y", [10.0, 11.0, 12.0]))
     table = per_task(scores, "x", "y").set_index("env")
-    assert (table.loc["t", "ci_low"], table.loc["t", "ci_high"]) == (90.0, 90.0)
-    assert table.loc["t", "verdict"] == ONE_SEED and table.loc["u", "verdict"] == ONE_SEED
+    assert (table.loc["one", "ci_low"], table.loc["one", "ci_high"]) == (90.0, 90.0)
+    assert table.loc["one", "verdict"] == TOO_FEW_SEEDS and table.loc["two", "verdict"] == TOO_FEW_SEEDS
+    assert table.loc["three", "verdict"] == "better"

@@ -95,16 +95,21 @@ def test_report_of_an_absent_profile_exits_2(synthetic, tmp_path):
 
 
 def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path):
-    """amtd's final scores (666.7 and 500) lie above every td3 run's (200, 233.3, 266.7): the paper's claimed
-    loss on Hopper is contradicted here."""
+    """amtd's final scores (666.7 and 500) lie above every td3 run's (200, 233.3, 266.7), but two seeds give no
+    verdict; with a third (500) the paper's claimed loss on Hopper is contradicted here."""
     from suite.matrix import experiment
     from suite.report.build import build_report
     chosen = experiment.parse({"profile": "quick", "compare": [["amtd", "td3"]],
                                "matrix": [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}],
                                "claims": [{"env": "Hopper-v5", "method": "amtd", "baseline": "td3", "paper": "loss"}]},
                               "claims-test")
-    build_report(synthetic, chosen, tmp_path / "out")
-    line = next(l for l in (tmp_path / "out" / "README.md").read_text().splitlines()
-                if l.startswith("| Active Multi-step TD loses to TD3 on Hopper"))
+    claim_line = lambda out: next(l for l in (out / "README.md").read_text().splitlines()
+                                  if l.startswith("| Active Multi-step TD loses to TD3 on Hopper"))
+    build_report(synthetic, chosen, tmp_path / "two")
+    line = claim_line(tmp_path / "two")
     assert "3063.05 ± 357.21 vs 3564.07 ± 114.74" in line            # the published numbers, labelled
-    assert "583.3 ± 83.3 vs 233.3 ± 27.2 (2 vs 3 seeds)" in line and "**contradicted**" in line
+    assert "583.3 ± 83.3 vs 233.3 ± 27.2 (2 vs 3 seeds)" in line and "**not resolved (under 3 seeds" in line
+    write_run(synthetic, "Hopper-v5", "amtd", 2, [0, 400, 500, 600])   # a third seed: final score 500
+    build_report(synthetic, chosen, tmp_path / "three")
+    line = claim_line(tmp_path / "three")
+    assert "555.6 ± 78.6 vs 233.3 ± 27.2 (3 vs 3 seeds)" in line and "**contradicted**" in line

@@ -208,7 +208,7 @@ def _claims_section(experiment: Experiment, comparisons: pd.DataFrame, display, 
              "experiment's budget; the verdict compares the two methods' final scores (the difference of the means "
              "with a 95% bootstrap interval over seeds): *supported* where the interval lies on the claimed side of "
              "zero, *contradicted* where it lies on the other, *not resolved* where it contains zero or either method has "
-             "one seed.", "",
+             "fewer than 3 seeds.", "",
              "| claim (paper) | published | measured (final score, mean ± std) | difference [95% CI] | "
              "P(method > baseline) | Mann-Whitney p | verdict |", "|---|---|---|---|---|---|---|"]
     for claim in experiment.claims:

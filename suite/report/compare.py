@@ -4,7 +4,7 @@ For each task, over the runs' final scores (the mean of their last three evaluat
 each method's mean and standard deviation, the difference of the means with a 95% bootstrap interval
 (seeds resampled within each method), the probability of improvement P(X > Y) (ties ½) and the two-sided
 Mann-Whitney U p-value. The verdict only says whether the interval excludes zero: with 3–5 seeds that is
-a weak test, and the report says so; with one seed of either method it says nothing.
+a weak test, and the report says so; under 3 seeds of either method it gives none.
 """
 
 from __future__ import annotations
@@ -24,14 +24,16 @@ def difference_interval(x: np.ndarray, y: np.ndarray, reps: int = BOOTSTRAP, see
     return float(np.percentile(draws, 2.5)), float(np.percentile(draws, 97.5))
 
 
-ONE_SEED = "not resolved (one seed cannot tell)"
+MIN_SEEDS = 3
+"""Seeds each method needs before a verdict: one seed's interval has zero width, and with two against two the
+bootstrap has three distinct means per method and the Mann-Whitney p is at least 1/3."""
+TOO_FEW_SEEDS = f"not resolved (under {MIN_SEEDS} seeds of a method)"
 
 
 def verdict(low: float, high: float, seeds: int, baseline_seeds: int) -> str:
-    """better / worse where the interval excludes zero; never from one seed of either method, whose zero-width
-    interval says nothing about the spread."""
-    if seeds < 2 or baseline_seeds < 2:
-        return ONE_SEED
+    """better / worse where the interval excludes zero, from at least MIN_SEEDS seeds of each method."""
+    if min(seeds, baseline_seeds) < MIN_SEEDS:
+        return TOO_FEW_SEEDS
     if low > 0:
         return "better"
     if high < 0:
