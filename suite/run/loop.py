@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import time
 import traceback
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -131,7 +131,7 @@ class Run:
 
     def _save_checkpoint(self, run_state: RunState = RunState.RUNNING) -> None:
         """Save everything needed to continue, then the tables and the run's state (`run_state`) beside it."""
-        checkpoint.save(self.dir.checkpoint, asdict(self.state), self.agent.state_dict(), self.rng)
+        checkpoint.save(self.dir.checkpoint, vars(self.state), self.agent.state_dict(), self.rng)
         self.dir.write_tables(self.state.evaluations, self.state.episode_log)
         self._write_status(run_state)
 
