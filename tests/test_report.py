@@ -113,3 +113,20 @@ def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path
     build_report(synthetic, chosen, tmp_path / "three")
     line = claim_line(tmp_path / "three")
     assert "555.6 ± 78.6 vs 233.3 ± 27.2 (3 vs 3 seeds)" in line and "**contradicted**" in line
+
+
+def test_the_report_lists_the_planned_runs_not_yet_started(synthetic, tmp_path):
+    """Six runs planned (amtd and td3 × seeds 0–2), five stored (td3 seed 2 as running) beside a ddpg run
+    outside the plan: the README counts the planned runs finished and names the running one and the one never
+    started."""
+    from suite.matrix import experiment
+    from suite.report.build import build_report
+    status = synthetic / "quick" / "Hopper-v5" / "td3" / "seed-2" / "status.json"
+    store.write_json(status, {**store.read_status(status.parent), "state": "running"})
+    chosen = experiment.parse({"profile": "quick", "seeds": [0, 1, 2],
+                               "matrix": [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}]}, "progress-test")
+    build_report(synthetic, chosen, tmp_path / "report")
+    readme = (tmp_path / "report" / "README.md").read_text()
+    assert "Finished: 4 of the experiment's 6 planned runs" in readme
+    assert "- Hopper-v5/td3/seed-2: running" in readme
+    assert "- not started (1): Hopper-v5/amtd/seed-2" in readme

@@ -248,9 +248,12 @@ def _episodes_to_max_table(to_max: pd.DataFrame, methods, display, name: str, ma
     return lines + [""]
 
 
-def planned_runs(experiment: Experiment) -> int:
-    """How many runs the experiment's matrix plans (blocks without seeds of their own take the experiment's)."""
-    return sum(len(block.envs) * len(block.methods) * len(block.seeds or experiment.seeds) for block in experiment.matrix)
+def planned_runs(experiment: Experiment) -> list[tuple[str, str, int]]:
+    """(env, method, seed) of every run the experiment's matrix plans, in its order (blocks without seeds of
+    their own take the experiment's)."""
+    planned = [(env, method, seed) for block in experiment.matrix for env in block.envs for method in block.methods
+               for seed in block.seeds or experiment.seeds]
+    return list(dict.fromkeys(planned))
 
 
 def _plural(count: int, word: str) -> str:
@@ -262,13 +265,16 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
     profile = experiment.profile
     commits = sorted(set(runs["commit"]))
     seeds = sorted(set(runs.seed))
+    planned = planned_runs(experiment)
+    done = runs[runs.state == RunState.DONE]
+    planned_done = set(zip(done.env, done.algo, done.seed)) & set(planned)
     lines = [f"# Report: experiment `{experiment.name}`, profile `{profile.name}`", "",
              experiment.description.strip(), "",
              f"Profile `{profile.name}`: {profile.description}.", "",
              f"Generated {datetime.date.today().isoformat()} by `suite report` at commit {git_commit()}, from "
              f"{_plural(len(runs), 'stored run')} (commits of the runs: {', '.join(c[:12] for c in commits)}).",
-             "", f"Finished: {int((runs.state == 'done').sum())} of the experiment's {planned_runs(experiment)} "
-             "planned runs (the others are listed at the end).",
+             "", f"Finished: {len(planned_done)} of the experiment's {len(planned)} planned runs (the others are "
+             "listed at the end).",
              "", f"Seeds: {', '.join(map(str, seeds))}. Budgets: "
              + "; ".join(f"{env_names.get(env, env)} {budget:,} {env_spec(env).budget_unit}"
                          for env, budget in budgets.items()) + ".", "",
@@ -326,6 +332,12 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
     lines += [f"- no finished run: {entry}" for entry in absent] or ["- every panel has all its methods"]
     lines += [f"- {r.env}/{r.algo}/seed-{r.seed}: {r.state}" + (f" ({r.reason})" if r.reason else "")
               for r in not_done.itertuples()]
+    every_stored = pd.concat([runs, off_budget])
+    stored = set(zip(every_stored.env, every_stored.algo, every_stored.seed))
+    not_started = [f"{env}/{method}/seed-{seed}" for env, method, seed in planned_runs(experiment)
+                   if (env, method, seed) not in stored]
+    if not_started:
+        lines.append(f"- not started ({len(not_started)}): {', '.join(not_started)}")
     lines += [f"- excluded: {r.env}/{r.algo}/seed-{r.seed} has a budget of {r.budget:,} {r.unit}, not the "
               f"profile's {budgets[r.env]:,}" for r in off_budget.itertuples()]
     lines += ["", "## Files", ""] + [f"- `{p.relative_to(out)}`" for p in written]
