@@ -113,6 +113,9 @@ def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path
     build_report(synthetic, chosen, tmp_path / "three")
     line = claim_line(tmp_path / "three")
     assert "555.6 ± 78.6 vs 233.3 ± 27.2 (3 vs 3 seeds)" in line and "**contradicted**" in line
+    readme = (tmp_path / "three" / "README.md").read_text()
+    assert "**In short:** of the paper's 1 claim tested here, 1 contradicted." in readme
+    assert "P(Active Multi-step TD > TD3) = 1.00, averaged over tasks" in readme   # every amtd run above every td3 run
 
 
 def test_the_report_lists_the_planned_runs_not_yet_started(synthetic, tmp_path):

@@ -147,8 +147,7 @@ def _beyond_the_paper(results: Path, experiment: Experiment, evaluations, episod
         groups[kind] = (summary, aggregate.performance_profile(normalised, thresholds))
         for better, baseline in experiment.compare:
             if better in methods and baseline in methods:
-                improvements[f"P({display[better]} > {display[baseline]})"] = \
-                    aggregate.probability_of_improvement(normalised, better, baseline)
+                improvements[better, baseline] = aggregate.probability_of_improvement(normalised, better, baseline)
     table = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     table.to_csv(out / "aggregate.csv", index=False)
     scores = aggregate.run_scores(evaluations) if not evaluations.empty else pd.DataFrame()
@@ -197,10 +196,13 @@ def _selection_trace(results: Path, done: pd.DataFrame, method: str | None,
     return pd.read_csv(row.path), row
 
 
-def _claims_section(experiment: Experiment, comparisons: pd.DataFrame, display, env_names) -> list[str]:
-    """Claim by claim: what the paper published, what was measured, and whether this budget supports it."""
+def _claims_section(experiment: Experiment, beyond: dict, display, env_names) -> list[str]:
+    """Claim by claim: what the paper published, what was measured, and whether this budget supports it;
+    then the verdicts counted and the aggregate of each compared pair, for a reader who wants the answer."""
     if not experiment.claims:
         return []
+    comparisons = beyond["comparisons"]
+    verdicts: list[str] = []
     published = tables.published()
     lines = ["## The paper's claims, one by one", "",
              "Published: the paper's Table 1 (Max Average Return at its budget; its TD3 row is the TD3 paper's, over "
@@ -223,6 +225,7 @@ def _claims_section(experiment: Experiment, comparisons: pd.DataFrame, display, 
         if row.empty:
             lines.append(f"| {said} | {text(method)} vs {text(baseline)} | no finished runs of both yet | | | | "
                          "not measured yet |")
+            verdicts.append("not measured yet")
             continue
         r = row.iloc[0]
         claimed_better = claim.paper == "gain"
@@ -233,7 +236,27 @@ def _claims_section(experiment: Experiment, comparisons: pd.DataFrame, display, 
                      f"{r.baseline_mean:.1f} ± {r.baseline_std:.1f} ({r.seeds} vs {_plural(r.baseline_seeds, 'seed')}) | "
                      f"{r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | {r.p_improvement:.2f} | "
                      f"{p_value} | **{verdict}** |")
-    return lines + [""]
+        verdicts.append(verdict.split(" (")[0])
+    return lines + [""] + _in_short(experiment, verdicts, beyond, display)
+
+
+def _in_short(experiment: Experiment, verdicts: list[str], beyond: dict, display) -> list[str]:
+    """The verdicts counted, and per pair of the claims the IQM of each method and P(method > baseline)."""
+    counts = {v: verdicts.count(v) for v in dict.fromkeys(verdicts)}
+    lines = [f"**In short:** of the paper's {_plural(len(verdicts), 'claim')} tested here, "
+             + ", ".join(f"{n} {v}" for v, n in counts.items()) + "."]
+    aggregate_rows = beyond["aggregate"].set_index("algo") if not beyond["aggregate"].empty else None
+    for method, baseline in dict.fromkeys((c.method, c.baseline) for c in experiment.claims):
+        if aggregate_rows is None or method not in aggregate_rows.index or baseline not in aggregate_rows.index:
+            continue
+        iqm = lambda m: (f"{display[m]} {aggregate_rows.loc[m, 'iqm']:.3f} [{aggregate_rows.loc[m, 'ci_low']:.3f}, "
+                         f"{aggregate_rows.loc[m, 'ci_high']:.3f}]")
+        p = beyond["improvements"].get((method, baseline))
+        lines.append(f"Over all their runs (final scores normalised per task, 95% stratified-bootstrap intervals): IQM "
+                     f"{iqm(method)} against {iqm(baseline)}"
+                     + (f"; P({display[method]} > {display[baseline]}) = {p:.2f}, averaged over tasks (0.5 is a tie)."
+                        if p is not None else "."))
+    return [" ".join(lines), ""]
 
 
 def _episodes_to_max_table(to_max: pd.DataFrame, methods, display, name: str, max_return: float) -> list[str]:
@@ -279,11 +302,12 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
              + "; ".join(f"{env_names.get(env, env)} {budget:,} {env_spec(env).budget_unit}"
                          for env, budget in budgets.items()) + ".", "",
              "Every number in `table1.*` and every curve is **measured** by this suite. The block "
-             "`table1_published.*` is the paper's Table 1 **as published** (its DDPG and TD3 rows are the TD3 "
-             "paper's numbers, over 10⁶ steps, 5 trials), shown for comparison and never mixed with the measured "
+             "`table1_published.*` is the paper's Table 1 **as published** (\"over 5 trials\", 10⁶ steps, Reacher 10⁵, "
+             "BipedalWalker 3.5·10⁵; on the MuJoCo tasks its DDPG and TD3 rows repeat the TD3 paper's numbers, which "
+             "are over 10 trials; shared/reference/README.md), shown for comparison and never mixed with the measured "
              "numbers. A measured cell names its number of seeds and its budget where they differ from the paper's.",
              ""]
-    lines += _claims_section(experiment, beyond["comparisons"], display, env_names)
+    lines += _claims_section(experiment, beyond, display, env_names)
     lines += ["## Max Average Return (measured)", "", "\n".join(tables.render(c, display, env_names, "markdown") for c in cells_per_block),
               "## Max Average Return (published, the paper's Table 1)", "", tables.render_published("markdown"),
               "## Figures", ""]
@@ -300,8 +324,8 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
     if beyond["left_out"]:
         lines += [f"Left out of the aggregate (every run scores the same there, so it cannot tell methods apart): "
                   f"{', '.join(env_names.get(e, e) for e in beyond['left_out'])}.", ""]
-    lines += [f"- {name}: {'n/a (missing runs)' if p is None else f'{p:.3f}'}"
-              for name, p in beyond["improvements"].items()]
+    lines += [f"- P({display[better]} > {display[baseline]}): {'n/a (missing runs)' if p is None else f'{p:.3f}'}"
+              for (better, baseline), p in beyond["improvements"].items()]
     if not beyond["comparisons"].empty:
         lines += ["", "### Per task: the difference of final scores", "", compare.__doc__.strip().replace("\n", " "), "",
                   "| task | method | baseline | seeds | mean ± std | baseline mean ± std | difference [95% CI] | "
