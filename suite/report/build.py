@@ -310,7 +310,10 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
     lines += _claims_section(experiment, beyond, display, env_names)
     lines += ["## Max Average Return (measured)", "", "\n".join(tables.render(c, display, env_names, "markdown") for c in cells_per_block),
               "## Max Average Return (published, the paper's Table 1)", "", tables.render_published("markdown"),
-              "## Figures", ""]
+              "## Figures", "", "Each curve is the mean over seeds at every point all of its seeds reached, shaded ± "
+              "one standard deviation across seeds (ddof 0, as in the tables), of the evaluation return on "
+              "continuous tasks and of the training return, smoothed, on discrete ones; the legend gives each "
+              "method's number of seeds.", ""]
     for figure in experiment.figures:
         lines += [f"### {figure.title}", "", f"![{figure.name}]({figure.name}.png) ([PDF]({figure.name}.pdf))", ""]
     lines += reached
@@ -342,7 +345,10 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
     if out / "fig_selection.png" in written:
         lines += ["", "### The selection pattern of one Active Multi-step TD episode", "",
                   "![selection](fig_selection.png) ([PDF](fig_selection.pdf))"]
-    lines += ["", "### Speed", "", "| method | median env steps/s |", "|---|---|"]
+    lines += ["", "### Speed", "", "The median over each method's finished runs of the environment steps per second "
+              "of wall time that each run recorded (a run that shared its machine with others, as a study's runs "
+              "do, records less than it would alone; `benchmarks/` measures speed).", "",
+              "| method | median env steps/s |", "|---|---|"]
     lines += [f"| {display.get(r.algo, r.algo)} | {r[2]:.1f} |" for r in beyond["speed"].itertuples()]
     lines.append("")
     if others:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import platform
 import resource
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -80,7 +81,6 @@ class RunDir:
 
     def forget_progress(self) -> None:
         """Remove the tables, status and traces, for a run that restarts from zero."""
-        import shutil
         shutil.rmtree(self.checkpoint, ignore_errors=True)
         for name in ("eval.csv", "episodes.csv", "status.json"):
             (self.path / name).unlink(missing_ok=True)
