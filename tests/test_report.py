@@ -133,3 +133,13 @@ def test_the_report_lists_the_planned_runs_not_yet_started(synthetic, tmp_path):
     assert "Finished: 4 of the experiment's 6 planned runs" in readme
     assert "- Hopper-v5/td3/seed-2: running" in readme
     assert "- not started (1): Hopper-v5/amtd/seed-2" in readme
+
+
+def test_the_context_figure_has_its_panels_in_the_experiments_order(tmp_path):
+    from suite.report.figures import context_figure
+    episodes = pd.DataFrame({"env": ["HalfCheetah-v5", "Walker2d-v5", "Hopper-v5"], "step": [1000] * 3,
+                             "context/b2_on": [0.9, 0.8, None]})     # Hopper has not updated yet
+    drawn = context_figure(episodes, tmp_path / "fig", {"Walker2d-v5": "Walker2d", "HalfCheetah-v5": "HalfCheetah",
+                                                         "Hopper-v5": "Hopper"})
+    assert drawn == ["Walker2d-v5", "HalfCheetah-v5"] and (tmp_path / "fig.png").stat().st_size > 0
+    assert context_figure(episodes.assign(**{"context/b2_on": None}), tmp_path / "none", {}) == []

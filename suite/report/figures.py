@@ -169,17 +169,19 @@ def aggregate_figure(groups: dict[str, tuple[pd.DataFrame, dict[str, np.ndarray]
     _save(fig, path)
 
 
-def context_figure(episodes: pd.DataFrame, path: Path, env_names: dict[str, str] | None = None) -> bool:
-    """The fraction of each backup b_j switched on over training (amtd), mean over seeds per environment;
-    environments whose runs have not updated yet are named, not drawn empty."""
+def context_figure(episodes: pd.DataFrame, path: Path, env_names: dict[str, str] | None = None) -> list[str]:
+    """The fraction of each backup b_j switched on over training (amtd), mean over seeds per environment, one
+    panel per environment in the order of `env_names` (the experiment's); environments whose runs have not
+    updated yet are named, not drawn empty. Returns the environments drawn (none: no figure written)."""
     env_names = env_names or {}
     columns = sorted(c for c in episodes.columns if c.startswith("context/b") and c.endswith("_on"))
     if episodes.empty or not columns:
-        return False
-    envs = sorted(set(episodes["env"]))
+        return []
+    present = set(episodes["env"])
+    envs = [env for env in env_names if env in present] + sorted(present - set(env_names))   # the experiment's order
     drawn = [env for env in envs if episodes.loc[episodes.env == env, columns].notna().any().any()]
     if not drawn:
-        return False
+        return []
     ncols = min(4, len(drawn))
     nrows = math.ceil(len(drawn) / ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(5.2 * ncols, 4.0 * nrows), squeeze=False)
@@ -206,7 +208,7 @@ def context_figure(episodes: pd.DataFrame, path: Path, env_names: dict[str, str]
                  + (f"\n(no update yet, so nothing to show: {', '.join(waiting)})" if waiting else ""), fontsize=10)
     fig.tight_layout()
     _save(fig, path)
-    return True
+    return drawn
 
 
 ZOOM_INTERVALS = 12
