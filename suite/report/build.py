@@ -364,7 +364,7 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
               for r in not_done.itertuples()]
     every_stored = pd.concat([runs, off_budget])
     stored = set(zip(every_stored.env, every_stored.algo, every_stored.seed))
-    not_started = [f"{env}/{method}/seed-{seed}" for env, method, seed in planned_runs(experiment)
+    not_started = [f"{env}/{method}/seed-{seed}" for env, method, seed in planned
                    if (env, method, seed) not in stored]
     if not_started:
         lines.append(f"- not started ({len(not_started)}): {', '.join(not_started)}")
