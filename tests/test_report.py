@@ -109,6 +109,7 @@ def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path
     line = claim_line(tmp_path / "two")
     assert "3063.05 ± 357.21 vs 3564.07 ± 114.74" in line            # the published numbers, labelled
     assert "583.3 ± 83.3 vs 233.3 ± 27.2 (2 vs 3 seeds)" in line and "**not resolved (under 3 seeds" in line
+    assert "**In short:** of the paper's 1 claim tested here, 1 not resolved." in (tmp_path / "two" / "README.md").read_text()
     write_run(synthetic, "Hopper-v5", "amtd", 2, [0, 400, 500, 600])   # a third seed: final score 500
     build_report(synthetic, chosen, tmp_path / "three")
     line = claim_line(tmp_path / "three")

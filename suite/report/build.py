@@ -236,7 +236,7 @@ def _claims_section(experiment: Experiment, beyond: dict, display, env_names) ->
                      f"{r.baseline_mean:.1f} ± {r.baseline_std:.1f} ({r.seeds} vs {_plural(r.baseline_seeds, 'seed')}) | "
                      f"{r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | {r.p_improvement:.2f} | "
                      f"{p_value} | **{verdict}** |")
-        verdicts.append(verdict.split(" (")[0])
+        verdicts.append("not resolved" if verdict == compare.TOO_FEW_SEEDS else verdict)
     return lines + [""] + _in_short(experiment, verdicts, beyond, display)
 
 
