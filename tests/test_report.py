@@ -117,6 +117,10 @@ def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path
     readme = (tmp_path / "three" / "README.md").read_text()
     assert "**In short:** of the paper's 1 claim tested here, 1 contradicted." in readme
     assert "P(Active Multi-step TD > TD3) = 1.00, averaged over tasks" in readme   # every amtd run above every td3 run
+    assert "| Hopper | Active Multi-step TD | seed 0: 666.7, seed 1: 500.0, seed 2: 500.0 |" in readme
+    assert "| Hopper | TD3 | seed 0: 200.0, seed 1: 233.3, seed 2: 266.7 |" in readme
+    scores = pd.read_csv(tmp_path / "three" / "final_scores.csv")
+    assert len(scores[scores.algo.isin(["amtd", "td3"])]) == 6
 
 
 def test_the_report_lists_the_planned_runs_not_yet_started(synthetic, tmp_path):

@@ -154,8 +154,10 @@ def _beyond_the_paper(results: Path, experiment: Experiment, evaluations, episod
     comparisons = pd.concat([compare.per_task(scores, better, baseline) for better, baseline in experiment.compare],
                             ignore_index=True) if not scores.empty and experiment.compare else pd.DataFrame()
     comparisons.to_csv(out / "comparisons.csv", index=False)
+    scores.to_csv(out / "final_scores.csv", index=False)
     figures.aggregate_figure(groups, display, thresholds, out / "fig_aggregate")
-    files = [out / "aggregate.csv", out / "comparisons.csv", out / "fig_aggregate.png", out / "fig_aggregate.pdf"]
+    files = [out / "aggregate.csv", out / "comparisons.csv", out / "final_scores.csv", out / "fig_aggregate.png",
+             out / "fig_aggregate.pdf"]
     amtd = _first_method_of(experiment, "amtd")
     amtd_episodes = episodes[episodes.algo == amtd] if not episodes.empty and amtd else pd.DataFrame()
     env_names = {env: env_spec(env).display for env in experiment.envs()}
@@ -171,7 +173,7 @@ def _beyond_the_paper(results: Path, experiment: Experiment, evaluations, episod
     speed.to_csv(out / "steps_per_second.csv", index=False)
     files.append(out / "steps_per_second.csv")
     return {"files": files, "aggregate": table, "improvements": improvements, "speed": speed, "left_out": left_out,
-            "comparisons": comparisons}
+            "comparisons": comparisons, "scores": scores}
 
 
 def _first_method_of(experiment: Experiment, algo: str) -> str | None:
@@ -259,6 +261,23 @@ def _in_short(experiment: Experiment, verdicts: list[str], beyond: dict, display
     return [" ".join(lines), ""]
 
 
+def _final_scores_table(experiment: Experiment, scores: pd.DataFrame, display, env_names) -> list[str]:
+    """Every finished run's final score, per task and method in the experiment's order: with 3-5 seeds a reader
+    should see the seeds themselves, not only their mean (one seed that fails moves a mean a long way)."""
+    if scores.empty:
+        return []
+    lines = ["", "### Each run's final score", "", "The mean of each run's last three evaluations, the number the "
+             "comparisons above are computed from (also `final_scores.csv`).", "",
+             "| task | method | final score per seed |", "|---|---|---|"]
+    for env in experiment.envs():
+        for method in experiment.method_names():
+            runs = scores[(scores.env == env) & (scores.algo == method)].sort_values("seed")
+            if not runs.empty:
+                lines.append(f"| {env_names.get(env, env)} | {display[method]} | "
+                             + ", ".join(f"seed {r.seed}: {r.score:.1f}" for r in runs.itertuples()) + " |")
+    return lines
+
+
 def _episodes_to_max_table(to_max: pd.DataFrame, methods, display, name: str, max_return: float) -> list[str]:
     """Per method: how many seeds reached the task's maximum training return, and after how many episodes."""
     lines = [f"### {name}: training episodes until the return first reached {max_return:g}", "",
@@ -339,6 +358,7 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
                   f"{r.p_improvement:.2f} | {'—' if pd.isna(r.mann_whitney_p) else f'{r.mann_whitney_p:.3f}'} | "
                   f"{r.verdict} |"
                   for r in beyond["comparisons"].itertuples()]
+    lines += _final_scores_table(experiment, beyond["scores"], display, env_names)
     if out / "fig_context.png" in written:
         lines += ["", "### The context switches of Active Multi-step TD", "",
                   "![context](fig_context.png) ([PDF](fig_context.pdf))"]
