@@ -148,3 +148,24 @@ def test_the_context_figure_has_its_panels_in_the_experiments_order(tmp_path):
                                                          "Hopper-v5": "Hopper"})
     assert drawn == ["Walker2d-v5", "HalfCheetah-v5"] and (tmp_path / "fig.png").stat().st_size > 0
     assert context_figure(episodes.assign(**{"context/b2_on": None}), tmp_path / "none", {}) == []
+
+
+def test_the_report_warns_when_methods_were_run_on_different_tasks(synthetic, tmp_path):
+    """td3 on Hopper and Walker2d, amtd on Hopper only: their IQMs are over different tasks, and the index says so.
+    Planned on Hopper only, td3's Walker2d runs stay out of the statistics and are shown as other runs."""
+    from suite.matrix import experiment
+    from suite.report.build import build_report
+    write_run(synthetic, "Walker2d-v5", "td3", 0, [0, 100, 200, 300])
+    write_run(synthetic, "Walker2d-v5", "td3", 1, [0, 200, 300, 400])       # one run alone would tie: left out
+    blocks = [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}, {"envs": ["Walker2d-v5"], "methods": ["td3"]}]
+    warning = "The methods of a group were not all run on the same tasks"
+    build_report(synthetic, experiment.parse({"profile": "quick", "matrix": blocks}, "tasks-test"), tmp_path / "two")
+    assert warning in (tmp_path / "two" / "README.md").read_text()
+    build_report(synthetic, experiment.parse({"profile": "quick", "matrix": blocks[:1]}, "tasks-test"), tmp_path / "one")
+    readme = (tmp_path / "one" / "README.md").read_text()
+    assert warning not in readme
+    assert pd.read_csv(tmp_path / "one" / "aggregate.csv").set_index("algo").loc["td3", "tasks"] == 1
+    assert set(pd.read_csv(tmp_path / "one" / "final_scores.csv").env) == {"Hopper-v5"}
+    others = readme.split("## Other finished runs")[1].split("##")[0]       # a grid with a pair never run
+    assert "| DDPG | **70.00 ± 0.00** (1 seed, 15,000 steps) | — |" in others            # was a KeyError
+    assert "| TD3 | — | **350.00 ± 50.00** (2 seeds, 15,000 steps) |" in others

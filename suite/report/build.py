@@ -118,8 +118,7 @@ def build_report(results: Path, experiment: Experiment, out: Path) -> list[Path]
 
 def _other_runs(experiment: Experiment, done, evaluations, display, env_names) -> str | None:
     """Table 1 cells of finished runs of the profile that the experiment does not plan."""
-    planned = {(env, m) for block in experiment.matrix for env in block.envs for m in block.methods}
-    extra = sorted({(r.env, r.algo) for r in done.itertuples()} - planned)
+    extra = sorted({(r.env, r.algo) for r in done.itertuples()} - set(_planned_pairs(experiment)))
     if not extra or evaluations.empty:
         return None
     cells = {(env, method): tables.max_average_return(_select(evaluations, env, method), _x_of([env]))
@@ -127,7 +126,19 @@ def _other_runs(experiment: Experiment, done, evaluations, display, env_names) -
     return tables.render(cells, display, env_names, "markdown")
 
 
+def _planned_pairs(experiment: Experiment) -> list[tuple[str, str]]:
+    return list(dict.fromkeys((env, m) for block in experiment.matrix for env in block.envs for m in block.methods))
+
+
+def _planned_only(experiment: Experiment, frame: pd.DataFrame) -> pd.DataFrame:
+    """The rows of the (env, method) pairs the experiment's matrix plans: a finished run of the same profile on
+    another task (another experiment's, or a one-off run) must not enter this experiment's statistics."""
+    pairs = pd.DataFrame(_planned_pairs(experiment), columns=["env", "algo"])
+    return frame if frame.empty else frame.merge(pairs)
+
+
 def _beyond_the_paper(results: Path, experiment: Experiment, evaluations, episodes, done, display, out: Path) -> dict:
+    evaluations, episodes, done = (_planned_only(experiment, frame) for frame in (evaluations, episodes, done))
     thresholds = np.linspace(0, 1, 51)
     groups, improvements, frames, left_out = {}, {}, [], []
     by_kind: dict[str, list[str]] = {}
@@ -343,6 +354,9 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
         lines += [f"| {r.group} | {display[r.algo]} | {r.runs} | {r.tasks} | {r.iqm:.3f} | "
                   f"[{r.ci_low:.3f}, {r.ci_high:.3f}] |" for r in beyond["aggregate"].itertuples()]
         lines.append("")
+        if beyond["aggregate"].groupby("group")["tasks"].nunique().gt(1).any():
+            lines += ["The methods of a group were not all run on the same tasks: compare IQMs only between methods "
+                      "with the same tasks (the per-task comparisons below set methods side by side on one task).", ""]
     if beyond["left_out"]:
         lines += [f"Left out of the aggregate (every run scores the same there, so it cannot tell methods apart): "
                   f"{', '.join(env_names.get(e, e) for e in beyond['left_out'])}.", ""]

@@ -21,8 +21,8 @@ SMOOTHING = 10
 LETTERS = "abcdefgh"
 
 
-def _seeds(count: int) -> str:
-    return f"{count} seed" + ("" if count == 1 else "s")
+def _plural(count: int, word: str) -> str:
+    return f"{count} {word}" + ("" if count == 1 else "s")
 
 
 def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], x: str, y: str, title: str,
@@ -36,7 +36,8 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], x: str, 
             continue
         stats = mean_and_std(frame, x, y)
         means.append(stats["mean"])
-        line, = ax.plot(stats.index, stats["mean"], label=f"{display[method]} ({_seeds(int(stats['seeds'].iloc[0]))})")
+        seeds = _plural(int(stats["seeds"].iloc[0]), "seed")
+        line, = ax.plot(stats.index, stats["mean"], label=f"{display[method]} ({seeds})")
         ax.fill_between(stats.index, stats["mean"] - stats["std"], stats["mean"] + stats["std"],
                         color=line.get_color(), alpha=0.2)
     if missing:
@@ -130,7 +131,7 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
 def _save(fig, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     # "tight": the saved canvas grows to hold a long title or legend (a one-panel figure clipped both)
-    fig.savefig(path.with_suffix(".png"), dpi=120, bbox_inches="tight")
+    fig.savefig(path.with_suffix(".png"), dpi=150, bbox_inches="tight")      # 8-pt legends stay legible
     fig.savefig(path.with_suffix(".pdf"), bbox_inches="tight")
     plt.close(fig)
 
@@ -145,7 +146,9 @@ def aggregate_figure(groups: dict[str, tuple[pd.DataFrame, dict[str, np.ndarray]
             ax.text(0.5, 0.5, "missing: no finished runs", transform=ax.transAxes, ha="center", color="crimson")
         for i, row in enumerate(summary.itertuples()):
             ax.errorbar(row.iqm, i, xerr=[[row.iqm - row.ci_low], [row.ci_high - row.iqm]], fmt="o", capsize=4)
-        ax.set_yticks(range(len(summary)), [display[a] for a in summary["algo"]])
+        # the counts say which IQMs are comparable: an ablation run on one task is not set against three tasks
+        ax.set_yticks(range(len(summary)), [f"{display[r.algo]}\n({_plural(r.tasks, 'task')}, {_plural(r.runs, 'run')})"
+                                            for r in summary.itertuples()], fontsize=9)
         low = min([0.0, *summary["ci_low"]]) if not summary.empty else 0.0
         ax.set_xlim(low - 0.05, 1.05)
         ax.set_xlabel("IQM of normalised score (95% stratified bootstrap CI)")

@@ -62,14 +62,15 @@ def _cell_text(cell: Cell | None, paper_budget: int | None, bold: bool, latex: b
 
 
 def render(cells: dict, display: dict[str, str], env_names: dict[str, str], fmt: str) -> str:
-    """Markdown or LaTeX (booktabs) in the paper's layout: methods as rows, environments as columns."""
+    """Markdown or LaTeX (booktabs) in the paper's layout: methods as rows, environments as columns; a pair
+    that `cells` does not hold (a method not run on that environment) is "—", one it holds as None "missing"."""
     envs = list(dict.fromkeys(env for env, _ in cells))
     methods = list(dict.fromkeys(method for _, method in cells))
     best = best_per_env(cells)
     budgets = paper_budgets()
     latex = fmt == "latex"
     rows = [[display[m]] + [_cell_text(cells[(e, m)], budgets.get(env_names[e]), m in best.get(e, ()), latex)
-                            for e in envs] for m in methods]
+                            if (e, m) in cells else "—" for e in envs] for m in methods]
     header = ["Method"] + [env_names[e] for e in envs]
     if latex:
         lines = ["\\begin{tabular}{l" + "c" * len(envs) + "}", "\\toprule",
