@@ -169,3 +169,21 @@ def test_the_report_warns_when_methods_were_run_on_different_tasks(synthetic, tm
     others = readme.split("## Other finished runs")[1].split("##")[0]       # a grid with a pair never run
     assert "| DDPG | **70.00 ± 0.00** (1 seed, 15,000 steps) | — |" in others            # was a KeyError
     assert "| TD3 | — | **350.00 ± 50.00** (2 seeds, 15,000 steps) |" in others
+
+
+def test_several_results_directories_are_reported_as_one_and_a_run_in_two_is_refused(synthetic, tmp_path):
+    """td3 in one store, amtd and ddpg in another: one report with both Table 1 cells; the same run copied into
+    both stores exits 2 naming the two copies."""
+    import shutil
+    first, second = tmp_path / "first", tmp_path / "second"
+    shutil.copytree(synthetic / "quick" / "Hopper-v5" / "td3", first / "quick" / "Hopper-v5" / "td3")
+    for algo in ("amtd", "ddpg"):
+        shutil.copytree(synthetic / "quick" / "Hopper-v5" / algo, second / "quick" / "Hopper-v5" / algo)
+    out = tmp_path / "report"
+    suite_cli("report", "--results", str(first), str(second), "--profile", "quick", "--out", str(out), check=True)
+    frame = pd.read_csv(out / "table1.csv").query("env == 'Hopper-v5'").set_index("algo")
+    assert frame.loc["td3", "max_average_return"] == 300.0 and frame.loc["amtd", "max_average_return"] == 700.0
+    shutil.copytree(synthetic / "quick" / "Hopper-v5" / "td3" / "seed-0", second / "quick" / "Hopper-v5" / "td3" / "seed-0")
+    result = suite_cli("report", "--results", str(first), str(second), "--profile", "quick", "--out", str(out))
+    assert result.returncode == 2 and "the same run is in two of the results directories" in result.stderr
+    assert str(first / "quick" / "Hopper-v5" / "td3" / "seed-0") in result.stderr

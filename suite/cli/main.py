@@ -45,8 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        if getattr(args, "results", None) is not None:
-            check_results_dir(args.results, writable=args.command in ("run", "tune") and not getattr(args, "dry_run", False))
+        results = getattr(args, "results", None)
+        for path in results if isinstance(results, list) else [results] if results is not None else []:
+            check_results_dir(path, writable=args.command in ("run", "tune") and not getattr(args, "dry_run", False))
         return COMMANDS[args.command].run(args)
     except UsageError as error:
         errors.print(f"[bold red]error:[/] {error}", highlight=False, soft_wrap=True)

@@ -10,7 +10,8 @@ from suite.cli.common import console
 
 def add_parser(commands) -> None:
     report = commands.add_parser("report", help="the paper's table and figures from stored runs")
-    report.add_argument("--results", type=Path, default=Path("results"), help="results directory (default ./results)")
+    report.add_argument("--results", type=Path, nargs="+", default=[Path("results")], metavar="DIR",
+                        help="results directory (default ./results); several are read together as one store")
     report.add_argument("--experiment", default=None, metavar="FILE|NAME",
                         help="report this experiment's methods and environments (default: paper)")
     report.add_argument("--profile", default=None,
@@ -25,7 +26,8 @@ def run(args) -> int:
     from suite.report.build import build_report
     chosen = experiment.load(args.experiment).with_profile(args.profile)
     out = args.out or Path("reports") / chosen.report_dir_name()
-    console.print(f"report of experiment {chosen.name}, profile {chosen.profile.name}, from {args.results.resolve()}")
+    console.print(f"report of experiment {chosen.name}, profile {chosen.profile.name}, from "
+                  + ", ".join(str(results.resolve()) for results in args.results))
     started = time.monotonic()
     written = build_report(args.results, chosen, out)
     console.print(f"{len(written)} files in {time.monotonic() - started:.1f} s; the index is {(out / 'README.md').resolve()}")

@@ -46,12 +46,36 @@ def _planned_budgets(experiment: Experiment) -> dict[str, int]:
     return {env: plan_env(env, experiment.profile).budget for env in experiment.envs()}
 
 
-def build_report(results: Path, experiment: Experiment, out: Path) -> list[Path]:
+KEY = ["profile", "env", "algo", "seed"]
+
+
+def _read_stores(stores: list[Path], reader) -> pd.DataFrame:
+    frames = [frame for frame in (reader(results) for results in stores) if not frame.empty]
+    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+
+
+def _load_runs(stores: list[Path]) -> pd.DataFrame:
+    """The runs of every store; a run (profile, env, method, seed) stored in two of them is refused by name,
+    since the report could not say which one its numbers are from."""
+    runs = _read_stores(stores, store.load_runs)
+    twice = runs[runs.duplicated(KEY, keep=False)] if not runs.empty else runs
+    if not twice.empty:
+        first = twice.groupby(KEY, sort=False)["path"].apply(list).iloc[0]
+        raise UsageError(f"the same run is in two of the results directories: {first[0]} and {first[1]}"
+                         + (f" ({len(twice)} runs in all stored twice)" if len(twice) > 2 else "")
+                         + "; report them separately or remove one copy")
+    return runs
+
+
+def build_report(results: Path | list[Path], experiment: Experiment, out: Path) -> list[Path]:
+    """The report of `experiment` from one results store or several (read together as one: e.g. the stores
+    that each learning check wrote)."""
+    stores = [Path(results)] if isinstance(results, (str, Path)) else [Path(r) for r in results]
     profile = experiment.profile.name
-    runs = store.load_runs(results)
+    runs = _load_runs(stores)
     if runs.empty or (runs.profile == profile).sum() == 0:
         profiles = sorted(set(runs.profile)) if not runs.empty else []
-        raise UsageError(f"no runs of profile {profile!r} under {results}; profiles there: "
+        raise UsageError(f"no runs of profile {profile!r} under {', '.join(map(str, stores))}; profiles there: "
                          f"{', '.join(profiles) or 'none'}")
     runs = runs[runs.profile == profile]
     budgets = _planned_budgets(experiment)
@@ -59,9 +83,9 @@ def build_report(results: Path, experiment: Experiment, out: Path) -> list[Path]
     off_budget = runs[planned.notna() & (runs.budget != planned)]
     runs = runs.drop(off_budget.index)
     done = runs[runs.state == RunState.DONE]
-    evaluations = store.load_evaluations(results)
-    episodes = store.load_episodes(results)
-    keep = lambda frame: frame if frame.empty else frame.merge(done[["profile", "env", "algo", "seed"]])
+    evaluations = _read_stores(stores, store.load_evaluations)
+    episodes = _read_stores(stores, store.load_episodes)
+    keep = lambda frame: frame if frame.empty else frame.merge(done[KEY])
     evaluations, episodes = keep(evaluations), keep(episodes)
     display = _display_names(experiment, runs)
     env_names = {env: env_spec(env).display for env in set(runs.env) | set(experiment.envs())}
@@ -107,7 +131,7 @@ def build_report(results: Path, experiment: Experiment, out: Path) -> list[Path]
                                                      figure.title, path).items():
                 missing[env] = sorted(set(missing.get(env, [])) | set(absent))
         written += [path.with_suffix(".png"), path.with_suffix(".pdf")]
-    beyond = _beyond_the_paper(results, experiment, evaluations, episodes, done, display, out)
+    beyond = _beyond_the_paper(stores, experiment, evaluations, episodes, done, display, out)
     written += beyond.pop("files")
     others = _other_runs(experiment, done, evaluations, display, env_names)
     (out / "README.md").write_text(_index(experiment, runs, off_budget, budgets, cells_per_block, display, env_names,
@@ -137,7 +161,8 @@ def _planned_only(experiment: Experiment, frame: pd.DataFrame) -> pd.DataFrame:
     return frame if frame.empty else frame.merge(pairs)
 
 
-def _beyond_the_paper(results: Path, experiment: Experiment, evaluations, episodes, done, display, out: Path) -> dict:
+def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, episodes, done, display,
+                      out: Path) -> dict:
     evaluations, episodes, done = (_planned_only(experiment, frame) for frame in (evaluations, episodes, done))
     thresholds = np.linspace(0, 1, 51)
     groups, improvements, frames, left_out = {}, {}, [], []
@@ -174,7 +199,7 @@ def _beyond_the_paper(results: Path, experiment: Experiment, evaluations, episod
     env_names = {env: env_spec(env).display for env in experiment.envs()}
     if figures.context_figure(amtd_episodes, out / "fig_context", env_names):
         files += [out / "fig_context.png", out / "fig_context.pdf"]
-    selection = _selection_trace(results, done, amtd, experiment.envs())
+    selection = _selection_trace(stores, done, amtd, experiment.envs())
     if selection is not None:
         trace, row = selection
         figures.selection_figure(trace, f"{display[amtd]}: selection in episode {row.episode} of "
@@ -193,13 +218,16 @@ def _first_method_of(experiment: Experiment, algo: str) -> str | None:
     return algo if algo in names else (names[0] if names else None)
 
 
-def _selection_trace(results: Path, done: pd.DataFrame, method: str | None,
+def _selection_trace(stores: list[Path], done: pd.DataFrame, method: str | None,
                      envs: list[str]) -> tuple[pd.DataFrame, object] | None:
     """The last stored trace (the most trained agent) of the first finished run of `method`, in the
     experiment's order of environments."""
     if method is None:
         return None
-    traces = store.list_traces(results).merge(done[["profile", "env", "algo", "seed"]])
+    traces = _read_stores(stores, store.list_traces)
+    if traces.empty:
+        return None
+    traces = traces.merge(done[KEY])
     traces = traces[traces.algo == method]
     if traces.empty:
         return None
