@@ -72,13 +72,33 @@ def test_a_per_task_comparison_resolves_only_a_difference_larger_than_the_seeds_
 
 def test_under_three_seeds_of_either_method_resolve_nothing_however_far_apart():
     """One seed's interval has zero width, two against two give p >= 1/3: 'better' from them would be a claim
-    about a draw or two (the claims report called 2-vs-2 seeds on Walker2d 'supported')."""
+    about a draw or two (the claims report called 2-vs-2 seeds on Walker2d 'supported'). Three against three,
+    however far apart, give p = 0.10 at best: the interval excludes zero, the rank test does not agree, so no
+    verdict; four against four, every x above every y, give p = 0.029: better."""
     from suite.report.compare import TOO_FEW_SEEDS, per_task
     rows = lambda env, algo, scores: [{"env": env, "algo": algo, "seed": s, "score": v} for s, v in enumerate(scores)]
     scores = pd.DataFrame(rows("one", "x", [100.0]) + rows("one", "y", [10.0])
                           + rows("two", "x", [100.0, 101.0]) + rows("two", "y", [10.0, 11.0])
-                          + rows("three", "x", [100.0, 101.0, 102.0]) + rows("three", "y", [10.0, 11.0, 12.0]))
+                          + rows("three", "x", [100.0, 101.0, 102.0]) + rows("three", "y", [10.0, 11.0, 12.0])
+                          + rows("four", "x", [100.0, 101.0, 102.0, 103.0]) + rows("four", "y", [10.0, 11.0, 12.0, 13.0]))
     table = per_task(scores, "x", "y").set_index("env")
     assert (table.loc["one", "ci_low"], table.loc["one", "ci_high"]) == (90.0, 90.0)
     assert table.loc["one", "verdict"] == TOO_FEW_SEEDS and table.loc["two", "verdict"] == TOO_FEW_SEEDS
-    assert table.loc["three", "verdict"] == "better"
+    assert table.loc["three", "ci_low"] > 0 and table.loc["three", "mann_whitney_p"] == pytest.approx(0.1)
+    assert table.loc["three", "verdict"] == "not resolved"
+    assert table.loc["four", "mann_whitney_p"] == pytest.approx(2 / 70) and table.loc["four", "verdict"] == "better"
+
+
+def test_an_interval_that_excludes_zero_needs_the_rank_test_to_agree():
+    """y = 0, 1, 2, 3, 4 and x = y + 2.5 (5 seeds each): the bootstrap interval of the difference, [+0.7, +4.3],
+    excludes zero, but P(x > y) = 0.88 gives a Mann-Whitney p of 0.056: no verdict. x = y + 3.5: p = 0.016, better."""
+    from suite.report.compare import per_task
+    y = [0.0, 1.0, 2.0, 3.0, 4.0]
+    rows = lambda env, algo, scores: [{"env": env, "algo": algo, "seed": s, "score": v} for s, v in enumerate(scores)]
+    scores = pd.DataFrame(rows("near", "x", [v + 2.5 for v in y]) + rows("near", "y", y)
+                          + rows("far", "x", [v + 3.5 for v in y]) + rows("far", "y", y))
+    table = per_task(scores, "x", "y").set_index("env")
+    near, far = table.loc["near"], table.loc["far"]
+    assert (near.ci_low, near.ci_high) == (pytest.approx(0.7), pytest.approx(4.3)) and near.p_improvement == 0.88
+    assert near.mann_whitney_p == pytest.approx(0.0556, abs=1e-4) and near.verdict == "not resolved"
+    assert far.mann_whitney_p == pytest.approx(0.0159, abs=1e-4) and far.verdict == "better"

@@ -96,7 +96,9 @@ def test_report_of_an_absent_profile_exits_2(synthetic, tmp_path):
 
 def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path):
     """amtd's final scores (666.7 and 500) lie above every td3 run's (200, 233.3, 266.7), but two seeds give no
-    verdict; with a third (500) the paper's claimed loss on Hopper is contradicted here."""
+    verdict, nor do three against three (the interval excludes zero, but the rank test gives p = 0.077, with the
+    tied 500s its normal approximation); with a fourth seed of each (500 and 200) the paper's claimed loss on Hopper
+    is contradicted here (p = 0.026)."""
     from suite.matrix import experiment
     from suite.report.build import build_report
     chosen = experiment.parse({"profile": "quick", "compare": [["amtd", "td3"]],
@@ -113,9 +115,14 @@ def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path
     write_run(synthetic, "Hopper-v5", "amtd", 2, [0, 400, 500, 600])   # a third seed: final score 500
     build_report(synthetic, chosen, tmp_path / "three")
     line = claim_line(tmp_path / "three")
-    assert "555.6 ± 78.6 vs 233.3 ± 27.2 (3 vs 3 seeds)" in line and "**contradicted**" in line
+    assert "555.6 ± 78.6 vs 233.3 ± 27.2 (3 vs 3 seeds)" in line and "| 0.077 | **not resolved** |" in line
     readme = (tmp_path / "three" / "README.md").read_text()
-    assert "**In short:** of the paper's 1 claim tested here, 1 contradicted." in readme
+    write_run(synthetic, "Hopper-v5", "amtd", 3, [0, 400, 500, 600])
+    write_run(synthetic, "Hopper-v5", "td3", 3, [0, 100, 200, 300])
+    build_report(synthetic, chosen, tmp_path / "four")
+    line = claim_line(tmp_path / "four")
+    assert "541.7 ± 72.2 vs 225.0 ± 27.6 (4 vs 4 seeds)" in line and "| 0.026 | **contradicted** |" in line
+    assert "**In short:** of the paper's 1 claim tested here, 1 contradicted." in (tmp_path / "four" / "README.md").read_text()
     assert "P(Active Multi-step TD > TD3) = 1.00, averaged over tasks" in readme   # every amtd run above every td3 run
     assert "| Hopper | Active Multi-step TD | seed 0: 666.7, seed 1: 500.0, seed 2: 500.0 |" in readme
     assert "| Hopper | TD3 | seed 0: 200.0, seed 1: 233.3, seed 2: 266.7 |" in readme

@@ -249,9 +249,10 @@ def _claims_section(experiment: Experiment, beyond: dict, display, env_names) ->
              "Published: the paper's Table 1 (Max Average Return at its budget; its TD3 row is the TD3 paper's, over "
              "10 trials). Measured: the final score of each run (the mean of its last three evaluations) at this "
              "experiment's budget; the verdict compares the two methods' final scores (the difference of the means "
-             "with a 95% bootstrap interval over seeds): *supported* where the interval lies on the claimed side of "
-             "zero, *contradicted* where it lies on the other, *not resolved* where it contains zero or either method has "
-             "fewer than 3 seeds.", "",
+             "with a 95% bootstrap interval over seeds, and the Mann-Whitney rank test): *supported* where the interval "
+             "lies on the claimed side of zero and p < 0.05, *contradicted* where it lies on the other side and p < 0.05, "
+             "*not resolved* otherwise or where either method has fewer than 3 seeds (3 against 3 cannot give p < 0.05: "
+             "its smallest p is 0.10, about 0.08 with tied scores).", "",
              "| claim (paper) | published | measured (final score, mean ± std) | difference [95% CI] | "
              "P(method > baseline) | Mann-Whitney p | verdict |", "|---|---|---|---|---|---|---|"]
     for claim in experiment.claims:

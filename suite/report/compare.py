@@ -3,8 +3,11 @@
 For each task, over the runs' final scores (the mean of their last three evaluations, as the aggregate):
 each method's mean and standard deviation, the difference of the means with a 95% bootstrap interval
 (seeds resampled within each method), the probability of improvement P(X > Y) (ties ½) and the two-sided
-Mann-Whitney U p-value. The verdict only says whether the interval excludes zero: with 3–5 seeds that is
-a weak test, and the report says so; under 3 seeds of either method it gives none.
+Mann-Whitney U p-value. The verdict (better / worse) needs both: the interval excludes zero and the rank
+test agrees (p < 0.05). With 3-5 seeds the percentile bootstrap alone is too narrow (it resamples a handful
+of values), and the rank test alone ignores how far apart they are; under 3 seeds of either method there is
+no verdict. With 3 against 3 the smallest p is 0.10 (about 0.08 with ties), so 4 seeds of each (or 3 against
+5) are the fewest that can resolve a difference.
 """
 
 from __future__ import annotations
@@ -28,12 +31,17 @@ MIN_SEEDS = 3
 """Seeds each method needs before a verdict: one seed's interval has zero width, and with two against two the
 bootstrap has three distinct means per method and the Mann-Whitney p is at least 1/3."""
 TOO_FEW_SEEDS = f"not resolved (under {MIN_SEEDS} seeds of a method)"
+ALPHA = 0.05
+"""The rank test's level: a difference the interval resolves counts only where p < ALPHA too."""
 
 
-def verdict(low: float, high: float, seeds: int, baseline_seeds: int) -> str:
-    """better / worse where the interval excludes zero, from at least MIN_SEEDS seeds of each method."""
+def verdict(low: float, high: float, seeds: int, baseline_seeds: int, p_value: float) -> str:
+    """better / worse where the interval excludes zero and the Mann-Whitney p is under ALPHA, from at least
+    MIN_SEEDS seeds of each method."""
     if min(seeds, baseline_seeds) < MIN_SEEDS:
         return TOO_FEW_SEEDS
+    if not p_value < ALPHA:
+        return "not resolved"
     if low > 0:
         return "better"
     if high < 0:
@@ -51,10 +59,11 @@ def per_task(scores: pd.DataFrame, better: str, baseline: str) -> pd.DataFrame:
             continue
         low, high = difference_interval(x, y)
         test = stats.mannwhitneyu(x, y, alternative="two-sided") if len(x) > 1 and len(y) > 1 else None
+        p_value = float(test.pvalue) if test else np.nan
         rows.append({"env": env, "method": better, "baseline": baseline, "seeds": len(x), "baseline_seeds": len(y),
                      "mean": x.mean(), "std": x.std(ddof=0), "baseline_mean": y.mean(),
                      "baseline_std": y.std(ddof=0), "difference": x.mean() - y.mean(), "ci_low": low,
                      "ci_high": high,
                      "p_improvement": float((x[:, None] > y[None, :]).mean() + 0.5 * (x[:, None] == y[None, :]).mean()),
-                     "mann_whitney_p": float(test.pvalue) if test else np.nan, "verdict": verdict(low, high, len(x), len(y))})
+                     "mann_whitney_p": p_value, "verdict": verdict(low, high, len(x), len(y), p_value)})
     return pd.DataFrame(rows)
