@@ -60,9 +60,10 @@ def _load_runs(stores: list[Path]) -> pd.DataFrame:
     runs = _read_stores(stores, store.load_runs)
     twice = runs[runs.duplicated(KEY, keep=False)] if not runs.empty else runs
     if not twice.empty:
-        first = twice.groupby(KEY, sort=False)["path"].apply(list).iloc[0]
+        copies = twice.groupby(KEY, sort=False)["path"].apply(list)
+        first = copies.iloc[0]
         raise UsageError(f"the same run is in two of the results directories: {first[0]} and {first[1]}"
-                         + (f" ({len(twice)} runs in all stored twice)" if len(twice) > 2 else "")
+                         + (f" ({len(copies)} runs in all stored more than once)" if len(copies) > 1 else "")
                          + "; report them separately or remove one copy")
     return runs
 
