@@ -46,7 +46,8 @@ def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         results = getattr(args, "results", None)
-        for path in results if isinstance(results, list) else [results] if results is not None else []:
+        paths = results if isinstance(results, list) else [] if results is None else [results]
+        for path in paths:
             check_results_dir(path, writable=args.command in ("run", "tune") and not getattr(args, "dry_run", False))
         return COMMANDS[args.command].run(args)
     except UsageError as error:

@@ -8,6 +8,7 @@ profile is listed in a table of its own, so a run outside the experiment is neve
 from __future__ import annotations
 
 import datetime
+import math
 from pathlib import Path
 
 import numpy as np
@@ -251,9 +252,11 @@ def _claims_section(experiment: Experiment, beyond: dict, display, env_names) ->
              "10 trials). Measured: the final score of each run (the mean of its last three evaluations) at this "
              "experiment's budget; the verdict compares the two methods' final scores (the difference of the means "
              "with a 95% bootstrap interval over seeds, and the Mann-Whitney rank test): *supported* where the interval "
-             "lies on the claimed side of zero and p < 0.05, *contradicted* where it lies on the other side and p < 0.05, "
-             "*not resolved* otherwise or where either method has fewer than 3 seeds (3 against 3 cannot give p < 0.05: "
-             "its smallest p is 0.10, about 0.08 with tied scores).", "",
+             f"lies on the claimed side of zero and p < {compare.ALPHA:g}, *contradicted* where it lies on the other side "
+             f"and p < {compare.ALPHA:g}, *not resolved* otherwise or where either method has fewer than "
+             f"{compare.MIN_SEEDS} seeds (the smallest two-sided p that {compare.MIN_SEEDS} against {compare.MIN_SEEDS} "
+             f"seeds can give is {2 / math.comb(2 * compare.MIN_SEEDS, compare.MIN_SEEDS):.2f}, a little less with "
+             "tied scores).", "",
              "| claim (paper) | published | measured (final score, mean ± std) | difference [95% CI] | "
              "P(method > baseline) | Mann-Whitney p | verdict |", "|---|---|---|---|---|---|---|"]
     for claim in experiment.claims:
