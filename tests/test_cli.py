@@ -1,11 +1,14 @@
 """The command line as a user meets it: listing, a stored run, and bad input refused with exit 2."""
 
+import argparse
 import json
+import re
 
 import pandas as pd
 import pytest
 
 from conftest import SMALL_NETS, suite_cli
+from suite.cli.main import build_parser
 from suite.envs.registry import environments
 
 PAPER_ENVS = ["CliffWalking-v1", "CartPole-v1", "Acrobot-v1", "MountainCar-v0", "HalfCheetah-v5", "Hopper-v5",
@@ -26,6 +29,18 @@ def test_list_algos_and_profiles():
     assert algos.count("score_norm") == 2 and algos.count("score_terms") == 2 and "dense rank" in algos
     profiles = suite_cli("list", "profiles", check=True).stdout
     assert all(name in profiles for name in ("smoke", "quick", "paper"))
+
+
+def test_every_option_states_its_default_once_and_none_says_default_none():
+    parser = build_parser()
+    commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for name, command in commands.choices.items():
+        text = command.format_help()
+        for bad in ("default: None", "default: []", "default: False", "PosixPath"):
+            assert bad not in text, (name, bad)
+        for option in re.split(r"\n  (?=-)", text)[1:]:
+            assert " ".join(option.split()).count("(default") <= 1, (name, option)
+    assert "auto, cpu or cuda (default: auto)" in " ".join(commands.choices["run"].format_help().split())
 
 
 def test_smoke_run_is_reported_done_and_its_curve_loads(results):

@@ -31,6 +31,14 @@ COMMANDS = {"run": run, "list": listing, "report": report, "tune": tune, "eval":
 class _Help(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
     """Defaults shown after every option's help; descriptions keep their line breaks."""
 
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        """A help that states its default already, or an option without one (None, off, empty), is left as written:
+        argparse would add "(default: None)", or a second default after the first."""
+        if action.default is None or action.default is False or action.default == [] \
+                or "default" in (action.help or ""):
+            return action.help
+        return super()._get_help_string(action)
+
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="suite", description=DESCRIPTION, formatter_class=_Help)
