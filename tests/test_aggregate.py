@@ -102,3 +102,12 @@ def test_an_interval_that_excludes_zero_needs_the_rank_test_to_agree():
     assert (near.ci_low, near.ci_high) == (pytest.approx(0.7), pytest.approx(4.3)) and near.p_improvement == 0.88
     assert near.mann_whitney_p == pytest.approx(0.0556, abs=1e-4) and near.verdict == "not resolved"
     assert far.mann_whitney_p == pytest.approx(0.0159, abs=1e-4) and far.verdict == "better"
+
+
+def test_the_smallest_p_is_that_of_every_seed_above_every_other():
+    """2 / C(n + m, n): 0.10 for 3 against 3, 2/70 for 4 against 4, 2/56 for 5 against 3, as scipy's exact test gives."""
+    from scipy import stats
+    from suite.report.compare import smallest_p
+    for n, m, hand in ((3, 3, 0.1), (4, 4, 2 / 70), (5, 3, 2 / 56)):
+        exact = stats.mannwhitneyu(np.arange(n) + 100.0, np.arange(m), alternative="two-sided").pvalue
+        assert smallest_p(n, m) == pytest.approx(hand) == pytest.approx(exact)

@@ -8,7 +8,6 @@ profile is listed in a table of its own, so a run outside the experiment is neve
 from __future__ import annotations
 
 import datetime
-import math
 from pathlib import Path
 
 import numpy as np
@@ -255,7 +254,7 @@ def _claims_section(experiment: Experiment, beyond: dict, display, env_names) ->
              f"lies on the claimed side of zero and p < {compare.ALPHA:g}, *contradicted* where it lies on the other side "
              f"and p < {compare.ALPHA:g}, *not resolved* otherwise or where either method has fewer than "
              f"{compare.MIN_SEEDS} seeds (the smallest two-sided p that {compare.MIN_SEEDS} against {compare.MIN_SEEDS} "
-             f"seeds can give is {2 / math.comb(2 * compare.MIN_SEEDS, compare.MIN_SEEDS):.2f}, a little less with "
+             f"seeds can give is {compare.smallest_p(compare.MIN_SEEDS, compare.MIN_SEEDS):.2f}, a little less with "
              "tied scores).", "",
              "| claim (paper) | published | measured (final score, mean ± std) | difference [95% CI] | "
              "P(method > baseline) | Mann-Whitney p | verdict |", "|---|---|---|---|---|---|---|"]

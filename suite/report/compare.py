@@ -12,6 +12,8 @@ no verdict. With 3 against 3 the smallest p is 0.10 (about 0.08 with ties), so 4
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pandas as pd
 from scipy import stats
@@ -33,6 +35,12 @@ bootstrap has three distinct means per method and the Mann-Whitney p is at least
 TOO_FEW_SEEDS = f"not resolved (under {MIN_SEEDS} seeds of a method)"
 ALPHA = 0.05
 """The rank test's level: a difference the interval resolves counts only where p < ALPHA too."""
+
+
+def smallest_p(seeds: int, baseline_seeds: int) -> float:
+    """The least two-sided Mann-Whitney p that so many seeds can give without ties (every x above every y):
+    2 / C(n + m, n), e.g. 0.10 for 3 against 3, so fewer seeds can never resolve a difference at ALPHA."""
+    return 2 / math.comb(seeds + baseline_seeds, seeds)
 
 
 def verdict(low: float, high: float, seeds: int, baseline_seeds: int, p_value: float) -> str:
