@@ -1,5 +1,9 @@
 """Checkpoints: everything a run needs to continue exactly (its loop state, the agent, every RNG),
-written so that a kill at any instant leaves a verified checkpoint to resume from."""
+written so that a kill at any instant leaves a verified checkpoint to resume from.
+
+A checkpoint is plain data (tensors, numbers, strings and containers of them), read only with
+`torch.load(..., weights_only=True)`: a results directory is data, and a crafted `state.pt` in one that
+somebody else wrote cannot run code when it is resumed or evaluated."""
 
 from __future__ import annotations
 
@@ -15,8 +19,28 @@ from suite.run.rundir import RunDir
 LATEST, PREVIOUS = "state.pt", "state.prev.pt"
 
 
+PLAIN = (torch.Tensor, int, float, str, bool, bytes, type(None))
+"""What a checkpoint may hold, in dicts, lists and tuples: what `weights_only=True` loads."""
+
+
 class CorruptCheckpoint(RuntimeError):
-    """A stored checkpoint fails its checksum or does not load: it is never used, the run is marked corrupt."""
+    """A stored checkpoint is not vouched for by its manifest or does not load as plain data: it is never
+    used, the run is marked corrupt."""
+
+
+def check_plain(value, where: str = "state") -> None:
+    """Refuse, at save time, anything that `weights_only=True` would refuse at resume (a pickled object)."""
+    if isinstance(value, dict):
+        for key, item in value.items():
+            if not isinstance(key, (str, int)):
+                raise TypeError(f"checkpoint key {where}[{key!r}] is a {type(key).__name__}, not a str or int")
+            check_plain(item, f"{where}[{key!r}]")
+    elif isinstance(value, (list, tuple)):
+        for index, item in enumerate(value):
+            check_plain(item, f"{where}[{index}]")
+    elif not isinstance(value, PLAIN):
+        raise TypeError(f"checkpoint value {where} is a {type(value).__name__}: a checkpoint holds only tensors, "
+                        "numbers, strings and containers of them (it must load with weights_only=True)")
 
 
 def save(checkpoint_dir: Path, loop_state: dict, agent_state: dict, rng: np.random.Generator) -> None:
@@ -26,12 +50,13 @@ def save(checkpoint_dir: Path, loop_state: dict, agent_state: dict, rng: np.rand
              "torch_rng": torch.get_rng_state()}
     if torch.cuda.is_available():
         state["cuda_rng"] = torch.cuda.get_rng_state_all()
+    check_plain(state)
     path = checkpoint_dir / LATEST
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{LATEST}.tmp")
     torch.save(state, tmp)
     previous = checkpoint_dir / PREVIOUS
-    checksum.record(checkpoint_dir, checksum.sha256(tmp), existing=[path, previous])
+    checksum.record(checkpoint_dir, checksum.sha256(tmp))
     if path.exists():
         os.replace(path, previous)
     os.replace(tmp, path)
@@ -45,14 +70,25 @@ def latest(checkpoint_dir: Path) -> Path | None:
     return None
 
 
-def read(path: Path) -> dict:
-    """A checkpoint, verified against the recorded SHA-256 digests (those written before checksums have none)."""
-    if checksum.verified(path) is False:
-        raise CorruptCheckpoint(f"{path} fails its checksum (the file was changed or cut after it was written)")
+def load_plain(path: Path) -> dict:
+    """A checkpoint file as plain data (`weights_only=True`: torch's archive checks, no code run), or
+    CorruptCheckpoint naming the file."""
     try:
-        return torch.load(path, weights_only=False)
-    except Exception as error:  # noqa: BLE001 - any unreadable checkpoint is corrupt, whatever torch raises
-        raise CorruptCheckpoint(f"{path} cannot be read ({type(error).__name__}: {error})") from None
+        state = torch.load(path, weights_only=True)
+    except Exception as error:  # noqa: BLE001 - any file that does not load as plain data is corrupt
+        raise CorruptCheckpoint(f"{path} does not load as a checkpoint with weights_only=True "
+                                f"({type(error).__name__}: {str(error).splitlines()[0] if str(error) else ''})") from None
+    if not isinstance(state, dict) or not {"progress", "rng", "agent", "torch_rng"} <= state.keys():
+        raise CorruptCheckpoint(f"{path} loads, but is not a checkpoint of this suite (no progress, rng, agent)")
+    return state
+
+
+def read(path: Path) -> dict:
+    """A checkpoint that its manifest vouches for and that loads as plain data; else CorruptCheckpoint."""
+    problem = checksum.why_not_vouched(path)
+    if problem is not None:
+        raise CorruptCheckpoint(f"{path} is not resumed: {problem}")
+    return load_plain(path)
 
 
 def restore(state: dict, agent, rng: np.random.Generator) -> dict:
@@ -66,17 +102,33 @@ def restore(state: dict, agent, rng: np.random.Generator) -> dict:
 
 
 def recover_corrupt(run_dir: RunDir) -> str:
-    """Set aside every checkpoint that fails verification (as `*.corrupt`); where none is left, start the
-    run from zero. Returns where the run will resume from, for the user."""
+    """`--retry-failed`: resume from the newest checkpoint that can be trusted, set aside (as `*.corrupt`)
+    every one that cannot, and start from zero where none is left. Returns where the run resumes from.
+
+    A readable manifest is the evidence: a checkpoint whose digest it lacks was changed after it was
+    written, and is set aside. Where the manifest itself is missing or unreadable it vouches for nothing,
+    and the newest checkpoint that loads with `weights_only=True` (and so passes torch's archive checks,
+    and cannot run code) is used and recorded in a new manifest."""
+    directory = run_dir.checkpoint
+    try:
+        checksum.known(directory)
+        manifest_problem = None
+    except checksum.UnreadableManifest as error:
+        manifest_problem = str(error)
     for name in (LATEST, PREVIOUS):
-        path = run_dir.checkpoint / name
+        path = directory / name
         if not path.exists():
             continue
         try:
-            state = read(path)
+            state = read(path) if manifest_problem is None else load_plain(path)
         except CorruptCheckpoint:
             os.replace(path, path.with_name(name + ".corrupt"))
             continue
-        return f"the last good checkpoint ({name}, step {state['progress']['env_steps']})"
+        step = state["progress"]["env_steps"]
+        if manifest_problem is None:
+            return f"the last good checkpoint ({name}, step {step})"
+        checksum.record(directory, checksum.sha256(path))
+        return (f"the newest checkpoint that loads with weights_only=True ({name}, step {step}): {manifest_problem}, "
+                "so it was checked by torch's own archive checks instead, and a new manifest records it")
     run_dir.forget_progress()
     return "zero (no good checkpoint is left)"
