@@ -24,6 +24,7 @@ from algorithms.thinning import gaps_and_accumulated_rewards
 from baselines.common.batch import Batch
 from baselines.common.episode import EpisodeBuffer
 from baselines.common.networks import Critic, adam
+from baselines.common.replay import replay_capacity
 from baselines.common.targets import clipped_double_q_target
 from baselines.td3 import TD3, Target, TD3Config
 from suite.core.agent import Transition
@@ -66,7 +67,7 @@ class AMTD(SelectsSteps, TD3):
         self.exploration_sigma = self.config.exploration_noise * self.action_scale
 
     def build_buffer(self) -> ThinnedReplay:
-        return ThinnedReplay(self.info.workdir / "replay", min(self.config.buffer_size, 10_000_000),
+        return ThinnedReplay(self.info.workdir / "replay", replay_capacity(self.config.buffer_size, self.info.max_transitions),
                              self.obs_dim, self.act_dim)
 
     # -- Algorithm 1: selection at the episode's end ------------------------------------------
@@ -141,8 +142,10 @@ class AMTD(SelectsSteps, TD3):
                                          terminal.to(mean_q.dtype), self.config.gamma)
             switches = self.context_switches(seq, bootstrap_exists)
             backup_on = (available & switches).to(mean_q.dtype).mean(dim=0)
-            return Target(adaptive_target(one_step, backups, available, switches),
-                          {f"context/b{j}_on": fraction for j, fraction in enumerate(backup_on, start=2)})
+            target = adaptive_target(one_step, backups, available, switches)
+            # how far the multi-step target moves the critics' regression from TD3's: a diagnostic only
+            return Target(target, {**{f"context/b{j}_on": fraction for j, fraction in enumerate(backup_on, start=2)},
+                                   "target/adaptive_minus_one_step": (target - one_step).mean()})
 
     def context_switches(self, seq: Sequences, bootstrap_exists: torch.Tensor) -> torch.Tensor:
         """b_j = [f(s_{tᵢ}, a_{tᵢ}) == f(s_{t_{i+j−1}}, a_{t_{i+j−1}})]; 1 where the context is off or the

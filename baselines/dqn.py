@@ -18,7 +18,7 @@ import torch.nn.functional as F
 from baselines.common.batch import Batch
 from baselines.common.metrics import mean_metrics
 from baselines.common.networks import adam, mlp
-from baselines.common.replay import ReplayBuffer
+from baselines.common.replay import ReplayBuffer, replay_capacity
 from baselines.common.targets import q_learning_target
 from suite.core.agent import EnvInfo, Transition
 from suite.core.config import param
@@ -59,7 +59,8 @@ class DQN:
         self.q = mlp(obs_dim, config.hidden, self.n_actions).to(self.device)
         self.q_target = copy.deepcopy(self.q)
         self.optimizer = adam(self.q.parameters(), config.lr)
-        self.buffer = ReplayBuffer(info.workdir / "replay", config.buffer_size, {
+        capacity = replay_capacity(config.buffer_size, info.max_transitions)
+        self.buffer = ReplayBuffer(info.workdir / "replay", capacity, {
             "obs": ((obs_dim,), np.float32), "action": ((), np.int64), "reward": ((), np.float32),
             "next_obs": ((obs_dim,), np.float32), "terminated": ((), np.float32)})
         self.rng = np.random.default_rng(derive_seed(info.seed, "agent"))

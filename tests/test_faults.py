@@ -149,13 +149,14 @@ def test_a_full_disk_fails_the_run_with_a_message_and_the_matrix_goes_on(tmp_pat
     """The file-size limit stands in for a full disk: allocating the replay buffer fails with EFBIG."""
     def small_files():
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
-        resource.setrlimit(resource.RLIMIT_FSIZE, (8_000_000, 8_000_000))   # obs.npy needs 16 MB
+        # Hopper's obs.npy for the smoke budget's 1,000 rows is 44 kB; ac's checkpoint with 16 units, 22 kB
+        resource.setrlimit(resource.RLIMIT_FSIZE, (32_000, 32_000))
     result = subprocess.run([sys.executable, "-m", "suite", "run", "--all", "--profile", "smoke", "--algos", "td3,ac",
-                             "--envs", "InvertedPendulum-v5,CartPole-v1", "--seeds", "0", "--workers", "1",
+                             "--envs", "Hopper-v5,CartPole-v1", "--seeds", "0", "--workers", "1",
                              "--results", str(tmp_path), "--set", *SMALL_NETS, "hidden=[16]"],
                             cwd=ROOT, capture_output=True, text=True, preexec_fn=small_files, timeout=600)
     assert result.returncode == 1
-    td3 = state(tmp_path / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0")
+    td3 = state(tmp_path / "smoke" / "Hopper-v5" / "td3" / "seed-0")
     assert td3["state"] == "failed" and "cannot allocate the replay buffer" in td3["reason"]
     assert state(tmp_path / "smoke" / "CartPole-v1" / "ac" / "seed-0")["state"] == "done"
 

@@ -17,7 +17,7 @@ import torch
 from baselines.common.batch import Batch
 from baselines.common.metrics import mean_metrics
 from baselines.common.networks import DeterministicActor, TwinCritic, adam
-from baselines.common.replay import ReplayBuffer
+from baselines.common.replay import ReplayBuffer, replay_capacity
 from suite.core.agent import EnvInfo, Transition
 from suite.core.config import param
 from suite.core.seeding import derive_seed
@@ -91,7 +91,7 @@ class OffPolicyAgent(abc.ABC):
         return TwinCritic(self.obs_dim, self.act_dim, self.config.critic_hidden)
 
     def build_buffer(self) -> ReplayBuffer:
-        capacity = min(self.config.buffer_size, 10_000_000)
+        capacity = replay_capacity(self.config.buffer_size, self.info.max_transitions)
         return ReplayBuffer(self.info.workdir / "replay", capacity, {
             "obs": ((self.obs_dim,), np.float32), "action": ((self.act_dim,), np.float32),
             "reward": ((), np.float32), "next_obs": ((self.obs_dim,), np.float32),

@@ -8,7 +8,9 @@ appended to an undo log of the checkpoint's generation, and a resumed run puts t
 resume is exact at every fill level, after a wrap too.
 
 The files are allocated on disk when they are made (`posix_fallocate`), so a full disk is an OSError
-with a message at the start of the run, never a SIGBUS in the middle of it.
+with a message at the start of the run, never a SIGBUS in the middle of it; a failed allocation leaves
+no file behind. A buffer never has more rows than its run can fill (`replay_capacity`): a smoke run of
+10³ steps takes 10³ rows, not the 10⁶ of `buffer_size`.
 """
 
 from __future__ import annotations
@@ -22,6 +24,16 @@ import torch
 KEEP_GENERATIONS = 2
 """Undo logs kept: the current checkpoint's and the previous one's (the harness keeps both checkpoints)."""
 
+MAX_CAPACITY = 10_000_000
+"""The most rows any replay buffer gets, whatever buffer_size says."""
+
+
+def replay_capacity(buffer_size: int, max_transitions: int | None) -> int:
+    """Rows to allocate: buffer_size, but never more than the run can store (`EnvInfo.max_transitions`).
+    Fewer rows than buffer_size change nothing a run computes while the buffer has not wrapped, and a
+    buffer sized to the run's budget never wraps."""
+    return min(buffer_size, MAX_CAPACITY, max_transitions if max_transitions is not None else MAX_CAPACITY)
+
 
 def _allocate(path: Path, dtype, shape) -> np.memmap:
     size = int(np.prod(shape)) * np.dtype(dtype).itemsize
@@ -30,9 +42,21 @@ def _allocate(path: Path, dtype, shape) -> np.memmap:
         with open(path, "r+b") as handle:
             os.posix_fallocate(handle.fileno(), 0, os.path.getsize(path))
     except OSError as error:
+        path.unlink(missing_ok=True)          # a sparse file left behind would be reused unallocated
         raise OSError(error.errno, f"cannot allocate the replay buffer {path} ({size:,} bytes): "
                                    f"{error.strerror}; free disk space or lower buffer_size") from None
     return array
+
+
+def _grown(path: Path, existing: np.memmap, shape) -> np.memmap:
+    """`existing` with more rows: its rows copied into a new file, which then replaces it."""
+    staging = path.with_name(f".{path.name}.grow")
+    array = _allocate(staging, existing.dtype, shape)
+    array[: existing.shape[0]] = existing
+    array.flush()
+    del existing
+    os.replace(staging, path)
+    return np.load(path, mmap_mode="r+")
 
 
 class ReplayBuffer:
@@ -50,8 +74,11 @@ class ReplayBuffer:
             array = None
             if path.exists():
                 existing = np.load(path, mmap_mode="r+")
-                if existing.shape == full_shape and existing.dtype == np.dtype(dtype):
-                    array = existing
+                if existing.shape[1:] == tuple(shape) and existing.dtype == np.dtype(dtype):
+                    # a file made for a larger budget (or by a version that sized buffers to buffer_size)
+                    # is used as it is, its rows past `capacity` unused; one made for a smaller budget
+                    # grows, its rows kept
+                    array = existing if existing.shape[0] >= capacity else _grown(path, existing, full_shape)
             if array is None:
                 array = _allocate(path, dtype, full_shape)
             self._arrays[name] = array
@@ -122,7 +149,8 @@ class ReplayBuffer:
         """Flush, and open a new generation of the undo log: the state returned is the checkpoint's."""
         for array in self._arrays.values():
             array.flush()
-        state = {"size": self.size, "position": self.position, "generation": self.generation + 1}
+        state = {"size": self.size, "position": self.position, "generation": self.generation + 1,
+                 "capacity": self.capacity}
         self._start_generation(self.generation + 1)
         return state
 
@@ -132,4 +160,6 @@ class ReplayBuffer:
         for array in self._arrays.values():
             array.flush()
         self.size, self.position = state["size"], state["position"]
+        if self.size == state.get("capacity", self.capacity) < self.capacity and self.position == 0:
+            self.position = self.size          # it had just filled, never wrapped, and has grown since
         self._start_generation(generation)

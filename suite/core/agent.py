@@ -25,6 +25,9 @@ class EnvInfo:
     device: str
     workdir: Path
     """A directory the agent may keep large state in (a memory-mapped replay buffer); it survives resume."""
+    max_transitions: int | None = None
+    """The most transitions the run can produce (its budget in steps, or episodes × the time limit); None
+    where unbounded. A replay buffer needs no more rows than this."""
 
 
 @dataclass(frozen=True)

@@ -195,7 +195,7 @@ class Run:
         self.eval_env = make_env(plan.spec, render_mode="rgb_array" if self.rendering else None)
         info = EnvInfo(observation_space=self.env.observation_space, action_space=self.env.action_space,
                        random_steps=plan.random_steps, seed=seed, device=spec.device,
-                       workdir=self.dir.checkpoint / "agent")
+                       workdir=self.dir.checkpoint / "agent", max_transitions=self._max_transitions())
         self.agent = spec.agent_class(spec.config, info)
         path = checkpoint.latest(self.dir.checkpoint)
         if path is not None:
@@ -206,6 +206,14 @@ class Run:
         if spec.viewer is not None:
             self.viewer = RunViewer(spec.viewer, f"{spec.key.env}/{spec.key.algo}/seed-{seed}", self.dir.path)
             self.viewer.replay(self.state.episode_log, self.state.evaluations)
+
+    def _max_transitions(self) -> int | None:
+        """The most environment steps this run can take: its budget in steps, or its episodes times the
+        time limit (None where an episode has none)."""
+        if not self.spec.discrete:
+            return self.spec.plan.budget
+        limit = self.env.spec.max_episode_steps if self.env.spec is not None else None
+        return self.spec.plan.budget * limit if limit else None
 
     def _evaluate(self) -> None:
         s = self.state
