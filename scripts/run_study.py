@@ -7,6 +7,13 @@ Start one per core; two instances never run the same run (each run holds its loc
 study resumes with the same command.
 
     nohup nice -n 10 python scripts/run_study.py claims > study-a.log 2>&1 &
+
+`--code DIR` runs every run from another checkout of the suite (a `git worktree` at the study's commit),
+so that work on this tree beside a long study cannot change what its runs compute; runs are still
+stored in, and committed from, this tree's `--results`.
+
+    git worktree add --detach ../study HEAD
+    nohup nice -n 10 python scripts/run_study.py why-halfcheetah --code ../study > study-a.log 2>&1 &
 """
 
 from __future__ import annotations
@@ -51,7 +58,12 @@ def main() -> int:
     parser.add_argument("experiment", help="experiment file or name (experiments/*.toml)")
     parser.add_argument("--results", type=Path, default=Path("results"))
     parser.add_argument("--no-commit", action="store_true", help="leave finished runs uncommitted")
+    parser.add_argument("--code", type=Path, default=None,
+                        help="a checkout of the suite to run every run from (default: this one)")
     args = parser.parse_args()
+    if args.code is not None and not (args.code / "suite" / "__main__.py").is_file():
+        parser.error(f"--code {args.code}: not a checkout of the suite (no suite/__main__.py)")
+    results = args.results.resolve()
     chosen = experiment.load(args.experiment)
     runs = sorted(plan(chosen, args.results), key=lambda r: r.key.seed)
     for run in runs:
@@ -61,8 +73,8 @@ def main() -> int:
             continue
         print(f"{time.strftime('%H:%M:%S')} {key}", flush=True)
         subprocess.run([sys.executable, "-m", "suite", "run", "--all", "--experiment", args.experiment,
-                        "--results", str(args.results), "--algos", key.algo, "--envs", key.env,
-                        "--seeds", str(key.seed), "--workers", "1"], check=False)
+                        "--results", str(results), "--algos", key.algo, "--envs", key.env,
+                        "--seeds", str(key.seed), "--workers", "1"], check=False, cwd=args.code)
         after = plan(chosen, args.results, [key.algo], [key.env], [key.seed])[0].state
         print(f"{time.strftime('%H:%M:%S')} {key}: {after}", flush=True)
         if after == RunState.DONE and not args.no_commit:

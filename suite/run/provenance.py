@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import platform
 import subprocess
 import sys
@@ -14,6 +15,32 @@ PACKAGES = ("torch", "numpy", "gymnasium", "mujoco", "box2d", "pandas")
 
 CODE_PATHS = ("suite", "algorithms", "baselines", "experiments", "pyproject.toml")
 """What decides a run's numbers: only local changes here make a commit '-dirty' (results and reports do not)."""
+
+
+COMPUTE_PATHS = ("algorithms", "baselines", "suite/core", "suite/envs", "suite/methods", "suite/run", "suite/data")
+"""The source that computes a run (agents, harness, environments, configuration and its defaults); not the
+CLI, the matrix planner, the report, the tuner or the docs. Its digest tells whether two runs of a study
+were computed by the same code, whatever commits they record."""
+
+
+def code_digest(files: dict[str, bytes]) -> str:
+    """SHA-256 over the (path, content) pairs of the compute source, in path order (the first 16 hex digits)."""
+    digest = hashlib.sha256()
+    for path in sorted(files):
+        digest.update(path.encode() + b"\0" + hashlib.sha256(files[path]).digest())
+    return digest.hexdigest()[:16]
+
+
+def compute_files(root: Path) -> dict[str, bytes]:
+    """The compute source under `root` as it is on disk: every .py, .toml and .csv file of COMPUTE_PATHS."""
+    return {path.relative_to(root).as_posix(): path.read_bytes()
+            for top in COMPUTE_PATHS for path in sorted((root / top).rglob("*"))
+            if path.suffix in (".py", ".toml", ".csv") and "__pycache__" not in path.parts}
+
+
+@cache
+def running_code_digest() -> str:
+    return code_digest(compute_files(Path(__file__).resolve().parents[2]))
 
 
 @cache
@@ -55,6 +82,7 @@ def provenance() -> dict:
     return {
         "commit": git_commit(),
         "changed_files": changed_code(),
+        "code_digest": running_code_digest(),
         "packages": package_versions(),
         "host": platform.node(),
         "platform": platform.platform(),
