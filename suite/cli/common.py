@@ -16,6 +16,10 @@ console = Console(width=None if sys.stdout.isatty() else 160)
 errors = Console(stderr=True, width=None if sys.stderr.isatty() else 160)
 
 
+MAX_SEEDS = 1_000
+"""The most seeds one --seeds may name: far more than any study runs, few enough to plan in a moment."""
+
+
 def seeds_arg(text: str) -> list[int]:
     """'0', '0,2,5' or '0-4' → a list of seeds."""
     seeds: list[int] = []
@@ -26,11 +30,17 @@ def seeds_arg(text: str) -> list[int]:
                 first, last = (int(p) for p in part.split("-", 1))
                 if last < first:
                     raise ValueError
+                if last - first + 1 + len(seeds) > MAX_SEEDS:
+                    raise argparse.ArgumentTypeError(f"invalid seeds {text!r}: more than {MAX_SEEDS:,} seeds "
+                                                     "(the most one --seeds may name)")
                 seeds.extend(range(first, last + 1))
             else:
                 seeds.append(int(part))
         except ValueError:
             raise argparse.ArgumentTypeError(f"invalid seeds {text!r}: use 0, 0,1,2 or 0-4") from None
+    if len(seeds) > MAX_SEEDS:
+        raise argparse.ArgumentTypeError(f"invalid seeds {text!r}: more than {MAX_SEEDS:,} seeds "
+                                         "(the most one --seeds may name)")
     if any(s < 0 for s in seeds):
         raise argparse.ArgumentTypeError(f"invalid seeds {text!r}: seeds are >= 0")
     return seeds

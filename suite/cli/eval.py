@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from suite.cli.common import console
+from suite.cli.common import console, errors
 from suite.core.errors import UsageError
 
 RENDER_ADVICE = ("MuJoCo renders headless with MUJOCO_GL=egl (or osmesa where OSMesa is installed); Box2D and "
@@ -54,7 +54,15 @@ def run(args) -> int:
         raise UsageError("--video and --render human are exclusive: one renders offscreen, the other in a window")
     if args.video is not None and "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
         os.environ["MUJOCO_GL"] = "egl"                     # headless MuJoCo; set before gymnasium imports it
-    agent, run, spec, scratch = load_agent(args.run_dir)
+    from rich.markup import escape
+
+    from suite.run.checkpoint import CorruptCheckpoint
+
+    try:
+        agent, run, spec, scratch = load_agent(args.run_dir)
+    except CorruptCheckpoint as error:           # stored data that cannot be trusted: not a usage error
+        errors.print(f"[bold red]error:[/] {escape(str(error))}", highlight=False, soft_wrap=True)
+        return 1
     evaluations = read_table(args.run_dir, "eval.csv")
     episodes = args.episodes or int(run["eval_episodes"])
     render_mode = "human" if args.render else ("rgb_array" if args.video is not None else None)

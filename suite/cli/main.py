@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from rich.markup import escape
+
 from suite.cli import eval as eval_command
 from suite.cli import listing, report, run, status, tune, view
 from suite.cli.common import check_results_dir, errors
@@ -59,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
             check_results_dir(path, writable=args.command in ("run", "tune") and not getattr(args, "dry_run", False))
         return COMMANDS[args.command].run(args)
     except UsageError as error:
-        errors.print(f"[bold red]error:[/] {error}", highlight=False, soft_wrap=True)
+        errors.print(f"[bold red]error:[/] {escape(str(error))}", highlight=False, soft_wrap=True)
         return 2
 
 

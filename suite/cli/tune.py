@@ -15,7 +15,7 @@ from rich.console import Console
 from suite.cli.common import console, seeds_arg
 from suite.core import config as cfg
 from suite.core.errors import UsageError
-from suite.tune.space import OBJECTIVES, PRUNERS, SAMPLERS, build_space, field_of
+from suite.tune.space import DEFAULT_SPACE, OBJECTIVES, PRUNERS, SAMPLERS, build_space, field_of
 
 STUDY_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -31,9 +31,9 @@ def add_parser(commands) -> None:
     budget.add_argument("--episodes", type=int, help="budget of each trial run in episodes (discrete tasks)")
     tune.add_argument("--seeds", default="0", help="seeds of every trial: 0, 0,1 or 0-2 (default 0)")
     tune.add_argument("--params", default=None,
-                      help="which default dimensions to search: intervals (K in 1..16, as [K]), beta "
-                           "(log-uniform 0.01..100 on the normalised score: from nearly the TD error alone to nearly the "
-                           "policy term alone); default both")
+                      help="which default dimensions to search, of "
+                           + ", ".join(f"{name}={dist}" for name, dist in DEFAULT_SPACE.items())
+                           + " (K is tried as intervals=[K]); default all")
     tune.add_argument("--space", nargs="+", action="extend", default=[], metavar="NAME=DIST(ARGS)",
                       help="more dimensions: uniform(a,b), loguniform(a,b), int(a,b), logint(a,b), choice(x,y,...)")
     tune.add_argument("--set", dest="overrides", nargs="+", action="extend", default=[], metavar="KEY=VALUE",
@@ -55,7 +55,8 @@ def add_parser(commands) -> None:
                       help="auc: mean over seeds of the area under the evaluation curve per unit of budget; "
                            "max-average-return: the paper's Table 1 statistic")
     tune.add_argument("--results", type=Path, default=Path("results"), help="results directory (default ./results)")
-    tune.add_argument("--out", type=Path, default=None, help="outputs (default reports/tune/<study>/)")
+    tune.add_argument("--out", type=Path, default=None,
+                      help="the study's report (default <results>/tune/<study>/report/, beside its trials)")
     tune.add_argument("--device", default="auto", help="auto, cpu or cuda (default auto, as suite run)")
     tune.add_argument("--threads", type=int, default=1, help="torch threads per trial run")
     tune.add_argument("--checkpoint-every", type=float, default=60.0, metavar="SECONDS",
@@ -75,6 +76,8 @@ def run(args) -> int:
 
 
 def run_tune(args, seeds: list[int], console: Console) -> int:
+    from optuna.trial import TrialState
+
     from suite.methods.registry import algorithm
     from suite.run.runner import build_spec
     from suite.tune.study import TooManyFailures, TuneSpec, counted_trials, make_sampler, open_storage, open_study, run_worker
@@ -134,9 +137,16 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
     from suite.tune.report import write_outputs
-    out = args.out or Path("reports") / "tune" / study_name
+    out = args.out or spec.trial_root / "report"
     written = write_outputs(study, spec, out)
     console.print(f"study {study_name}: {counted_trials(study)} of {spec.trials} trials finished or running; "
                   f"{len(written)} files written; the index is {(out / 'README.md').resolve()}; trial runs in "
                   f"{spec.trial_root.resolve()}")
-    return 130 if stop.is_set() else (1 if gave_up else 0)
+    if stop.is_set():
+        return 130
+    finished = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED))
+    if not finished:
+        console.print(f"[red]study {study_name}: no trial finished; every one failed[/] (their reasons are in "
+                      f"{(out / 'README.md').resolve()})", highlight=False)
+        return 1
+    return 1 if gave_up else 0

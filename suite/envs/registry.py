@@ -10,6 +10,7 @@ from importlib import resources
 import gymnasium as gym
 
 from suite.core.errors import UsageError, unknown
+from suite.core.names import check_path_component
 from suite.envs.simulator_warnings import route_mujoco_warnings
 from suite.envs.wrappers import WRAPPERS
 
@@ -103,7 +104,8 @@ def env_spec(env_id: str) -> EnvSpec:
     if env_id in environments():
         return environments()[env_id]
     if env_id not in gym.registry:
-        raise unknown("environment", env_id, environments())
+        raise unregistered(env_id)
+    check_path_component(env_id, "environment id (it names the run directory)")
     env = gym.make(env_id)
     try:
         space = env.action_space
@@ -123,6 +125,17 @@ def env_spec(env_id: str) -> EnvSpec:
         eval_every=5000 if kind == "continuous" else 10,
         eval_episodes=10,
     )
+
+
+def unregistered(env_id: str) -> UsageError:
+    """Any id in gymnasium's registry runs; for another, the close ids there and in the suite's registry."""
+    import difflib
+    ids = sorted(set(gym.registry) | set(environments()))
+    close = difflib.get_close_matches(str(env_id), ids, n=5, cutoff=0.6)
+    return UsageError(f"unknown environment {env_id!r}: not in gymnasium's registry. Any registered gymnasium id "
+                      f"runs (`python -c 'import gymnasium; gymnasium.pprint_registry()'` lists them); the paper's "
+                      f"{len(environments())} are in `suite list envs`"
+                      + (f". Did you mean: {', '.join(close)}?" if close else ""))
 
 
 def env_kwargs(text: dict[str, str]) -> dict:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import multiprocessing
 import signal
+import sys
 import time
 from pathlib import Path
 from typing import Callable
@@ -51,7 +52,11 @@ def mark_dead(spec: RunSpec, results: Path, exitcode: int) -> None:
     if (run_dir.status() or {}).get("state") in ENDED:
         return
     how = f"signal {-exitcode}" if exitcode < 0 else f"exit code {exitcode}"
-    run_dir.mark(RunState.FAILED, f"the worker process died ({how})")
+    try:
+        run_dir.mark(RunState.FAILED, f"the worker process died ({how})")
+    except OSError as error:        # the matrix goes on; `suite status` shows the run as stale
+        print(f"{spec.key}: the worker process died ({how}) and its status cannot be written "
+              f"({error.strerror or error}): the run shows as stale", file=sys.stderr, flush=True)
 
 
 class LocalExecutor:

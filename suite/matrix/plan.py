@@ -25,6 +25,9 @@ from suite.run.state import RunState
 DEFAULT_RATES = {"continuous": 60.0, "discrete": 4.0}
 """Budget units per second per core when no run of a pairing has been measured yet: env steps/s of td3
 on Hopper-v5 and episodes/s of the discrete baselines on CartPole, on the project's 2-core machine."""
+MAX_PLANNED_RUNS = 10_000
+"""The most runs one plan may hold: a matrix beyond it is refused before any run is built (a typo in
+--seeds must not take minutes and gigabytes to report)."""
 RATE_STAND_INS = ("paper", "quick")
 """Profiles whose measured rates stand in for another profile's. Never smoke: its runs are mostly random
 steps and untrained (short) episodes, many times faster than training."""
@@ -53,6 +56,12 @@ def plan(experiment: Experiment, results: Path, methods: list[str] | None = None
     overrides = overrides or {}
     chosen = [experiment.methods[m] for m in experiment.method_names() if not methods or m in methods]
     _check_overrides_apply(overrides, chosen)
+    planned = sum(len([e for e in block.envs if not envs or e in envs])
+                  * len([m for m in chosen if m.name in block.methods]) * len(_block_seeds(block, experiment, seeds))
+                  for block in experiment.matrix)
+    if planned > MAX_PLANNED_RUNS:
+        raise UsageError(f"the plan holds {planned:,} runs, more than the limit of {MAX_PLANNED_RUNS:,}: "
+                         "narrow --seeds, --algos or --envs")
     runs, seen = [], set()
     for block in experiment.matrix:
         for env_id in block.envs:

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from suite.core.errors import UsageError
+from suite.core.names import check_one_line, check_path_component
 from suite.methods.registry import algorithm, algorithms
 
 
@@ -38,9 +39,16 @@ def variant(name: str | None, algo: str, overrides: dict, display: str | None = 
     check_method_name(name)
     if name in algorithms() and (name != algo or overrides):
         raise UsageError(f"--name {name!r} is a registered algorithm's name; choose another name for a variant")
-    return Method(name, algo, display or name, dict(overrides))
+    return Method(name, algo, check_display_name(display or name), dict(overrides))
 
 
-def check_method_name(name: str) -> None:
-    if not name or name.startswith(".") or any(c in name for c in "/\\ ") or name.startswith("seed-"):
-        raise UsageError(f"method name {name!r} must be one path component without spaces (e.g. amtd-random)")
+def check_method_name(name: str, what: str = "method name") -> None:
+    check_path_component(name, what)
+    if " " in name or name.startswith("seed-"):
+        raise UsageError(f"{what} {name!r} must be one path component without spaces, not starting with "
+                         "'seed-' (e.g. amtd-random)")
+
+
+def check_display_name(display: str, what: str = "display name") -> str:
+    """A display name is one line: it goes into report tables and figure legends."""
+    return check_one_line(display, what)

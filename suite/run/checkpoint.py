@@ -54,7 +54,11 @@ def save(checkpoint_dir: Path, loop_state: dict, agent_state: dict, rng: np.rand
     path = checkpoint_dir / LATEST
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{LATEST}.tmp")
-    torch.save(state, tmp)
+    try:
+        torch.save(state, tmp)
+    except BaseException:
+        tmp.unlink(missing_ok=True)            # a partial file on a full disk would hold its space
+        raise
     previous = checkpoint_dir / PREVIOUS
     checksum.record(checkpoint_dir, checksum.sha256(tmp))
     if path.exists():

@@ -49,17 +49,27 @@ class RunDir:
         """config.json, written once (the runner never rewrites a stored run's configuration)."""
         store.write_json(self.config_path, payload)
 
+    def _write_status_file(self, payload: dict) -> None:
+        """status.json, atomically; on a full disk, over the old file's own blocks, so that a run that fails
+        for lack of space is still recorded as failed, not left `running`."""
+        path = self.path / "status.json"
+        try:
+            store.write_json(path, payload)
+        except OSError as error:
+            if error.errno not in store.NO_SPACE or not path.exists():
+                raise
+            store.write_small_file_on_full_disk(path, store.dumps(payload).encode())
+
     def write_status(self, state: RunState, **fields: Any) -> None:
         """The whole status of a live run (its progress in `fields`), stamped with this process and time."""
-        store.write_json(self.path / "status.json", {
+        self._write_status_file({
             "state": state, "peak_memory_mb": peak_memory_mb(), "pid": os.getpid(), "host": platform.node(),
             "updated": time.time(), **fields})
 
     def mark(self, state: RunState, reason: str, traceback: str | None = None) -> None:
         """Change only the state (and say why), keeping the recorded progress: for a run whose own process
         cannot write its status (it died, or its checkpoint is corrupt)."""
-        store.write_json(self.path / "status.json", {**(self.status() or {}), "state": state, "reason": reason,
-                                                     "traceback": traceback})
+        self._write_status_file({**(self.status() or {}), "state": state, "reason": reason, "traceback": traceback})
 
     def write_tables(self, evaluations: list[dict], episodes: list[dict]) -> None:
         self.write_evaluations(evaluations)

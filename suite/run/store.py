@@ -14,6 +14,7 @@ any instant leaves either the old file or the new one, never a torn one.
 
 from __future__ import annotations
 
+import errno
 import io
 import json
 import os
@@ -77,6 +78,20 @@ def write_atomic(path: Path, data: bytes) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
+
+
+NO_SPACE = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+"""The errors of a full disk (or quota, or file-size limit)."""
+
+
+def write_small_file_on_full_disk(path: Path, data: bytes) -> None:
+    """`data` written over `path`'s own blocks: where the disk is full, a new file cannot be made, but a
+    small file that exists can still be rewritten (not atomically: for a status that must not stay wrong)."""
+    with open(path, "r+b") as handle:
+        handle.write(data)
+        handle.truncate()
+        handle.flush()
+        os.fsync(handle.fileno())
 
 
 def dumps(payload: Any) -> str:

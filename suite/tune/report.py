@@ -1,4 +1,4 @@
-"""What a study leaves behind in `reports/tune/<study>/`: the best parameters and the `suite run` line
+"""What a study leaves behind in `<results>/tune/<study>/report/` (or `--out`): the best parameters and the `suite run` line
 that uses them, every trial as CSV, and Optuna's own matplotlib plots (history, importances, K × β)."""
 
 from __future__ import annotations

@@ -110,6 +110,38 @@ def _compact(value) -> str:
     return str(value)
 
 
+OWNER_FILE = "study.json"
+"""In a study's trial directory: the storage that owns it. Two studies of one name in two storages would
+otherwise share trial directories (and report one another's runs as their own)."""
+
+
+def storage_identity(url: str) -> str:
+    """The storage a URL names, comparable across working directories (file paths made absolute)."""
+    for prefix in ("sqlite:///", "journal:"):
+        if url.startswith(prefix):
+            return prefix + str(Path(url.removeprefix(prefix)).resolve())
+    return url
+
+
+def claim_trial_root(spec: "TuneSpec") -> None:
+    """Record the study's storage in its trial directory, or refuse a study of the same name in another
+    storage (UsageError naming both)."""
+    owner = spec.trial_root / OWNER_FILE
+    mine = storage_identity(spec.storage)
+    if owner.exists():
+        try:
+            theirs = store.read_json(owner)["storage"]
+        except (store.UnreadableFile, KeyError, TypeError):
+            raise UsageError(f"{owner} is unreadable: it should name the storage that owns {spec.trial_root}; "
+                             "choose another --study or --results") from None
+        if theirs != mine:
+            raise UsageError(f"study {spec.study!r} in {spec.results} already belongs to the storage {theirs}; "
+                             f"its trial directories are not this storage's ({mine}): choose another --study, "
+                             "another --results, or that --storage")
+        return
+    store.write_json(owner, {"storage": mine, "study": spec.study})
+
+
 def open_storage(url: str):
     """An Optuna storage from a URL: an RDB URL (sqlite:///, postgresql://, mysql://) or journal:PATH.
     Anything that cannot be opened is a UsageError naming the URL and why."""
@@ -278,6 +310,7 @@ def run_worker(spec: TuneSpec, say: Callable[[str], None],
                on_progress: Callable[[str, int, int], None] | None = None,
                stop_requested: Callable[[], bool] | None = None) -> optuna.Study:
     """Run trials until the study holds `spec.trials` finished or running ones (or a stop is asked)."""
+    claim_trial_root(spec)
     study = open_study(spec)
     stop_requested = stop_requested or (lambda: False)
     grace_s = 4 * spec.heartbeat_s

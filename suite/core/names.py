@@ -1,0 +1,41 @@
+"""Names that users and stored files give: what becomes a path component stays one, and what is written
+into a table stays one line. A results directory or an experiment file that somebody else wrote must not
+put a run outside `--results`, nor a row into a report."""
+
+from __future__ import annotations
+
+import re
+
+from suite.core.errors import UsageError
+
+CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")
+"""Control characters, newlines and Unicode line separators."""
+
+
+def check_one_line(text: str, what: str) -> str:
+    """`text` unchanged, or UsageError where it is not one line of printable characters."""
+    if not isinstance(text, str):
+        raise UsageError(f"{what} must be a string, got {text!r}")
+    bad = CONTROL.search(text)
+    if bad:
+        raise UsageError(f"{what} {text!r} must be one line without control characters (found {bad.group()!r})")
+    return text
+
+
+def check_path_component(text: str, what: str) -> str:
+    """`text` unchanged, or UsageError where it would not be exactly one directory name below its parent."""
+    check_one_line(text, what)
+    if not text or text in (".", "..") or text.startswith(".") or "/" in text or "\\" in text:
+        raise UsageError(f"{what} {text!r} must be one path component: not empty, no '/' or '\\', "
+                         "not starting with '.'")
+    return text
+
+
+def one_line(text: str) -> str:
+    """`text` with every control character a space: for names read back from stored files."""
+    return CONTROL.sub(" ", text)
+
+
+def markdown_cell(text: str) -> str:
+    """`text` safe inside a Markdown table cell: one line, its pipes escaped."""
+    return one_line(text).replace("|", "\\|")
