@@ -17,7 +17,8 @@ from pathlib import Path
 from suite.core.errors import UsageError, unknown
 from suite.envs.registry import Profile, env_spec, profile
 from suite.methods.registry import algorithm, algorithms, of_kind
-from suite.methods.variant import Method, check_method_name, registered_method
+from suite.core.names import check_path_component
+from suite.methods.variant import Method, check_display_name, check_method_name, registered_method
 
 EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
 """The experiments shipped with the suite (the repository's experiments/ folder)."""
@@ -59,6 +60,24 @@ class Claim:
 
 
 @dataclass(frozen=True)
+class Factor:
+    name: str
+    levels: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Factorial:
+    """A two-factor design on one task: `cells[i][j]` is the method at level i of `rows` and level j of
+    `columns`. The report shows the grid of final scores and the effect of each factor at each level of the
+    other (each adjacent pair of levels compared)."""
+
+    env: str
+    rows: Factor
+    columns: Factor
+    cells: tuple[tuple[str, ...], ...]
+
+
+@dataclass(frozen=True)
 class Experiment:
     name: str
     description: str
@@ -69,6 +88,7 @@ class Experiment:
     compare: tuple[tuple[str, str], ...]
     claims: tuple[Claim, ...] = ()
     source: Path | None = None
+    factorial: Factorial | None = None
 
     @property
     def seeds(self) -> tuple[int, ...]:
@@ -133,6 +153,7 @@ def _profile(where: str, value, seeds) -> Profile:
         return dataclasses.replace(base, seeds=seeds) if seeds else base
     if not isinstance(value, dict) or "name" not in value or "extends" not in value:
         raise UsageError(f"{where}: profile must be a profile's name or a table with name, extends and budgets")
+    check_path_component(value["name"], f"{where}: [profile] name")
     base = profile(value["extends"])
     budgets = value.get("budgets", {})
     for env_id, budget in budgets.items():
@@ -166,7 +187,7 @@ def _registered_for(envs: tuple[str, ...], where: str) -> tuple[str, ...]:
 def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     """An experiment from its TOML table, every name checked against the registries."""
     where = str(source or name)
-    allowed = {"description", "profile", "seeds", "methods", "matrix", "figures", "compare", "claims"}
+    allowed = {"description", "profile", "seeds", "methods", "matrix", "figures", "compare", "claims", "factorial"}
     for key in data:
         if key not in allowed:
             raise unknown(f"key of experiment {where}", key, allowed)
@@ -174,13 +195,13 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     prof = _profile(where, data.get("profile", "quick"), seeds)
     methods: dict[str, Method] = {}
     for method_name, row in data.get("methods", {}).items():
-        check_method_name(method_name)
+        check_method_name(method_name, f"{where}: [methods] key")
         _only(row, {"algo", "display", "set"}, f"{where}: method {method_name!r}")
         if "algo" not in row:
             raise UsageError(f"{where}: method {method_name!r} needs algo = one of {', '.join(algorithms())}")
         algorithm(row["algo"])
-        methods[method_name] = Method(method_name, row["algo"], row.get("display", method_name),
-                                      dict(row.get("set", {})))
+        display = check_display_name(row.get("display", method_name), f"{where}: [methods.{method_name}] display")
+        methods[method_name] = Method(method_name, row["algo"], display, dict(row.get("set", {})))
     blocks = []
     for index, row in enumerate(data.get("matrix", [])):
         block_where = f"{where}: matrix block {index + 1}"
@@ -215,7 +236,8 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
         for method_name in names:
             if method_name not in methods:
                 raise unknown(f"method of figure {row.get('name')!r} in {where}", method_name, methods)
-        figures.append(Figure(row.get("name", f"fig_{len(figures) + 1}"), row.get("title", ""), envs, names, kind))
+        figure_name = check_path_component(row.get("name", f"fig_{len(figures) + 1}"), f"{where}: figure name")
+        figures.append(Figure(figure_name, row.get("title", ""), envs, names, kind))
     compare = []
     for pair in data.get("compare", []):
         if not isinstance(pair, list) or len(pair) != 2 or any(m not in methods for m in pair):
@@ -230,5 +252,31 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
                              f"paper = one of {', '.join(CLAIM_DIRECTIONS)}; got {row!r}")
         env_spec(row["env"])
         claims.append(Claim(row["env"], row["method"], row["baseline"], row["paper"]))
+    factorial = _factorial(data["factorial"], f"{where}: [factorial]", blocks) if "factorial" in data else None
     return Experiment(name, data.get("description", ""), prof, methods, tuple(blocks), tuple(figures),
-                      tuple(compare), tuple(claims), source)
+                      tuple(compare), tuple(claims), source, factorial)
+
+
+def _factor(value, where: str) -> Factor:
+    if not isinstance(value, dict) or not isinstance(value.get("name"), str):
+        raise UsageError(f"{where} must be a table with name and levels, e.g. {{ name = \"target\", levels = "
+                         f"[\"one-step\", \"adaptive\"] }}; got {value!r}")
+    _only(value, {"name", "levels"}, where)
+    return Factor(value["name"], _strings(f"{where} levels", value.get("levels")))
+
+
+def _factorial(row, where: str, blocks: list[Block]) -> Factorial:
+    _only(row, {"env", "rows", "columns", "cells"}, where)
+    env = row.get("env")
+    env_spec(env)
+    rows, columns = _factor(row.get("rows"), f"{where} rows"), _factor(row.get("columns"), f"{where} columns")
+    cells = row.get("cells")
+    if (not isinstance(cells, list) or len(cells) != len(rows.levels)
+            or any(not isinstance(r, list) or len(r) != len(columns.levels) for r in cells)):
+        raise UsageError(f"{where}: cells must be {len(rows.levels)} lists (one per level of {rows.name!r}) of "
+                         f"{len(columns.levels)} methods (one per level of {columns.name!r}); got {cells!r}")
+    planned = {m for block in blocks if env in block.envs for m in block.methods}
+    for method_name in (m for r in cells for m in r):
+        if method_name not in planned:
+            raise unknown(f"method of {where} (the matrix must plan it on {env})", method_name, planned)
+    return Factorial(env, rows, columns, tuple(tuple(r) for r in cells))

@@ -14,10 +14,11 @@ import numpy as np
 import pandas as pd
 
 from suite.core.errors import UsageError
+from suite.core.names import markdown_cell, one_line
 from suite.envs.registry import env_spec, plan_env
 from suite.matrix.experiment import Experiment
 from suite.methods.registry import algorithms
-from suite.report import aggregate, compare, figures, tables
+from suite.report import aggregate, compare, factorial, figures, tables
 from suite.run import store
 from suite.run.provenance import git_commit
 from suite.run.state import RunState
@@ -30,11 +31,12 @@ def _select(frame: pd.DataFrame, env: str, algo: str) -> pd.DataFrame:
 
 
 def _display_names(experiment: Experiment, runs: pd.DataFrame) -> dict[str, str]:
-    """Method → display name: the registry's, then the stored runs' own, then the experiment's."""
+    """Method → display name: the registry's, then the stored runs' own, then the experiment's; each one line
+    (a stored name comes from a results directory somebody else may have written)."""
     display = {name: entry.display for name, entry in algorithms().items()}
     display.update({r.algo: r.display for r in runs.itertuples() if isinstance(r.display, str)})
     display.update({name: method.display for name, method in experiment.methods.items()})
-    return display
+    return {name: one_line(text) for name, text in display.items()}
 
 
 def _x_of(envs) -> str:
@@ -89,6 +91,7 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
     keep = lambda frame: frame if frame.empty else frame.merge(done[KEY])
     evaluations, episodes = keep(evaluations), keep(episodes)
     display = _display_names(experiment, runs)
+    cell = {name: markdown_cell(text) for name, text in display.items()}       # the names in Markdown tables
     env_names = {env: env_spec(env).display for env in set(runs.env) | set(experiment.envs())}
     written: list[Path] = []
     out.mkdir(parents=True, exist_ok=True)
@@ -96,7 +99,7 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
     cells_per_block = [tables.table1(evaluations, block.envs, block.methods, _x_of(block.envs))
                        for block in experiment.matrix]
     cells = {key: cell for block in cells_per_block for key, cell in block.items()}
-    for name, text in (("table1.md", "\n".join(tables.render(c, display, env_names, "markdown")
+    for name, text in (("table1.md", "\n".join(tables.render(c, cell, env_names, "markdown")
                                                for c in cells_per_block)),
                        ("table1.tex", "\n".join(tables.render(c, display, env_names, "latex")
                                                 for c in cells_per_block)),
@@ -121,7 +124,7 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
             missing[env] = figures.cliffwalking_figure({m: _select(episodes, env, m) for m in figure.methods},
                                                        to_max, display, env_spec(env).max_return, env_names[env],
                                                        path)
-            reached += _episodes_to_max_table(to_max, figure.methods, display, env_names[env],
+            reached += _episodes_to_max_table(to_max, figure.methods, cell, env_names[env],
                                               env_spec(env).max_return)
         else:
             discrete = all(env_spec(env).kind == "discrete" for env in figure.envs)
@@ -134,8 +137,8 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
         written += [path.with_suffix(".png"), path.with_suffix(".pdf")]
     beyond = _beyond_the_paper(stores, experiment, evaluations, episodes, done, display, out)
     written += beyond.pop("files")
-    others = _other_runs(experiment, done, evaluations, display, env_names)
-    (out / "README.md").write_text(_index(experiment, runs, off_budget, budgets, cells_per_block, display, env_names,
+    others = _other_runs(experiment, done, evaluations, cell, env_names)
+    (out / "README.md").write_text(_index(experiment, runs, off_budget, budgets, cells_per_block, cell, env_names,
                                           missing, written, out, beyond, others, reached))
     written.append(out / "README.md")
     return written
@@ -209,8 +212,12 @@ def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, e
     speed = done.groupby("algo")["steps_per_second"].median().rename("median env steps/s").reset_index()
     speed.to_csv(out / "steps_per_second.csv", index=False)
     files.append(out / "steps_per_second.csv")
+    design = experiment.factorial
+    factorial_lines = [] if design is None else factorial.section(
+        design, scores, episodes, {m: markdown_cell(t) for m, t in display.items()},
+        f"{plan_env(design.env, experiment.profile).budget:,} {env_spec(design.env).budget_unit}")
     return {"files": files, "aggregate": table, "improvements": improvements, "speed": speed, "left_out": left_out,
-            "comparisons": comparisons, "scores": scores}
+            "comparisons": comparisons, "scores": scores, "factorial": factorial_lines}
 
 
 def _first_method_of(experiment: Experiment, algo: str) -> str | None:
@@ -370,6 +377,7 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
              "numbers. A measured cell names its number of seeds and its budget where they differ from the paper's.",
              ""]
     lines += _claims_section(experiment, beyond, display, env_names)
+    lines += beyond["factorial"]
     lines += ["## Max Average Return (measured)", "", "\n".join(tables.render(c, display, env_names, "markdown") for c in cells_per_block),
               "## Max Average Return (published, the paper's Table 1)", "", tables.render_published("markdown"),
               "## Figures", "", "Each curve is the mean over seeds at every point all of its seeds reached, shaded ± "

@@ -1,0 +1,53 @@
+"""The factorial section: grid, effects and the reading, on hand-made scores whose answer is known."""
+
+import numpy as np
+import pandas as pd
+
+from suite.matrix.experiment import Factor, Factorial
+from suite.report import factorial
+
+DESIGN = Factorial("HalfCheetah-v5", Factor("stored", ("all", "random", "scored")), Factor("target", ("one", "multi")),
+                   (("td3", "every"), ("rand1", "rand"), ("score1", "amtd")))
+MEANS = {"td3": 5000, "every": 5010, "rand1": 3000, "rand": 2990, "score1": 3100, "amtd": 3110}
+"""The stored-steps factor moves the score by ~2000 between 'all' and 'random'; the target by 10."""
+
+
+def scores(seeds: int = 4) -> pd.DataFrame:
+    offsets = [-300.0, -100.0, 200.0, 600.0][:seeds]   # mean +100 for 4 seeds, skewed: a median would differ
+    return pd.DataFrame([{"env": DESIGN.env, "algo": algo, "seed": s, "score": mean + offsets[s]}
+                         for algo, mean in MEANS.items() for s in range(seeds)])
+
+
+def test_the_grid_is_the_mean_and_sample_std_of_each_cell():
+    cells = factorial.grid(scores(), DESIGN)
+    td3 = cells[cells.method == "td3"].iloc[0]
+    assert td3["mean"] == 5100.0 and td3.seeds == 4
+    assert np.isclose(td3["std"], np.std([-300, -100, 200, 600], ddof=1))
+    assert list(cells.method) == ["td3", "every", "rand1", "rand", "score1", "amtd"]
+
+
+def test_each_factor_is_compared_between_adjacent_levels_at_every_level_of_the_other():
+    found = factorial.effects(scores(), DESIGN)
+    assert len(found) == 2 * 2 + 3 * 1
+    thinning = found[(found.factor == "stored") & (found.from_level == "all") & (found.held_at == "one")].iloc[0]
+    assert (thinning.method, thinning.baseline) == ("rand1", "td3")
+    assert np.isclose(thinning.difference, -2000.0) and thinning.verdict == "worse"
+    target = found[(found.factor == "target") & (found.held_at == "scored")].iloc[0]
+    assert (target.method, target.baseline) == ("amtd", "score1") and target.verdict == "not resolved"
+
+
+def test_the_reading_names_the_factor_whose_effects_are_resolved():
+    lines = factorial.section(DESIGN, scores(), pd.DataFrame(), {}, "100,000 steps")
+    reading = lines[-2]
+    assert "changes by -1890.0" in reading and "explained by the stored factor" in reading
+    few = factorial.section(DESIGN, scores(seeds=2), pd.DataFrame(), {}, "100,000 steps")[-2]
+    assert "cannot tell" in few
+
+
+def test_the_diagnostic_is_the_late_episodes_mean_and_absent_where_not_recorded():
+    rows = [{"env": DESIGN.env, "algo": "amtd", "seed": seed, "episode": e,
+             factorial.DIAGNOSTIC: (100.0 if e >= 90 else 0.0) + seed} for seed in (0, 1) for e in range(100)]
+    rows += [{"env": DESIGN.env, "algo": "td3", "seed": 0, "episode": e, factorial.DIAGNOSTIC: np.nan}
+             for e in range(10)]
+    late = factorial.diagnostic(pd.DataFrame(rows), DESIGN)
+    assert late["amtd"] == 100.5 and late["td3"] is None and late["every"] is None
