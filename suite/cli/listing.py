@@ -8,6 +8,7 @@ from rich.table import Table
 
 from suite.cli.common import console
 from suite.core import config as cfg
+from suite.core.errors import UsageError
 
 
 def add_parser(commands) -> None:
@@ -15,17 +16,33 @@ def add_parser(commands) -> None:
     listing.add_argument("what", choices=("envs", "algos", "profiles"),
                          help="envs: the registry's environments; algos: algorithms with every config field and "
                               "default; profiles: budgets and seeds")
+    listing.add_argument("--profile", default=None,
+                         help="with envs: the budget, evaluation schedule and random steps this profile really uses "
+                              "(default: every profile's budget)")
 
 
 def run(args) -> int:
+    if args.profile is not None and args.what != "envs":
+        raise UsageError(f"--profile goes with `suite list envs`, not `suite list {args.what}`")
     if args.what == "envs":
-        from suite.envs.registry import environments
-        table = Table("id", "paper name", "kind", "random steps", "eval every", "budget (smoke/quick/paper)")
-        for spec in environments().values():
-            unit = spec.budget_unit
-            budgets = "/".join(str(spec.budget.get(p, "-")) for p in ("smoke", "quick", "paper"))
-            table.add_row(spec.env_id, spec.display, spec.kind, str(spec.random_steps),
-                          f"{spec.eval_every} {unit}", f"{budgets} {unit}")
+        from suite.envs.registry import environments, plan_env, profile, profiles
+        if args.profile is None:
+            names = list(profiles())
+            table = Table("id", "paper name", "kind", *(f"budget ({name})" for name in names),
+                          title="budgets per profile; `--profile P` shows a profile's evaluation schedule and "
+                                "random steps", title_justify="left")
+            for spec in environments().values():
+                table.add_row(spec.env_id, spec.display, spec.kind,
+                              *(f"{plan_env(spec.env_id, name).budget:,} {spec.budget_unit}" for name in names))
+        else:
+            chosen = profile(args.profile)
+            table = Table("id", "paper name", "kind", "budget", "eval every", "eval episodes", "random steps",
+                          title=f"profile {chosen.name}: {chosen.description}", title_justify="left")
+            for spec in environments().values():
+                plan = plan_env(spec.env_id, chosen)
+                table.add_row(spec.env_id, spec.display, spec.kind, f"{plan.budget:,} {spec.budget_unit}",
+                              f"{plan.eval_every:,} {spec.budget_unit}", str(plan.eval_episodes),
+                              f"{plan.random_steps:,}")
     elif args.what == "algos":
         from suite.methods.registry import algorithms
         for entry in algorithms().values():       # one table per algorithm: every config field, its default and help

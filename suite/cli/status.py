@@ -20,7 +20,14 @@ def add_parser(commands) -> None:
                         help="show this experiment's planned runs, conflicts included")
     status.add_argument("--profile", default=None, help="with --experiment: another profile than its own")
     status.add_argument("--format", choices=("table", "json"), default="table",
-                        help="table (default) or json")
+                        help="table (default): a summary per store and the runs going on or failed; json: every run")
+    status.add_argument("--full", action="store_true", help="with the table format: every run, one row each")
+
+
+ATTENTION = (RunState.RUNNING, RunState.STALE, RunState.FAILED, RunState.CORRUPT, RunState.STOPPED)
+"""States listed run by run in the summary: what is going on, and what needs a hand."""
+LISTED = 20
+"""Runs listed by name in the summary at most (the rest are counted): with the per-store lines it fits a screen."""
 
 
 def run(args) -> int:
@@ -31,16 +38,54 @@ def run(args) -> int:
         print(runs.to_json(orient="records", indent=2))
     elif runs.empty:
         console.print(f"no runs under {args.results}")
+    elif args.full:
+        console.print(_run_table(runs, args.results))
     else:
-        table = Table("run", "state", "progress", "steps/s", "reason")
-        for row in runs.itertuples():
-            done = row.episodes if row.unit == "episodes" else row.env_steps
-            table.add_row(str(Path(row.path).relative_to(args.results)), row.state or RunState.NEW,
-                          f"{done or 0}/{row.budget} {row.unit}",
-                          f"{row.steps_per_second:.0f}" if row.steps_per_second == row.steps_per_second
-                          and row.steps_per_second else "-", str(row.reason or ""))
-        console.print(table)
+        _summary(runs, args.results)
     return 1 if not runs.empty and (runs["state"] == RunState.FAILED).any() else 0
+
+
+def _run_table(runs, results: Path, title: str | None = None) -> Table:
+    table = Table("run", "state", "progress", "steps/s", "reason", title=title, title_justify="left")
+    for row in runs.itertuples():
+        done = row.episodes if row.unit == "episodes" else row.env_steps
+        table.add_row(str(Path(row.path).relative_to(results)), row.state or RunState.NEW,
+                      f"{done or 0}/{row.budget} {row.unit}",
+                      f"{row.steps_per_second:.0f}" if row.steps_per_second == row.steps_per_second
+                      and row.steps_per_second else "-", str(row.reason or ""))
+    return table
+
+
+STORE_DEPTH = 2
+"""Folders of --results that name a store in the summary: deeper ones (a study's many variants) are counted
+in their folder at this depth."""
+
+
+def store_of(path: str, results: Path) -> str:
+    """The store a run is counted in: its directory above <env>/<method>/seed-<n>, relative to --results,
+    at most STORE_DEPTH folders deep."""
+    parts = Path(path).relative_to(results).parts[:-3][:STORE_DEPTH]
+    return "/".join(parts) or "."
+
+
+def _summary(runs, results: Path) -> None:
+    """One line per store (its runs counted by state), then the runs that are going on or need a hand."""
+    runs = runs.assign(store=[store_of(p, results) for p in runs.path], state=runs.state.fillna(RunState.NEW))
+    states = [s for s in RunState if s in set(runs.state)]
+    table = Table("store", "runs", *states, title=f"{len(runs)} runs under {results}", title_justify="left")
+    for name, group in runs.groupby("store", sort=True):
+        counts = group.state.value_counts()
+        table.add_row(name, str(len(group)), *(str(counts.get(s, "")) for s in states))
+    console.print(table)
+    attention = runs[runs.state.isin(ATTENTION)]
+    if not attention.empty:
+        order = {state: i for i, state in enumerate(ATTENTION)}
+        attention = attention.assign(rank=attention.state.map(order)).sort_values(["rank", "path"])
+        console.print(_run_table(attention.head(LISTED), results, title="going on, or needing a hand"))
+        if len(attention) > LISTED:
+            console.print(f"... and {len(attention) - LISTED} more", highlight=False)
+    console.print("every run: suite status --full (or --format json); an experiment's plan: --experiment NAME",
+                  highlight=False)
 
 
 def _status_of_experiment(args) -> int:
