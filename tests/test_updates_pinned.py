@@ -1,0 +1,199 @@
+"""Every update pinned: which networks change on which update, the smoothed target action, the classifier's
+label, and what reaches each buffer, each against an independent computation on small seeded agents. Each
+test names the bug it would catch."""
+
+import copy
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from baselines.common.batch import Batch
+from baselines.common.networks import soft_update
+from baselines.common.replay import ReplayBuffer
+from suite.core import config as cfg
+from suite.core.agent import EnvInfo, Transition
+from suite.methods.registry import algorithm
+
+OBS, ACT = 3, 2
+BOX = gym.spaces.Box(-2.0, 2.0, (ACT,), np.float32)          # a half-range of 2: a forgotten scale shows
+
+
+def agent_of(algo: str, tmp_path, space=BOX, obs_dim=OBS, **overrides):
+    entry = algorithm(algo)
+    small = {"actor_hidden": [8], "critic_hidden": [8], "batch_size": 4} if entry.kind == "continuous" else {}
+    config = cfg.with_overrides(entry.config_class()(), {**small, **overrides})
+    info = EnvInfo(observation_space=gym.spaces.Box(-1, 1, (obs_dim,), np.float32), action_space=space,
+                   random_steps=0, seed=0, device="cpu", workdir=tmp_path / algo, max_transitions=64)
+    torch.manual_seed(0)
+    return entry.agent_class()(config, info)
+
+
+def transitions(count: int, truncate_last: bool = False, terminate_last: bool = False, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    for t in range(count):
+        last = t == count - 1
+        yield Transition(rng.uniform(-1, 1, OBS).astype(np.float32), rng.uniform(-2, 2, ACT).astype(np.float32),
+                         float(rng.normal()), rng.uniform(-1, 1, OBS).astype(np.float32),
+                         terminated=terminate_last and last, truncated=truncate_last and last)
+
+
+def parameters(module: torch.nn.Module) -> list[torch.Tensor]:
+    return [p.detach().clone() for p in module.parameters()]
+
+
+def same(a: list[torch.Tensor], b: list[torch.Tensor]) -> bool:
+    return all(torch.equal(x, y) for x, y in zip(a, b))
+
+
+@pytest.mark.parametrize("algo", ["td3", "amtd"])
+def test_td3_updates_the_actor_and_both_targets_every_second_update_and_the_targets_by_tau(algo, tmp_path):
+    """Catches: a policy delay of 1, targets updated every step, or a τ applied the wrong way round."""
+    agent = agent_of(algo, tmp_path, intervals=[1], lookahead=1) if algo == "amtd" else agent_of(algo, tmp_path)
+    for transition in transitions(12, truncate_last=True):
+        agent.observe(transition)
+    if algo == "amtd":
+        agent.end_episode()                                        # stores the episode (and trains on it)
+    nets = {name: parameters(getattr(agent, name)) for name in ("actor", "critic", "actor_target", "critic_target")}
+    agent.updates = 0
+    agent.train(1)                                                 # update 1 of 2: the critic only
+    assert not same(parameters(agent.critic), nets["critic"])
+    for name in ("actor", "actor_target", "critic_target"):
+        assert same(parameters(getattr(agent, name)), nets[name]), name
+    expected_critic_target = copy.deepcopy(agent.critic_target)
+    expected_actor_target = copy.deepcopy(agent.actor_target)
+    agent.train(1)                                                 # update 2 of 2: actor, then both targets
+    assert not same(parameters(agent.actor), nets["actor"])
+    soft_update(expected_critic_target, agent.critic, agent.config.tau)
+    soft_update(expected_actor_target, agent.actor, agent.config.tau)
+    for got, want in ((agent.critic_target, expected_critic_target), (agent.actor_target, expected_actor_target)):
+        for p, q in zip(got.parameters(), want.parameters()):
+            torch.testing.assert_close(p, q)
+    target = parameters(agent.critic_target)[0]
+    online = parameters(agent.critic)[0]
+    before = nets["critic_target"][0]
+    torch.testing.assert_close(target, (1 - agent.config.tau) * before + agent.config.tau * online)
+
+
+def test_soft_update_moves_a_target_by_tau_toward_its_source():
+    """Catches: θ' ← τθ' + (1 − τ)θ (the rates swapped)."""
+    target, source = torch.nn.Linear(1, 1, bias=False), torch.nn.Linear(1, 1, bias=False)
+    with torch.no_grad():
+        target.weight.fill_(1.0)
+        source.weight.fill_(3.0)
+    soft_update(target, source, 0.25)
+    assert target.weight.item() == pytest.approx(1.5)              # 0.75 · 1 + 0.25 · 3
+
+
+def test_the_smoothed_target_action_is_the_target_actor_plus_clipped_scaled_noise_within_bounds(tmp_path):
+    """Catches: no smoothing noise, noise not clipped, noise not scaled to the action range, no clamp."""
+    agent = agent_of("td3", tmp_path)
+    next_obs = torch.rand(256, OBS) * 2 - 1
+    torch.manual_seed(7)
+    smoothed = agent.target_action(next_obs)
+    with torch.no_grad():
+        mu = agent.actor_target(next_obs)
+    torch.manual_seed(7)
+    noise = (torch.randn_like(mu) * 0.2 * 2.0).clamp(-0.5 * 2.0, 0.5 * 2.0)
+    torch.testing.assert_close(smoothed, (mu + noise).clamp(-2.0, 2.0))
+    assert (smoothed - mu).abs().max() > 0.3                       # the noise is there, on the action's scale
+
+
+def test_the_td3_critic_target_is_r_plus_gamma_min_of_the_twin_targets_at_the_smoothed_action(tmp_path):
+    """Catches: the max of the twins, the online critic in the target, or no bootstrap after a truncation."""
+    agent = agent_of("td3", tmp_path)
+    batch = Batch(obs=torch.rand(5, OBS), action=torch.rand(5, ACT), reward=torch.arange(5.0),
+                  next_obs=torch.rand(5, OBS), terminated=torch.tensor([0.0, 1.0, 0.0, 0.0, 0.0]))
+    with torch.no_grad():                                          # target critic ≠ critic: train the online one
+        for p in agent.critic.parameters():
+            p.add_(0.5)
+    torch.manual_seed(3)
+    target = agent.critic_target_values(batch).values
+    torch.manual_seed(3)
+    action = agent.target_action(batch.next_obs)
+    with torch.no_grad():
+        q1, q2 = agent.critic_target(batch.next_obs, action)
+    expected = batch.reward + agent.config.gamma * (1 - batch.terminated) * torch.minimum(q1, q2)
+    torch.testing.assert_close(target, expected)
+
+
+@pytest.mark.parametrize("algo", ["td3", "ddpg"])
+def test_a_truncation_is_stored_as_not_terminal_and_a_termination_as_terminal(algo, tmp_path):
+    """Catches: `terminated or truncated` stored as the termination flag."""
+    agent = agent_of(algo, tmp_path)
+    for transition in [*transitions(3, truncate_last=True), *transitions(3, terminate_last=True, seed=1)]:
+        agent.observe(transition)
+    assert agent.buffer.tensors["terminated"][:6].tolist() == [0, 0, 0, 0, 0, 1]
+
+
+def test_the_thinned_buffer_keeps_truncation_and_termination_apart(tmp_path):
+    """Catches the same bug in amtd's thinned store, for a tuple and for its episode's end."""
+    agent = agent_of("amtd", tmp_path, intervals=[1])
+    for transition in transitions(4, truncate_last=True):
+        agent.observe(transition)
+    agent.end_episode()
+    for transition in transitions(4, terminate_last=True, seed=1):
+        agent.observe(transition)
+    agent.end_episode()
+    rows = agent.buffer.tensors
+    assert rows["terminated"][:8].tolist() == [0, 0, 0, 0, 0, 0, 0, 1]
+    assert rows["episode_terminated"][:8].tolist() == [0] * 4 + [1] * 4
+
+
+def test_a_time_limit_reached_by_the_harness_stores_no_termination(tmp_path):
+    """Pendulum never terminates and truncates at 200 steps: nothing in the buffer may say terminated."""
+    from suite.run.runner import build_spec, execute
+    spec = build_spec("td3", "Pendulum-v1", 0, "smoke", steps=450,
+                      overrides={"actor_hidden": [8], "critic_hidden": [8]})
+    execute(spec, tmp_path)
+    stored = np.load(spec.key.directory(tmp_path) / "checkpoint" / "agent" / "replay" / "terminated.npy")
+    assert stored.shape[0] == 450 and not stored.any()
+
+
+def test_sampled_indices_come_only_from_filled_rows():
+    """Catches: sampling over the capacity instead of the filled size."""
+    buffer = ReplayBuffer.__new__(ReplayBuffer)
+    buffer.size, buffer.capacity = 5, 100
+    torch.manual_seed(0)
+    indices = buffer.sample_indices(2000)
+    assert indices.max() < 5 and set(indices.tolist()) == set(range(5))
+
+
+def test_the_context_classifier_learns_the_sign_of_the_advantage(tmp_path):
+    """Catches: the label's sign flipped (y = 1[Q(s,a) < Q(s,μ(s))]) or the classifier never trained."""
+    agent = agent_of("amtd", tmp_path, classifier_lr=1e-2)
+
+    class Advantage(torch.nn.Module):
+        """Q₁(s, a) = a₀, and μ(s) = 0: the advantage's sign is the sign of a₀."""
+
+        def q1(self, obs, action):
+            return action[:, 0]
+
+    class Zero(torch.nn.Module):
+        def forward(self, obs):
+            return torch.zeros(obs.shape[0], ACT)
+
+    agent.critic, agent.actor = Advantage(), Zero()
+    generator = torch.Generator().manual_seed(0)
+    for _ in range(300):
+        obs, action = torch.rand(64, OBS, generator=generator), torch.rand(64, ACT, generator=generator) * 4 - 2
+        agent.train_classifier(Batch(obs=obs, action=action, reward=None, next_obs=None, terminated=None))
+    obs, action = torch.rand(500, OBS), torch.rand(500, ACT) * 4 - 2
+    predicted = agent.classifier(obs, action).argmax(dim=-1)
+    assert (predicted == (action[:, 0] > 0).long()).float().mean() > 0.9
+
+
+def test_dqn_copies_its_target_network_every_target_update_every_steps_and_only_then(tmp_path):
+    """Catches: a target copied every step, never, or on the wrong period."""
+    space = gym.spaces.Discrete(3)
+    agent = agent_of("dqn", tmp_path, space=space, hidden=[8], learning_starts=1, train_every=1, gradient_steps=1,
+                     target_update_every=5, batch_size=2)
+    rng = np.random.default_rng(0)
+    copied_at = []
+    for step in range(1, 16):
+        agent.observe(Transition(rng.uniform(-1, 1, OBS).astype(np.float32), int(rng.integers(3)), 1.0,
+                                 rng.uniform(-1, 1, OBS).astype(np.float32), False, False))
+        if same(parameters(agent.q_target), parameters(agent.q)):
+            copied_at.append(step)
+    assert copied_at == [5, 10, 15]
