@@ -51,3 +51,27 @@ def test_the_diagnostic_is_the_late_episodes_mean_and_absent_where_not_recorded(
              for e in range(10)]
     late = factorial.diagnostic(pd.DataFrame(rows), DESIGN)
     assert late["amtd"] == 100.5 and late["td3"] is None and late["every"] is None
+
+
+def test_the_target_diagnostic_is_logged_and_changes_nothing_a_run_computes(tmp_path, monkeypatch):
+    from algorithms.amtd import AMTD
+    from baselines.td3 import Target
+    from suite.core import config as cfg
+    from suite.run.runner import build_spec, execute
+
+    spec = build_spec("amtd", "InvertedPendulum-v5", 0, "smoke", steps=1200,
+                      overrides=cfg.parse_assignments(["actor_hidden=[16]", "critic_hidden=[16]"]))
+    execute(spec, tmp_path / "with")
+    original = AMTD.critic_target_values
+
+    def without(self, batch):
+        target = original(self, batch)
+        return Target(target.values, {k: v for k, v in target.metrics.items() if k != factorial.DIAGNOSTIC})
+
+    monkeypatch.setattr(AMTD, "critic_target_values", without)
+    execute(spec, tmp_path / "without")
+    logged, plain = (spec.key.directory(tmp_path / name) for name in ("with", "without"))
+    assert (logged / "eval.csv").read_bytes() == (plain / "eval.csv").read_bytes()
+    episodes = pd.read_csv(logged / "episodes.csv")
+    assert factorial.DIAGNOSTIC in episodes and episodes[factorial.DIAGNOSTIC].notna().any()
+    assert factorial.DIAGNOSTIC not in pd.read_csv(plain / "episodes.csv")
