@@ -42,15 +42,16 @@ def synthetic(tmp_path) -> Path:
 def test_max_average_return_averages_seeds_point_by_point_excluding_the_untrained_point(synthetic):
     curves = store.load_evaluations(synthetic)
     td3 = max_average_return(curves[curves.algo == "td3"])
-    # means at 5000, 10000, 15000: 200, 200, 300 → max 300 at 15000; std of (200, 400, 300) = 81.65
-    assert td3 == Cell(300.0, pytest.approx(81.6496581), 15000, 3, 15000)
+    # means at 5000, 10000, 15000: 200, 200, 300 → max 300 at 15000; sample std of (200, 400, 300) = 100
+    # (the population std, ddof 0, would be 81.65)
+    assert td3 == Cell(300.0, pytest.approx(100.0), 15000, 3, 15000)
 
 
 def test_a_shorter_curve_limits_the_average_to_the_points_all_seeds_reached(synthetic):
     curves = store.load_evaluations(synthetic)
     amtd = max_average_return(curves[curves.algo == "amtd"])
-    # common points 5000, 10000: means 600, 700 → 700 at 10000, std of (600, 800) = 100; 2 seeds
-    assert (amtd.value, amtd.std, amtd.at_step, amtd.seeds) == (700.0, 100.0, 10000, 2)
+    # common points 5000, 10000: means 600, 700 → 700 at 10000, sample std of (600, 800) = 141.42; 2 seeds
+    assert (amtd.value, amtd.at_step, amtd.seeds) == (700.0, 10000, 2) and amtd.std == pytest.approx(141.4213562)
 
 
 def test_report_marks_the_best_in_bold_and_labels_the_published_block(synthetic, tmp_path):
@@ -60,12 +61,12 @@ def test_report_marks_the_best_in_bold_and_labels_the_published_block(synthetic,
     table = (out / "table1.md").read_text()
     continuous = next(block for block in table.split("\n\n") if "Hopper" in block)   # one table per matrix block
     hopper = {line.split("|")[1].strip(): line.split("|")[3].strip() for line in continuous.strip().splitlines()[2:]}
-    assert hopper["Active Multi-step TD"].startswith("**700.00 ± 100.00**") and "2 seeds" in hopper["Active Multi-step TD"]
-    assert hopper["TD3"].startswith("300.00 ± 81.65") and "3 seeds" in hopper["TD3"]
+    assert hopper["Active Multi-step TD"].startswith("**700.00 ± 141.42**") and "2 seeds" in hopper["Active Multi-step TD"]
+    assert hopper["TD3"].startswith("300.00 ± 100.00") and "3 seeds" in hopper["TD3"]
     assert "missing" in table                                  # no run of HalfCheetah etc.
     frame = pd.read_csv(out / "table1.csv")
     assert frame.loc[frame.best, "algo"].tolist() == ["amtd"]
-    assert "\\mathbf{700.00 \\pm 100.00}" in (out / "table1.tex").read_text()
+    assert "\\mathbf{700.00 \\pm 141.42}" in (out / "table1.tex").read_text()
     readme = (out / "README.md").read_text()
     assert "published" in readme and "3564.07 ± 114.74" in readme     # the paper's TD3 on Hopper, as published
     assert "measured" in readme and "abc123" in readme
@@ -110,18 +111,18 @@ def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path
     build_report(synthetic, chosen, tmp_path / "two")
     line = claim_line(tmp_path / "two")
     assert "3063.05 ± 357.21 vs 3564.07 ± 114.74" in line            # the published numbers, labelled
-    assert "583.3 ± 83.3 vs 233.3 ± 27.2 (2 vs 3 seeds)" in line and "**not resolved (under 3 seeds" in line
+    assert "583.3 ± 117.9 vs 233.3 ± 33.3 (2 vs 3 seeds)" in line and "**not resolved (under 3 seeds" in line
     assert "**In short:** of the paper's 1 claim tested here, 1 not resolved." in (tmp_path / "two" / "README.md").read_text()
     write_run(synthetic, "Hopper-v5", "amtd", 2, [0, 400, 500, 600])   # a third seed: final score 500
     build_report(synthetic, chosen, tmp_path / "three")
     line = claim_line(tmp_path / "three")
-    assert "555.6 ± 78.6 vs 233.3 ± 27.2 (3 vs 3 seeds)" in line and "| 0.077 | **not resolved** |" in line
+    assert "555.6 ± 96.2 vs 233.3 ± 33.3 (3 vs 3 seeds)" in line and "| 0.077 | **not resolved** |" in line
     readme = (tmp_path / "three" / "README.md").read_text()
     write_run(synthetic, "Hopper-v5", "amtd", 3, [0, 400, 500, 600])
     write_run(synthetic, "Hopper-v5", "td3", 3, [0, 100, 200, 300])
     build_report(synthetic, chosen, tmp_path / "four")
     line = claim_line(tmp_path / "four")
-    assert "541.7 ± 72.2 vs 225.0 ± 27.6 (4 vs 4 seeds)" in line and "| 0.026 | **contradicted** |" in line
+    assert "541.7 ± 83.3 vs 225.0 ± 31.9 (4 vs 4 seeds)" in line and "| 0.026 | **contradicted** |" in line
     assert "**In short:** of the paper's 1 claim tested here, 1 contradicted." in (tmp_path / "four" / "README.md").read_text()
     assert "P(Active Multi-step TD > TD3) = 1.00, averaged over tasks" in readme   # every amtd run above every td3 run
     assert "| Hopper | Active Multi-step TD | seed 0: 666.7, seed 1: 500.0, seed 2: 500.0 |" in readme
@@ -174,8 +175,8 @@ def test_the_report_warns_when_methods_were_run_on_different_tasks(synthetic, tm
     assert pd.read_csv(tmp_path / "one" / "aggregate.csv").set_index("algo").loc["td3", "tasks"] == 1
     assert set(pd.read_csv(tmp_path / "one" / "final_scores.csv").env) == {"Hopper-v5"}
     others = readme.split("## Other finished runs")[1].split("##")[0]       # a grid with a pair never run
-    assert "| DDPG | **70.00 ± 0.00** (1 seed, 15,000 steps) | — |" in others            # was a KeyError
-    assert "| TD3 | — | **350.00 ± 50.00** (2 seeds, 15,000 steps) |" in others
+    assert "| DDPG | **70.00** (1 seed, 15,000 steps) | — |" in others            # was a KeyError
+    assert "| TD3 | — | **350.00 ± 70.71** (2 seeds, 15,000 steps) |" in others
 
 
 def test_several_results_directories_are_reported_as_one_and_a_run_in_two_is_refused(synthetic, tmp_path):

@@ -263,7 +263,7 @@ def _claims_section(experiment: Experiment, beyond: dict, display, env_names) ->
              f"{compare.MIN_SEEDS} seeds (the smallest two-sided p that {compare.MIN_SEEDS} against {compare.MIN_SEEDS} "
              f"seeds can give is {compare.smallest_p(compare.MIN_SEEDS, compare.MIN_SEEDS):.2f}, a little less with "
              "tied scores).", "",
-             "| claim (paper) | published | measured (final score, mean ± std) | difference [95% CI] | "
+             "| claim (paper) | published | measured (final score, mean ± sample std) | difference [95% CI] | "
              "P(method > baseline) | Mann-Whitney p | verdict |", "|---|---|---|---|---|---|---|"]
     for claim in experiment.claims:
         name = env_names.get(claim.env, claim.env)
@@ -373,7 +373,7 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
              "Every number in `table1.*` and every curve is **measured** by this suite. The block "
              "`table1_published.*` is the paper's Table 1 **as published** (\"over 5 trials\", 10⁶ steps, Reacher 10⁵, "
              "BipedalWalker 3.5·10⁵; on the MuJoCo tasks its DDPG and TD3 rows repeat the TD3 paper's numbers, which "
-             "are over 10 trials; shared/reference/README.md), shown for comparison and never mixed with the measured "
+             "are over 10 trials; `suite/data/published_results.csv` in this repository), shown for comparison and never mixed with the measured "
              "numbers. A measured cell names its number of seeds and its budget where they differ from the paper's.",
              ""]
     lines += _claims_section(experiment, beyond, display, env_names)
@@ -381,7 +381,7 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
     lines += ["## Max Average Return (measured)", "", "\n".join(tables.render(c, display, env_names, "markdown") for c in cells_per_block),
               "## Max Average Return (published, the paper's Table 1)", "", tables.render_published("markdown"),
               "## Figures", "", "Each curve is the mean over seeds at every point all of its seeds reached, shaded ± "
-              "one standard deviation across seeds (ddof 0, as in the tables), of the evaluation return on "
+              "one sample standard deviation across seeds (ddof 1, as in the tables; none with one seed), of the evaluation return on "
               "continuous tasks and of the training return, smoothed, on discrete ones; the legend gives each "
               "method's number of seeds.", ""]
     for figure in experiment.figures:
@@ -404,7 +404,7 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
               for (better, baseline), p in beyond["improvements"].items()]
     if not beyond["comparisons"].empty:
         lines += ["", "### Per task: the difference of final scores", "", compare.__doc__.strip().replace("\n", " "), "",
-                  "| task | method | baseline | seeds | mean ± std | baseline mean ± std | difference [95% CI] | "
+                  "| task | method | baseline | seeds | mean ± sample std | baseline mean ± sample std | difference [95% CI] | "
                   "P(method > baseline) | Mann-Whitney p | verdict |", "|---|---|---|---|---|---|---|---|---|---|"]
         lines += [f"| {env_names.get(r.env, r.env)} | {display[r.method]} | {display[r.baseline]} | "
                   f"{r.seeds} vs {r.baseline_seeds} | {r.mean:.1f} ± {r.std:.1f} | {r.baseline_mean:.1f} ± "

@@ -18,6 +18,8 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from suite.report.metrics import SPREAD_DDOF
+
 BOOTSTRAP = 5000
 
 
@@ -57,6 +59,11 @@ def verdict(low: float, high: float, seeds: int, baseline_seeds: int, p_value: f
     return "not resolved"
 
 
+def spread(values: np.ndarray) -> float:
+    """The sample standard deviation (NaN for one value)."""
+    return float(values.std(ddof=SPREAD_DDOF)) if len(values) > 1 else float("nan")
+
+
 def per_task(scores: pd.DataFrame, better: str, baseline: str) -> pd.DataFrame:
     """One row per task where both methods have runs: the statistics above for `better` against `baseline`."""
     rows = []
@@ -69,8 +76,8 @@ def per_task(scores: pd.DataFrame, better: str, baseline: str) -> pd.DataFrame:
         test = stats.mannwhitneyu(x, y, alternative="two-sided") if len(x) > 1 and len(y) > 1 else None
         p_value = float(test.pvalue) if test else np.nan
         rows.append({"env": env, "method": better, "baseline": baseline, "seeds": len(x), "baseline_seeds": len(y),
-                     "mean": x.mean(), "std": x.std(ddof=0), "baseline_mean": y.mean(),
-                     "baseline_std": y.std(ddof=0), "difference": x.mean() - y.mean(), "ci_low": low,
+                     "mean": x.mean(), "std": spread(x), "baseline_mean": y.mean(),
+                     "baseline_std": spread(y), "difference": x.mean() - y.mean(), "ci_low": low,
                      "ci_high": high,
                      "p_improvement": float((x[:, None] > y[None, :]).mean() + 0.5 * (x[:, None] == y[None, :]).mean()),
                      "mann_whitney_p": p_value, "verdict": verdict(low, high, len(x), len(y), p_value)})

@@ -33,7 +33,7 @@ def grid(scores: pd.DataFrame, design: Factorial) -> pd.DataFrame:
             values = task[task.algo == method]["score"].to_numpy(float) if not task.empty else np.array([])
             rows.append({"row": row_level, "column": column_level, "method": method, "seeds": len(values),
                          "mean": values.mean() if len(values) else np.nan,
-                         "std": values.std(ddof=1) if len(values) > 1 else np.nan})
+                         "std": compare.spread(values)})
     return pd.DataFrame(rows)
 
 

@@ -15,7 +15,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from suite.report.metrics import mean_and_std  # noqa: E402
+from suite.report.metrics import SPREAD_DDOF, mean_and_std  # noqa: E402
 
 SMOOTHING = 10
 LETTERS = "abcdefgh"
@@ -94,7 +94,7 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
         reached = to_max[to_max.algo == method]["episodes_to_max_return"].dropna()
         total = int((to_max.algo == method).sum())
         if len(reached):
-            ax.bar(i, reached.mean(), yerr=reached.std(ddof=0), capsize=4)
+            ax.bar(i, reached.mean(), yerr=reached.std(ddof=SPREAD_DDOF), capsize=4)
         ax.text(i, 0, f"{len(reached)}/{total} seeds\nreached", ha="center", va="bottom", fontsize=8)
     ax.set_xticks(range(len(methods)), labels, fontsize=8)
     ax.set_xlim(-0.6, len(methods) - 0.4)

@@ -12,6 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+SPREAD_DDOF = 1
+"""Every spread the report shows is the sample standard deviation over seeds (the seeds are a sample of the
+method's outcomes); with one seed it is undefined and shown as none."""
+
 
 @dataclass(frozen=True)
 class Cell:
@@ -30,9 +34,10 @@ def seed_table(curves: pd.DataFrame, x: str, y: str = "return_mean") -> pd.DataF
 
 
 def mean_and_std(curves: pd.DataFrame, x: str, y: str) -> pd.DataFrame:
-    """Mean and std (ddof 0) over seeds at every x that all seeds reached, and the number of seeds."""
+    """Mean and sample std over seeds at every x that all seeds reached, and the number of seeds."""
     table = seed_table(curves, x, y)
-    return pd.DataFrame({"mean": table.mean(axis=1), "std": table.std(axis=1, ddof=0), "seeds": table.shape[1]})
+    return pd.DataFrame({"mean": table.mean(axis=1), "std": table.std(axis=1, ddof=SPREAD_DDOF),
+                         "seeds": table.shape[1]})
 
 
 def max_average_return(curves: pd.DataFrame, x: str = "step") -> Cell | None:
@@ -51,7 +56,7 @@ def max_average_return(curves: pd.DataFrame, x: str = "step") -> Cell | None:
         return None
     mean = table.mean(axis=1)
     best = mean.idxmax()
-    return Cell(float(mean.loc[best]), float(table.loc[best].std(ddof=0)), int(best), table.shape[1],
+    return Cell(float(mean.loc[best]), float(table.loc[best].std(ddof=SPREAD_DDOF)), int(best), table.shape[1],
                 int(curves[x].max()))
 
 

@@ -40,7 +40,7 @@ def best_per_env(cells: dict) -> dict[str, set[str]]:
 
 
 def published() -> pd.DataFrame:
-    """The paper's Table 1, as published (a copy of shared/reference/published_results.csv)."""
+    """The paper's Table 1, as published (suite/data/published_results.csv, copied from the paper's table)."""
     with resources.files("suite.data").joinpath("published_results.csv").open() as handle:
         return pd.read_csv(handle)
 
@@ -48,7 +48,8 @@ def published() -> pd.DataFrame:
 def _cell_text(cell: Cell | None, paper_budget: int | None, bold: bool, latex: bool) -> str:
     if cell is None:
         return "missing"
-    number = f"{cell.value:.2f} ± {cell.std:.2f}" if not latex else f"{cell.value:.2f} \\pm {cell.std:.2f}"
+    spread = "" if cell.std != cell.std else (f" ± {cell.std:.2f}" if not latex else f" \\pm {cell.std:.2f}")
+    number = f"{cell.value:.2f}{spread}"
     notes = []
     if cell.seeds != PAPER_SEEDS:
         notes.append(f"{cell.seeds} seed" + ("s" if cell.seeds != 1 else ""))
