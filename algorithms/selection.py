@@ -120,16 +120,25 @@ class IntervalSelector:
         self.episodes_seen = 0
         self.generator = torch.Generator().manual_seed(seed)
 
-    def select(self, length: int, scores: Callable[[], torch.Tensor]) -> tuple[torch.Tensor, int]:
+    def next_interval(self) -> int:
+        """K of the episode that starts now (the schedule advances by one episode)."""
         interval = interval_for_episode(self.intervals, self.episodes_seen)
         self.episodes_seen += 1
+        return interval
+
+    def select(self, length: int, scores: Callable[[], torch.Tensor]) -> tuple[torch.Tensor, int]:
+        interval = self.next_interval()
+        return self.select_with(length, interval, scores), interval
+
+    def select_with(self, length: int, interval: int, scores: Callable[[], torch.Tensor]) -> torch.Tensor:
+        """The kept steps of `length` steps cut into intervals of `interval` (one index for one interval)."""
         if interval == 1:
-            return torch.arange(length), interval
+            return torch.arange(length)
         if self.selection == "random":
-            return random_in_intervals(length, interval, self.generator), interval
+            return random_in_intervals(length, interval, self.generator)
         if self.selection == "first":
-            return first_in_intervals(length, interval), interval
-        return argmax_in_intervals(scores(), interval), interval
+            return first_in_intervals(length, interval)
+        return argmax_in_intervals(scores(), interval)
 
     def state_dict(self) -> dict:
         return {"episodes_seen": self.episodes_seen, "generator": self.generator.get_state()}
@@ -208,8 +217,9 @@ class ActiveSelection:
         self.config = config
         self.selector = IntervalSelector(config.intervals, config.selection, seed)
 
-    def choose(self, length: int, terms: Callable[[], tuple[torch.Tensor, torch.Tensor]]) -> EpisodeSelection:
-        config, scored = self.config, {}
+    def _scorer(self, terms: Callable[[], tuple[torch.Tensor, torch.Tensor]], scored: dict) -> Callable:
+        """The score of every step from its raw terms, its parts kept in `scored` for the trace."""
+        config = self.config
 
         def scores() -> torch.Tensor:
             td_term, policy_term = terms()
@@ -219,7 +229,21 @@ class ActiveSelection:
                           score=td_score + policy_score)
             return scored["score"]
 
-        selected, interval = self.selector.select(length, scores)
+        return scores
+
+    def start_episode(self) -> int:
+        """K for an episode whose intervals are chosen one at a time (`choose_in_interval`)."""
+        return self.selector.next_interval()
+
+    def choose_in_interval(self, length: int, interval: int,
+                           terms: Callable[[], tuple[torch.Tensor, torch.Tensor]]) -> torch.Tensor:
+        """Algorithm 1's `t % K == 0` branch: the kept step of the interval just ended (its `length` steps),
+        scored with the networks as they are now, each term normalised over the interval."""
+        return self.selector.select_with(length, interval, self._scorer(terms, {}))
+
+    def choose(self, length: int, terms: Callable[[], tuple[torch.Tensor, torch.Tensor]]) -> EpisodeSelection:
+        scored: dict = {}
+        selected, interval = self.selector.select(length, self._scorer(terms, scored))
         ends = torch.cat([selected[1:], torch.tensor([length])])
         diagnostics = {"selection/interval": float(interval), "selection/kept": float(selected.shape[0]),
                        "selection/mean_gap": float((ends - selected).double().mean())}

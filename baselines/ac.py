@@ -1,14 +1,19 @@
 """One-step TD(0) actor-critic: the paper's "vanilla actor-critic" for discrete actions.
 
-A softmax actor and a state-value critic, one hidden layer of 20 units each, Adam 1e-3 (actor) and
-1e-2 (critic), batch 100: the paper's discrete setup; its critic target network runs at τ = 0.1, not the
-paper's 0.001 (docs/method.md, readings, has the measurements). It learns
-on-policy, as the paper's "in the on-policy case, we can immediately update the model with TD(0)": at
-each episode end, from that episode's transitions, in consecutive batches of up to 100, `epochs` times.
-(Replaying old transitions without importance weights lets −log π(a|s)·δ of actions the policy has
-since abandoned grow without bound, and the softmax actor collapses; the suite's first version did so
-on CartPole.) `transitions_to_learn_from` is where the active variant (`active-ac`) keeps only the
-selected step of each interval; with every step kept it is this agent.
+A softmax actor and a state-value critic, one hidden layer of 20 units each (the paper's discrete setup),
+and a target critic moved by τ after each update. Two schedules (`schedule`; the measurements behind the
+default are in docs/method.md, "The discrete actor-critic's schedule"):
+
+- `step`: the paper's "in every time step t, the actor-critic algorithm updates parameters ... with
+  temporal difference": one TD(0) update on each transition as it arrives;
+- `episode`: at each episode end, `epochs` passes over that episode's transitions in consecutive batches
+  of `batch_size` (the suite's reading before round 3; passes 2 and on use samples of an older policy).
+
+Both learn on-policy from the current episode only: replaying old transitions without importance weights
+lets −log π(a|s)·δ of actions the policy has since abandoned grow without bound (the suite's first
+version collapsed so on CartPole). `transitions_to_learn_from` (episode schedule) and `learn_online`
+(step schedule) are where the active variant (`active-ac`) keeps only the selected step of each
+interval; with every step kept it is this agent.
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import torch
@@ -29,13 +35,20 @@ from suite.core.agent import EnvInfo, Transition
 from suite.core.config import param
 
 
+Schedule = Literal["step", "episode"]
+
+
 @dataclass(frozen=True)
 class ACConfig:
     hidden: tuple[int, ...] = param((20,), "hidden layers of actor and critic (paper: one layer of 20)", low=1)
     actor_lr: float = param(1e-3, "Adam learning rate of the actor (paper)", low=0, low_open=True)
     critic_lr: float = param(1e-2, "Adam learning rate of the critic (paper)", low=0, low_open=True)
-    batch_size: int = param(100, "transitions per gradient step (paper)", low=1)
-    epochs: int = param(4, "passes over each episode's transitions at its end (why 4: docs/method.md, readings)", low=1)
+    schedule: Schedule = param("episode", "step: one TD(0) update on each transition as it arrives (the paper's "
+                               "vanilla actor-critic); episode: at each episode end, `epochs` passes over the "
+                               "episode in batches of `batch_size` (docs/method.md, readings)")
+    batch_size: int = param(100, "transitions per gradient step under the episode schedule (paper)", low=1)
+    epochs: int = param(4, "passes over each episode's transitions at its end, episode schedule (docs/method.md)",
+                        low=1)
     gamma: float = param(0.99, "discount factor", low=0, high=1)
     tau: float = param(0.1, "Polyak rate of the critic's target network (the paper's 0.001, and why not: "
                             "docs/method.md, readings)", low=0, high=1)
@@ -49,15 +62,26 @@ class ActorCriticNets(torch.nn.Module):
         self.critic = StateValue(obs_dim, hidden)
         self.critic_target = copy.deepcopy(self.critic)
 
+    def td_target(self, batch: Batch, gamma: float) -> torch.Tensor:
+        """r + γ(1−term)V'(s′), V' the target critic (no gradient)."""
+        with torch.no_grad():
+            return td0_target(batch.reward, batch.terminated, self.critic_target(batch.next_obs), gamma)
+
+    @torch.no_grad()
+    def td_error(self, batch: Batch, gamma: float) -> torch.Tensor:
+        """δ = r + γ(1−term)V'(s′) − V(s): the one δ that trains the networks (`actor_critic_update`, as the
+        target minus the critic's value) and scores the steps for active selection."""
+        return self.td_target(batch, gamma) - self.critic(batch.obs)
+
 
 def actor_critic_update(nets: ActorCriticNets, actor_optimizer, critic_optimizer, batch: Batch,
                         config: ACConfig) -> dict[str, torch.Tensor]:
-    """One TD(0) step on a batch of transitions: critic to r + γ(1−term)V'(s′), actor along δ·∇log π."""
-    with torch.no_grad():
-        target = td0_target(batch.reward, batch.terminated, nets.critic_target(batch.next_obs), config.gamma)
+    """One TD(0) step on a batch of transitions: critic to r + γ(1−term)V'(s′), actor along δ·∇log π, then
+    the target critic by τ."""
+    target = nets.td_target(batch, config.gamma)
     value = nets.critic(batch.obs)
     critic_loss = F.mse_loss(value, target)
-    advantage = (target - value).detach()
+    advantage = (target - value).detach()                     # δ, as `ActorCriticNets.td_error`
     distribution = nets.actor.distribution(batch.obs)
     entropy = distribution.entropy().mean()
     actor_loss = -(distribution.log_prob(batch.action) * advantage).mean() - config.entropy_coef * entropy
@@ -83,12 +107,27 @@ class ActorCritic:
         self.actor_optimizer = adam(self.nets.actor.parameters(), config.actor_lr)
         self.critic_optimizer = adam(self.nets.critic.parameters(), config.critic_lr)
         self.episode = EpisodeBuffer()
+        self.pending: dict[str, list[torch.Tensor]] = {}
+        """Metrics of the updates since the episode started, averaged at its end."""
 
     def act(self, obs: np.ndarray, explore: bool) -> int:
         return self.nets.actor.act(torch.as_tensor(obs, dtype=torch.float32, device=self.device), explore)
 
     def observe(self, transition: Transition) -> None:
         self.episode.add(transition)
+        if self.config.schedule == "step":
+            self.learn_online()
+
+    def learn_online(self) -> None:
+        """The step schedule, after each transition: TD(0) on it (a hook: active-ac learns per interval)."""
+        self.update(self.episode.tensors(self.device, start=len(self.episode) - 1), steps=1)
+
+    def update(self, batch: Batch, steps: int) -> None:
+        """`steps` TD(0) updates on `batch`, their metrics kept for the episode's log."""
+        for _ in range(steps):
+            for name, value in actor_critic_update(self.nets, self.actor_optimizer, self.critic_optimizer,
+                                                   batch, self.config).items():
+                self.pending.setdefault(name, []).append(value)
 
     def transitions_to_learn_from(self, episode: Batch) -> tuple[Batch, dict[str, float]]:
         """The transitions an episode contributes (all of them here) and diagnostics about the choice."""
@@ -98,20 +137,28 @@ class ActorCritic:
         """Gradient steps at an episode's end: `epochs` passes over its transitions in batches."""
         return self.config.epochs * math.ceil(kept / self.config.batch_size)
 
-    def end_episode(self) -> dict[str, float]:
+    def learn_at_episode_end(self) -> dict[str, float]:
+        """The episode schedule: `gradient_steps` updates over the kept transitions, in consecutive batches."""
         episode = self.episode.tensors(self.device)
-        self.episode.clear()
         kept, diagnostics = self.transitions_to_learn_from(episode)
-        metrics: dict[str, list[torch.Tensor]] = {}
         size, batch_size = kept.size, self.config.batch_size
         batches = math.ceil(size / batch_size)
         for step in range(self.gradient_steps(episode.size, size)):
             start = (step % batches) * batch_size   # consecutive batches, cycling over the transitions
-            batch = kept.rows(slice(start, start + batch_size))
-            for name, value in actor_critic_update(self.nets, self.actor_optimizer, self.critic_optimizer,
-                                                   batch, self.config).items():
-                metrics.setdefault(name, []).append(value)
-        return {**{name: float(torch.stack(values).mean()) for name, values in metrics.items()}, **diagnostics}
+            self.update(kept.rows(slice(start, start + batch_size)), steps=1)
+        return diagnostics
+
+    def finish_online_episode(self) -> dict[str, float]:
+        """The step schedule's episode end: nothing left to learn here (active-ac's last interval is)."""
+        return {}
+
+    def end_episode(self) -> dict[str, float]:
+        diagnostics = (self.learn_at_episode_end() if self.config.schedule == "episode"
+                       else self.finish_online_episode())
+        self.episode.clear()
+        metrics = {name: float(torch.stack(values).mean()) for name, values in self.pending.items()}
+        self.pending.clear()
+        return {**metrics, **diagnostics}
 
     def policy_modules(self) -> dict[str, torch.nn.Module]:
         """What acting without exploration needs (stored alone as the run's policy.pt)."""

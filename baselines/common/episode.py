@@ -19,9 +19,9 @@ class EpisodeBuffer:
     def __len__(self) -> int:
         return len(self.transitions)
 
-    def tensors(self, device: str = "cpu") -> Batch:
-        """The episode's transitions, in time order."""
-        t = self.transitions
+    def tensors(self, device: str = "cpu", start: int = 0) -> Batch:
+        """The episode's transitions from step `start` on, in time order."""
+        t = self.transitions[start:]
         as_float = lambda values: torch.as_tensor(np.asarray(values, dtype=np.float32), device=device)
         return Batch(obs=as_float([x.obs for x in t]), action=torch.as_tensor(np.asarray([x.action for x in t]),
                                                                               device=device),

@@ -107,10 +107,12 @@ class Experiment:
         return dataclasses.replace(self, profile=profile(name))
 
     def report_dir_name(self) -> str:
-        """reports/<profile>/ for the paper's experiment, reports/<experiment>[-<profile>]/ otherwise."""
+        """reports/<profile>/ for the paper's experiment; reports/<experiment>/ for one under its own profile
+        (a [profile] table); reports/<experiment>-<profile>/ under a registry profile."""
         if self.name == DEFAULT_EXPERIMENT:
             return self.profile.name
-        return self.name if self.profile.name == self.name else f"{self.name}-{self.profile.name}"
+        own = self.profile.extends is not None or self.profile.name == self.name
+        return self.name if own else f"{self.name}-{self.profile.name}"
 
 
 def find(name_or_path: str | Path | None) -> Path:

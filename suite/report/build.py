@@ -427,7 +427,7 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
     lines.append("")
     if others:
         lines += ["## Other finished runs of this profile (not in the experiment)", "", others]
-    not_done = runs[runs.state != RunState.DONE]
+    not_done = _planned_only(experiment, runs[runs.state != RunState.DONE])   # not another experiment's runs
     lines += ["## Missing, failed and excluded runs", ""]
     absent = [f"{env_names.get(env, env)}: {', '.join(methods)}" for env, methods in missing.items() if methods]
     for cells in cells_per_block:
