@@ -41,8 +41,9 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], x: str, 
         ax.fill_between(stats.index, stats["mean"] - stats["std"], stats["mean"] + stats["std"],
                         color=line.get_color(), alpha=0.2)
     if missing:
-        ax.text(0.5, 0.5, "missing: " + ", ".join(missing), transform=ax.transAxes, ha="center", va="center",
-                color="crimson", fontsize=9, bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "crimson"})
+        note = textwrap.fill("no finished run yet: " + "; ".join(missing), width=48)   # inside the axes
+        ax.text(0.5, 0.5, note, transform=ax.transAxes, ha="center", va="center", color="crimson", fontsize=8,
+                bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "crimson"})
     if len(means) > 1 and all(m.shape == means[0].shape and np.allclose(m.to_numpy(), means[0].to_numpy())
                               for m in means[1:]):
         ax.text(0.5, 0.92, "all curves coincide (nothing learnt yet to tell them apart)", transform=ax.transAxes,
@@ -70,12 +71,13 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
     fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.8))
     missing = {}
     for letter, ax, (env, name) in zip(LETTERS, np.atleast_1d(axes), panels):
+        title = name if len(panels) == 1 else f"({letter}) {name}"     # one panel needs no letter
         if kind == "continuous":
-            missing[env] = _draw(ax, data[env], display, "step", "return_mean", f"({letter}) {name}",
+            missing[env] = _draw(ax, data[env], display, "step", "return_mean", title,
                                  "environment steps", "average evaluation return")
         else:
             smoothed = {m: smoothed_training(f) if not f.empty else f for m, f in data[env].items()}
-            missing[env] = _draw(ax, smoothed, display, "episode", "smoothed", f"({letter}) {name}", "episode",
+            missing[env] = _draw(ax, smoothed, display, "episode", "smoothed", title, "episode",
                                  f"training return (smoothed over {SMOOTHING})")
     fig.suptitle(suptitle)
     fig.tight_layout()
