@@ -91,7 +91,7 @@ def section(design: Factorial, scores: pd.DataFrame, episodes: pd.DataFrame, dis
             c = cells[(cells.row == row_level) & (cells.column == column_level)].iloc[0]
             value = ("no finished run" if not c.seeds else f"{c['mean']:.1f}" + ("" if np.isnan(c['std'])
                                                                                  else f" ± {c['std']:.1f}"))
-            texts.append(f"{display.get(c.method, c.method)}: {value} ({c.seeds} seeds)")
+            texts.append(f"{display.get(c.method, c.method)}: {value} ({c.seeds} seed{'' if c.seeds == 1 else 's'})")
         lines.append(f"| {row_level} | " + " | ".join(texts) + " |")
     lines += ["", f"Each factor's effect between adjacent levels with the other held fixed (difference of final "
               f"scores, 95% bootstrap interval, Mann-Whitney p; the verdict rule of the comparisons below), at "

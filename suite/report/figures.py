@@ -26,7 +26,7 @@ def _plural(count: int, word: str) -> str:
 
 
 def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], x: str, y: str, title: str,
-          xlabel: str, ylabel: str) -> list[str]:
+          xlabel: str, ylabel: str, legend_columns: int = 2) -> list[str]:
     """Mean ± std over seeds per method; the legend below the axes (it never covers a curve); a note where
     every curve coincides, since then only the top one shows."""
     missing, means = [], []
@@ -42,7 +42,7 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], x: str, 
                         color=line.get_color(), alpha=0.2)
     if missing:
         note = textwrap.fill("no finished run yet: " + "; ".join(missing), width=48)   # inside the axes
-        ax.text(0.5, 0.5, note, transform=ax.transAxes, ha="center", va="center", color="crimson", fontsize=8,
+        ax.text(0.98, 0.03, note, transform=ax.transAxes, ha="right", va="bottom", color="crimson", fontsize=7,
                 bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "crimson"})
     if len(means) > 1 and all(m.shape == means[0].shape and np.allclose(m.to_numpy(), means[0].to_numpy())
                               for m in means[1:]):
@@ -54,7 +54,7 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], x: str, 
     if x == "episode":
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     if len(missing) < len(curves):
-        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=2, frameon=False)
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=legend_columns, frameon=False)
     ax.grid(alpha=0.3)
     return missing
 
@@ -68,17 +68,19 @@ def smoothed_training(episodes: pd.DataFrame) -> pd.DataFrame:
 def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.DataFrame]], display: dict[str, str],
                   kind: str, suptitle: str, path: Path) -> dict[str, list[str]]:
     """One row of panels (a), (b), (c): evaluation curves (continuous) or smoothed training returns (discrete)."""
-    fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.8))
+    single = len(panels) == 1
+    # one panel: wider, its legend in one column under it (two columns of long names squeezed the axes)
+    fig, axes = plt.subplots(1, len(panels), figsize=(7.0, 6.0) if single else (5.2 * len(panels), 4.8))
     missing = {}
     for letter, ax, (env, name) in zip(LETTERS, np.atleast_1d(axes), panels):
         title = name if len(panels) == 1 else f"({letter}) {name}"     # one panel needs no letter
         if kind == "continuous":
             missing[env] = _draw(ax, data[env], display, "step", "return_mean", title,
-                                 "environment steps", "average evaluation return")
+                                 "environment steps", "average evaluation return", 1 if single else 2)
         else:
             smoothed = {m: smoothed_training(f) if not f.empty else f for m, f in data[env].items()}
             missing[env] = _draw(ax, smoothed, display, "episode", "smoothed", title, "episode",
-                                 f"training return (smoothed over {SMOOTHING})")
+                                 f"training return (smoothed over {SMOOTHING})", 1 if single else 2)
     fig.suptitle(suptitle)
     fig.tight_layout()
     _save(fig, path)
