@@ -37,7 +37,7 @@ def main(root: Path) -> None:
             mean = table.mean(axis=1).iloc[1:]
             if len(mean):
                 best = mean.idxmax()
-                print(f"  Max Average Return {mean.max():.1f} ± {table.loc[best].std(ddof=0):.1f} at {axis} {best}"
+                print(f"  Max Average Return {mean.max():.1f} ± {table.loc[best].std(ddof=1):.1f} at {axis} {best}"
                       f" over the {table.shape[1]} finished seeds")
             if unit == "episodes" and not episodes.empty:
                 train = episodes[(episodes.env == env) & (episodes.algo == algo) & episodes.seed.isin(done)]
