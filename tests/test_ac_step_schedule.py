@@ -73,11 +73,13 @@ def test_the_step_updates_descend_the_critic_toward_the_td_target_and_the_actor_
     constant(agent.nets.critic_target, 1.0)
     step = transition(0)
     obs = torch.as_tensor(step.obs).unsqueeze(0)
-    before_value = float(agent.nets.critic(obs))
-    before_probability = float(agent.nets.actor.distribution(obs).probs[0, step.action])
+    with torch.no_grad():
+        before_value = float(agent.nets.critic(obs))
+        before_probability = float(agent.nets.actor.distribution(obs).probs[0, step.action])
     agent.observe(step)                          # δ = 0.5 + 0.9 · 1 − 2 = −0.6 < 0
-    assert float(agent.nets.critic(obs)) < before_value                     # V(s) moves down toward 1.4
-    assert float(agent.nets.actor.distribution(obs).probs[0, step.action]) < before_probability
+    with torch.no_grad():
+        assert float(agent.nets.critic(obs)) < before_value                 # V(s) moves down toward 1.4
+        assert float(agent.nets.actor.distribution(obs).probs[0, step.action]) < before_probability
 
 
 def test_the_episode_schedule_learns_nothing_until_the_episode_ends(tmp_path):

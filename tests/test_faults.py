@@ -87,7 +87,7 @@ def test_a_finished_table_cut_in_half_is_skipped_by_every_reader_with_its_name(t
     assert "seed-7" in report.stderr and "not readable JSON" in report.stderr
     table = pd.read_csv(tmp_path / "r" / "table1.csv")
     assert table.loc[table.env == "InvertedPendulum-v5"].query("algo == 'td3'")["seeds"].item() == 1
-    status = suite_cli("status", "--results", str(tmp_path))
+    status = suite_cli("status", "--results", str(tmp_path), "--full")
     assert status.returncode == 0 and "seed-7" in status.stderr and "seed-0" in status.stdout
     (run_dir(tmp_path, "td3", seed=0) / "status.json").write_text("")
     refused = suite_cli(*smoke_run(tmp_path, 0))

@@ -46,7 +46,7 @@ def assert_every_file_loads(directory: Path) -> None:
         elif path.suffix == ".csv" and path.stat().st_size:
             pd.read_csv(path)
         elif path.suffix == ".pt":
-            torch.load(path, weights_only=False)
+            torch.load(path, weights_only=True)        # every checkpoint is plain data
 
 
 def kill_midway(args: list[str], directory: Path, min_episodes: int) -> None:
@@ -89,8 +89,10 @@ def assert_kill_and_resume_is_exact(algo: str, tmp_path: Path, extra: tuple[str,
                                   pd.read_csv(run_dir(straight, algo) / "episodes.csv")[train_columns])
 
 
-@pytest.mark.parametrize("algo", sorted(RUN))
+@pytest.mark.parametrize("algo", ["td3", "active-ac"])
 def test_killed_run_resumes_to_exactly_the_uninterrupted_numbers(algo, tmp_path):
+    """SIGKILL at an arbitrary instant; every algorithm's exactness at a chosen stop is checked below, and
+    SIGKILL after a replay buffer wrapped in test_faults (td3, amtd, dqn)."""
     assert_kill_and_resume_is_exact(algo, tmp_path)
 
 
@@ -118,7 +120,7 @@ def test_a_finished_run_keeps_its_final_agent(tmp_path):
     suite_cli(*run_args("td3", tmp_path), check=True)
     directory = run_dir(tmp_path, "td3")
     assert json.loads((directory / "status.json").read_text())["state"] == "done"
-    state = torch.load(directory / "checkpoint" / "state.pt", weights_only=False)
+    state = torch.load(directory / "checkpoint" / "state.pt", weights_only=True)
     assert state["progress"]["env_steps"] == 3000
     stored = json.loads((directory / "config.json").read_text())["run"]
     spec = build_spec("td3", stored["env"], 0, "smoke", steps=stored["budget"], overrides=stored["algo_config"])
@@ -133,3 +135,34 @@ def test_a_finished_run_keeps_its_final_agent(tmp_path):
     replayed = evaluate(agent, env, spec.plan.eval_episodes, 0, index=last)
     assert replayed["return_mean"] == pytest.approx(evaluations["return_mean"].iloc[-1])
     assert replayed["return_mean"] != pytest.approx(untrained["return_mean"])
+
+
+STOPS = [(algo, "half") for algo in sorted(RUN)] + [(algo, "warm-up") for algo in sorted(RUN)
+                                                    if RUN[algo][1][0] == "--steps"]
+"""Where a run is stopped: past half its budget (every RNG in use), and for continuous tasks also inside
+the random warm-up (the harness's RNG draws those actions, and only those)."""
+
+
+@pytest.mark.parametrize("algo, stop", STOPS)
+def test_a_run_stopped_at_a_chosen_episode_resumes_to_every_number_of_an_uninterrupted_one(algo, stop, tmp_path):
+    """No timed kill: the run is stopped (and checkpointed) at the first episode end past the stop point,
+    then resumed. Every column of episodes.csv (losses and diagnostics included) and
+    eval.csv must match an uninterrupted run, so an RNG stream (harness, agent, torch, selector) left
+    unrestored fails here every time."""
+    from suite.core import config as cfg
+    from suite.run.runner import execute
+
+    env, budget, sets = RUN[algo]
+    unit = "steps" if budget[0] == "--steps" else "episodes"
+    spec = build_spec(algo, env, 0, "smoke", **{unit: int(budget[1])}, overrides=cfg.parse_assignments(sets),
+                      checkpoint_every_s=1e9)
+    progress = {"done": 0}
+    straight = execute(spec, tmp_path / "straight")
+    stopped = execute(spec, tmp_path / "stopped", on_progress=lambda done, total: progress.update(done=done),
+                      stop_requested=lambda: progress["done"] >= (int(budget[1]) // 2 if stop == "half"
+                                                                   else spec.plan.random_steps // 3))
+    assert (straight, stopped) == ("done", "stopped")
+    assert execute(spec, tmp_path / "stopped") == "done"
+    for table in ("eval.csv", "episodes.csv"):
+        pd.testing.assert_frame_equal(pd.read_csv(spec.key.directory(tmp_path / "stopped") / table),
+                                      pd.read_csv(spec.key.directory(tmp_path / "straight") / table), check_exact=True)
