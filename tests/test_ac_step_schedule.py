@@ -44,12 +44,17 @@ def changed(before: list[torch.Tensor], module: torch.nn.Module) -> bool:
     return any(not torch.equal(a, b) for a, b in zip(before, module.parameters()))
 
 
-def test_the_td0_target_and_advantage_by_hand(tmp_path):
-    agent = agent_of("ac", tmp_path, gamma=0.9)
+def hand_set(agent) -> Batch:
+    """V ≡ 2, V' ≡ 1, and two transitions of reward 0.5, the second one terminal."""
     constant(agent.nets.critic, 2.0)
     constant(agent.nets.critic_target, 1.0)
-    batch = Batch(obs=torch.eye(OBS)[:2], action=torch.tensor([0, 1]), reward=torch.tensor([0.5, 0.5]),
-                  next_obs=torch.eye(OBS)[1:3], terminated=torch.tensor([0.0, 1.0]))
+    return Batch(obs=torch.eye(OBS)[:2], action=torch.tensor([0, 1]), reward=torch.tensor([0.5, 0.5]),
+                 next_obs=torch.eye(OBS)[1:3], terminated=torch.tensor([0.0, 1.0]))
+
+
+def test_the_td0_target_and_advantage_by_hand(tmp_path):
+    agent = agent_of("ac", tmp_path, gamma=0.9)
+    batch = hand_set(agent)
     # r + γ V'(s') − V(s): 0.5 + 0.9 · 1 − 2 = −0.6; after a termination 0.5 − 2 = −1.5 (V' is the target critic)
     torch.testing.assert_close(agent.nets.td_target(batch, 0.9), torch.tensor([1.4, 0.5]))
     torch.testing.assert_close(agent.nets.td_error(batch, 0.9), torch.tensor([-0.6, -1.5]))
@@ -123,9 +128,5 @@ def test_active_ac_with_k_1_on_the_step_schedule_is_ac_number_for_number(tmp_pat
 
 def test_active_ac_selects_by_the_same_delta_that_trains(tmp_path):
     agent = agent_of("active-ac", tmp_path, gamma=0.9)
-    constant(agent.nets.critic, 2.0)
-    constant(agent.nets.critic_target, 1.0)
-    steps = Batch(obs=torch.eye(OBS)[:2], action=torch.tensor([0, 1]), reward=torch.tensor([0.5, 0.5]),
-                  next_obs=torch.eye(OBS)[1:3], terminated=torch.tensor([0.0, 1.0]))
-    td_term, _ = agent.selection_terms(steps)
+    td_term, _ = agent.selection_terms(hand_set(agent))
     torch.testing.assert_close(td_term, torch.tensor([0.36, 2.25]))        # δ² of (−0.6, −1.5), V' the target
