@@ -12,35 +12,81 @@ def test_iqm_trims_a_quarter_from_each_end():
     assert iqm(np.array([100.0, 1, 2, 3, 4, 5, 6, -100])) == 3.5     # middle of 8: 2, 3, 4, 5
 
 
-def test_normalisation_maps_untrained_to_0_and_best_run_to_1():
-    scores = pd.DataFrame({"env": ["a", "a"], "algo": ["x", "y"], "seed": [0, 0], "score": [50.0, 100.0],
-                           "untrained": [0.0, 0.0]})
-    normalised, left_out = normalise(scores)
-    assert normalised["normalised"].tolist() == [0.5, 1.0] and left_out == []
+def test_iqm_trims_as_rliable_int_n_over_4_from_each_end_and_is_the_mean_under_4():
+    """15 runs: 3 trimmed each end, 9 kept (rliable's trim_mean(·, 0.25)); 3 runs: nothing trimmed."""
+    values = np.array([1000.0, -1000.0, 500.0, -500.0, 300.0, -300.0] + list(range(9)))
+    assert iqm(values) == 4.0
+    assert iqm(np.array([0.0, 1.0, 11.0])) == 4.0
 
 
-def test_normalised_scores_come_from_one_quantity_worst_below_zero_best_at_one():
-    """CliffWalking-like: untrained greedy −200 on every run; the best run −13, a worse one −17, one that
-    ends worse than untrained (−250, a longer time limit) lies below 0."""
-    evaluations = pd.DataFrame(
-        [{"env": "cliff", "algo": algo, "seed": 0, "step": step, "return_mean": value}
-         for algo, curve in {"dqn": [-200, -13, -13, -13], "ac": [-200, -17, -17, -17],
-                             "bad": [-200, -250, -250, -250]}.items() for step, value in enumerate(curve)])
-    normalised, left_out = normalise(run_scores(evaluations))
-    values = dict(zip(normalised["algo"], normalised["normalised"]))
-    assert values["dqn"] == 1.0 and values["ac"] == pytest.approx(183 / 187) and values["bad"] == pytest.approx(-50 / 187)
+ANCHORS = pd.DataFrame({"zero_return": [-200.0, 0.0], "reference_return": [-13.0, 500.0]},
+                       index=pd.Index(["cliff", "pole"], name="env"))
+
+
+def _evaluations(curves: dict) -> pd.DataFrame:
+    """{(env, algo, seed): [return at step 0, at step 1, ...]} → evaluation rows."""
+    return pd.DataFrame([{"env": env, "algo": algo, "seed": seed, "step": step * 1000, "return_mean": value}
+                         for (env, algo, seed), curve in curves.items() for step, value in enumerate(curve)])
+
+
+def test_normalisation_maps_the_fixed_zero_and_reference_points_to_0_and_1():
+    """CliffWalking-like anchors −200 and −13: −13 is 1, −17 is 183/187, −250 (worse than the 0 point) is
+    −50/187; CartPole-like 0 and 500: 600 (beyond the reference) is 1.2."""
+    scores = pd.DataFrame({"env": ["cliff"] * 3 + ["pole"], "algo": ["dqn", "ac", "bad", "dqn"], "seed": 0,
+                           "score": [-13.0, -17.0, -250.0, 600.0]})
+    normalised, left_out = normalise(scores, ANCHORS)
+    values = dict(zip(zip(normalised.env, normalised.algo), normalised.normalised))
+    assert values["cliff", "dqn"] == 1.0 and values["cliff", "ac"] == pytest.approx(183 / 187)
+    assert values["cliff", "bad"] == pytest.approx(-50 / 187) and values["pole", "dqn"] == pytest.approx(1.2)
     assert left_out == []
 
 
-def test_a_task_where_every_run_ties_is_left_out_and_named():
-    evaluations = pd.DataFrame(
-        [{"env": env, "algo": algo, "seed": 0, "step": step, "return_mean": value}
-         for env, curves in {"acrobot": {"x": [-500, -500, -500], "y": [-500, -500, -500]},
-                             "cartpole": {"x": [10, 200, 500], "y": [10, 100, 100]}}.items()
-         for algo, curve in curves.items() for step, value in enumerate(curve)])
-    normalised, left_out = normalise(run_scores(evaluations))
-    assert left_out == ["acrobot"] and set(normalised["env"]) == {"cartpole"}
-    assert normalised["normalised"].max() == 1.0
+def test_adding_a_method_leaves_every_other_methods_normalised_scores_and_iqm_unchanged():
+    """The claims report's normalisation took its 1 point from the best run of the experiment: adding an
+    ablation moved amtd's and td3's IQM (0.513 → 0.486). With fixed points (the suite's own references)
+    a new method, here one far better than the others, changes nothing of theirs."""
+    from suite.report.aggregate import summary
+    runs = {("Walker2d-v5", "amtd", s): [0, 900 + 100 * s, 1000 + 150 * s, 1100 + 90 * s, 1200 + 300 * s] for s in range(5)}
+    runs |= {("Walker2d-v5", "td3", s): [0, 800 + 50 * s, 950 + 60 * s, 1000 + 70 * s, 900 + 400 * s] for s in range(5)}
+    runs |= {("Hopper-v5", "td3", s): [0, 500 + 80 * s, 700, 900 - 20 * s, 800 + 30 * s] for s in range(5)}
+    extra = {("Walker2d-v5", "amtd-random", s): [0, 3000, 4000, 5000 + s, 6000 + s] for s in range(3)}
+    before = summary(normalise(run_scores(_evaluations(runs)))[0]).set_index("algo")
+    after = summary(normalise(run_scores(_evaluations(runs | extra)))[0]).set_index("algo")
+    assert after.loc["amtd-random", "iqm"] > 1
+    for algo in ("amtd", "td3"):
+        assert after.loc[algo, ["iqm", "ci_low", "ci_high"]].tolist() == before.loc[algo, ["iqm", "ci_low", "ci_high"]].tolist()
+
+
+def test_the_final_score_is_the_last_three_evaluations_after_step_0():
+    """Acrobot at the smoke budget: two evaluations, −500 untrained and −138 trained. The final score is
+    −138 (not mean(−500, −138) = −319, which mixed the untrained policy in); with five evaluations it is the
+    mean of the last three (not the last two, not all four trained ones), in step order whatever the row order."""
+    curves = _evaluations({("acrobot", "dqn", 0): [-500, -138],
+                           ("pole", "ac", 0): [10, 100, 200, 300, 500]})
+    scores = run_scores(curves.sample(frac=1, random_state=3)).set_index("env")["score"]
+    assert scores["acrobot"] == -138.0
+    assert scores["pole"] == pytest.approx((200 + 300 + 500) / 3)
+
+
+def test_a_run_with_only_the_untrained_evaluation_has_no_final_score():
+    scores = run_scores(_evaluations({("pole", "ac", 0): [10.0], ("pole", "ac", 1): [10.0, 30.0]}))
+    assert scores["seed"].tolist() == [1] and scores["score"].tolist() == [30.0]
+
+
+def test_a_task_without_fixed_points_is_left_out_and_named():
+    scores = pd.DataFrame({"env": ["pole", "MyTask-v0"], "algo": ["x", "x"], "seed": 0, "score": [250.0, 3.0]})
+    normalised, left_out = normalise(scores, ANCHORS)
+    assert left_out == ["MyTask-v0"] and normalised["normalised"].tolist() == [0.5]
+
+
+def test_the_shipped_references_cover_every_registered_environment():
+    """Each registered task has both points, the 1 point above the 0 point, and a source for each."""
+    from suite.envs.registry import environments
+    from suite.report.aggregate import references
+    table = references()
+    assert set(environments()) <= set(table.index)
+    assert (table["reference_return"] > table["zero_return"]).all()
+    assert table[["zero_source", "reference_source", "measured_commit"]].notna().all().all()
 
 
 def test_probability_of_improvement_counts_pairs_and_ties():
@@ -111,3 +157,34 @@ def test_the_smallest_p_is_that_of_every_seed_above_every_other():
     for n, m, hand in ((3, 3, 0.1), (4, 4, 2 / 70), (5, 3, 2 / 56)):
         exact = stats.mannwhitneyu(np.arange(n) + 100.0, np.arange(m), alternative="two-sided").pvalue
         assert smallest_p(n, m) == pytest.approx(hand) == pytest.approx(exact)
+
+
+def test_holm_multiplies_the_ith_smallest_p_by_m_minus_i_and_keeps_the_order():
+    """p = .01, .04, .03, NaN: .01·3 = .03; .03·2 = .06; .04·1 = .04, raised to .06 to stay ordered; NaN
+    is no test and does not count in m."""
+    from suite.report.compare import holm
+    adjusted = holm(np.array([0.01, 0.04, 0.03, np.nan]))
+    assert adjusted[:3].tolist() == pytest.approx([0.03, 0.06, 0.06]) and np.isnan(adjusted[3])
+    assert holm(np.array([0.6, 0.9])).tolist() == [1.0, 1.0]
+
+
+def test_the_verdict_is_taken_on_the_holm_adjusted_p_of_the_tables_family():
+    """x = y + 3.5 over 5 seeds: p = 0.0159, better alone. Beside 2 unresolved tasks (m = 3) Holm gives
+    0.048: still better; beside 3 (m = 4), 0.063: not resolved."""
+    from suite.report.compare import adjusted, per_task
+    y = [0.0, 1.0, 2.0, 3.0, 4.0]
+    rows = lambda env, algo, scores: [{"env": env, "algo": algo, "seed": s, "score": v} for s, v in enumerate(scores)]
+    far = rows("far", "x", [v + 3.5 for v in y]) + rows("far", "y", y)
+    near = lambda env: rows(env, "x", [1, 9, 5, 3, 7]) + rows(env, "y", [2, 8, 6, 4, 5])
+    three = adjusted(per_task(pd.DataFrame(far + near("n1") + near("n2")), "x", "y")).set_index("env")
+    four = adjusted(per_task(pd.DataFrame(far + near("n1") + near("n2") + near("n3")), "x", "y")).set_index("env")
+    assert three.loc["far", "holm_p"] == pytest.approx(3 * 0.015873, abs=1e-5) and three.loc["far", "verdict"] == "better"
+    assert four.loc["far", "holm_p"] == pytest.approx(4 * 0.015873, abs=1e-5)
+    assert four.loc["far", "verdict"] == "not resolved"
+
+
+def test_a_family_whose_seeds_can_never_reach_the_level_after_holm_is_recognised():
+    """5 against 5 seeds: the smallest p is 2/252 = 0.0079; 6 tests give 0.048 (resolvable), 7 give 0.056 (not)."""
+    from suite.report.compare import family_can_resolve
+    family = lambda m: pd.DataFrame({"seeds": [5] * m, "baseline_seeds": [5] * m, "mann_whitney_p": [0.5] * m})
+    assert family_can_resolve(family(6)) and not family_can_resolve(family(7))

@@ -96,10 +96,11 @@ def test_report_of_an_absent_profile_exits_2(synthetic, tmp_path):
 
 
 def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path):
-    """amtd's final scores (666.7 and 500) lie above every td3 run's (200, 233.3, 266.7), but two seeds give no
-    verdict, nor do three against three (the interval excludes zero, but the rank test gives p = 0.077, with the
-    tied 500s its normal approximation); with a fourth seed of each (500 and 200) the paper's claimed loss on Hopper
-    is contradicted here (p = 0.026)."""
+    """amtd's final scores (666.7, and 750 from a shorter curve) lie above every td3 run's (200, 233.3, 266.7),
+    but two seeds give no verdict, nor do three against three (the interval excludes zero, but the rank test's
+    smallest p there is 0.10); with a fourth seed of each (500 and 200) the paper's claimed loss on Hopper is
+    contradicted here (p = 0.028, tied scores, the normal approximation; one claim, so Holm leaves it).
+    Each verdict says what it compared: the final score, the budget and the seeds."""
     from suite.matrix import experiment
     from suite.report.build import build_report
     chosen = experiment.parse({"profile": "quick", "compare": [["amtd", "td3"]],
@@ -111,21 +112,27 @@ def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path
     build_report(synthetic, chosen, tmp_path / "two")
     line = claim_line(tmp_path / "two")
     assert "3063.05 ± 357.21 vs 3564.07 ± 114.74" in line            # the published numbers, labelled
-    assert "583.3 ± 117.9 vs 233.3 ± 33.3 (2 vs 3 seeds)" in line and "**not resolved (under 3 seeds" in line
-    assert "**In short:** of the paper's 1 claim tested here, 1 not resolved." in (tmp_path / "two" / "README.md").read_text()
+    assert "708.3 ± 58.9 vs 233.3 ± 33.3 (2 vs 3 seeds)" in line and "**not resolved (under 3 seeds" in line
+    assert "(final score at 20,000 steps, 2 vs 3 seeds)" in line
+    assert ("**In short:** of the paper's 1 claim tested here (the final score at 20,000 steps, 2 vs 3 seeds, the rank "
+            "test's p Holm-adjusted over the 1 claim; the paper's claims are about the Max Average Return at its own "
+            "budget), 1 not resolved.") in (tmp_path / "two" / "README.md").read_text()
     write_run(synthetic, "Hopper-v5", "amtd", 2, [0, 400, 500, 600])   # a third seed: final score 500
     build_report(synthetic, chosen, tmp_path / "three")
     line = claim_line(tmp_path / "three")
-    assert "555.6 ± 96.2 vs 233.3 ± 33.3 (3 vs 3 seeds)" in line and "| 0.077 | **not resolved** |" in line
+    assert "638.9 ± 127.3 vs 233.3 ± 33.3 (3 vs 3 seeds)" in line
+    assert "| 0.100 (0.100) | **not resolved** (final score at 20,000 steps, 3 vs 3 seeds) |" in line
     readme = (tmp_path / "three" / "README.md").read_text()
     write_run(synthetic, "Hopper-v5", "amtd", 3, [0, 400, 500, 600])
     write_run(synthetic, "Hopper-v5", "td3", 3, [0, 100, 200, 300])
     build_report(synthetic, chosen, tmp_path / "four")
     line = claim_line(tmp_path / "four")
-    assert "541.7 ± 83.3 vs 225.0 ± 31.9 (4 vs 4 seeds)" in line and "| 0.026 | **contradicted** |" in line
-    assert "**In short:** of the paper's 1 claim tested here, 1 contradicted." in (tmp_path / "four" / "README.md").read_text()
+    assert "604.2 ± 125.0 vs 225.0 ± 31.9 (4 vs 4 seeds)" in line
+    assert "| 0.028 (0.028) | **contradicted** (final score at 20,000 steps, 4 vs 4 seeds) |" in line
+    assert "4 vs 4 seeds, the rank test's p Holm-adjusted over the 1 claim" in (tmp_path / "four" / "README.md").read_text()
+    assert "), 1 contradicted." in (tmp_path / "four" / "README.md").read_text()
     assert "P(Active Multi-step TD > TD3) = 1.00, averaged over tasks" in readme   # every amtd run above every td3 run
-    assert "| Hopper | Active Multi-step TD | seed 0: 666.7, seed 1: 500.0, seed 2: 500.0 |" in readme
+    assert "| Hopper | Active Multi-step TD | seed 0: 666.7, seed 1: 750.0, seed 2: 500.0 |" in readme
     assert "| Hopper | TD3 | seed 0: 200.0, seed 1: 233.3, seed 2: 266.7 |" in readme
     scores = pd.read_csv(tmp_path / "three" / "final_scores.csv")
     assert len(scores[scores.algo.isin(["amtd", "td3"])]) == 6

@@ -46,6 +46,8 @@ class EnvSpec:
     max_episode_steps: int | None = None
     wrappers: tuple[str, ...] = ()
     max_return: float | None = None
+    zero_return: float | None = None
+    """The 0 point of normalised scores where it is not a random policy's return (envs.toml explains)."""
     kwargs: tuple = ()
     """Keyword arguments for gymnasium.make, as (name, value) pairs (`--env-kwargs`)."""
 

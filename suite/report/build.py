@@ -191,8 +191,10 @@ def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, e
     table = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     table.to_csv(out / "aggregate.csv", index=False)
     scores = aggregate.run_scores(evaluations) if not evaluations.empty else pd.DataFrame()
-    comparisons = pd.concat([compare.per_task(scores, better, baseline) for better, baseline in experiment.compare],
-                            ignore_index=True) if not scores.empty and experiment.compare else pd.DataFrame()
+    raw_comparisons = pd.concat([compare.per_task(scores, better, baseline)
+                                 for better, baseline in experiment.compare],
+                                ignore_index=True) if not scores.empty and experiment.compare else pd.DataFrame()
+    comparisons = compare.adjusted(raw_comparisons)     # the table's rows are one family
     comparisons.to_csv(out / "comparisons.csv", index=False)
     scores.to_csv(out / "final_scores.csv", index=False)
     figures.aggregate_figure(groups, display, thresholds, out / "fig_aggregate")
@@ -217,7 +219,7 @@ def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, e
         design, scores, episodes, {m: markdown_cell(t) for m, t in display.items()},
         f"{plan_env(design.env, experiment.profile).budget:,} {env_spec(design.env).budget_unit}")
     return {"files": files, "aggregate": table, "improvements": improvements, "speed": speed, "left_out": left_out,
-            "comparisons": comparisons, "scores": scores, "factorial": factorial_lines}
+            "comparisons": comparisons, "raw_comparisons": raw_comparisons, "scores": scores, "factorial": factorial_lines}
 
 
 def _first_method_of(experiment: Experiment, algo: str) -> str | None:
@@ -245,26 +247,47 @@ def _selection_trace(stores: list[Path], done: pd.DataFrame, method: str | None,
     return pd.read_csv(row.path), row
 
 
+def _budget_text(experiment: Experiment, env: str) -> str:
+    return f"{plan_env(env, experiment.profile).budget:,} {env_spec(env).budget_unit}"
+
+
+def _claim_rows(experiment: Experiment, comparisons: pd.DataFrame) -> pd.DataFrame:
+    """The per-task rows of the experiment's claims, in their order, as one family (Holm over the claims)."""
+    rows = []
+    for claim in experiment.claims:
+        row = comparisons[(comparisons.env == claim.env) & (comparisons.method == claim.method)
+                          & (comparisons.baseline == claim.baseline)] if not comparisons.empty else comparisons
+        if not row.empty:
+            rows.append(row.iloc[0])
+    return compare.adjusted(pd.DataFrame(rows)) if rows else pd.DataFrame()
+
+
 def _claims_section(experiment: Experiment, beyond: dict, display, env_names) -> list[str]:
     """Claim by claim: what the paper published, what was measured, and whether this budget supports it;
-    then the verdicts counted and the aggregate of each compared pair, for a reader who wants the answer."""
+    then the verdicts counted and the aggregate of each compared pair, for a reader who wants the answer.
+    Every verdict names what it compared: the statistic, the budget and the seeds."""
     if not experiment.claims:
         return []
-    comparisons = beyond["comparisons"]
+    family = _claim_rows(experiment, beyond["raw_comparisons"])
     verdicts: list[str] = []
     published = tables.published()
     lines = ["## The paper's claims, one by one", "",
              "Published: the paper's Table 1 (Max Average Return at its budget; its TD3 row is the TD3 paper's, over "
-             "10 trials). Measured: the final score of each run (the mean of its last three evaluations) at this "
-             "experiment's budget; the verdict compares the two methods' final scores (the difference of the means "
-             "with a 95% bootstrap interval over seeds, and the Mann-Whitney rank test): *supported* where the interval "
-             f"lies on the claimed side of zero and p < {compare.ALPHA:g}, *contradicted* where it lies on the other side "
-             f"and p < {compare.ALPHA:g}, *not resolved* otherwise or where either method has fewer than "
+             "10 trials). Measured: the final score of each run (the mean of its last three evaluations after the "
+             "untrained one) at this experiment's budget, which is not the paper's statistic nor, in general, its "
+             "budget: a verdict is about the final score at the budget it names. It compares the two methods' final "
+             "scores (the difference of the means with a 95% bootstrap interval over seeds, and the Mann-Whitney rank "
+             f"test, its p adjusted by Holm's method over the {_plural(len(experiment.claims), 'claim')} of this table): "
+             "*supported* where the interval lies on the claimed side of zero and the adjusted p < "
+             f"{compare.ALPHA:g}, *contradicted* where it lies on the other side and the adjusted p < "
+             f"{compare.ALPHA:g}, *not resolved* otherwise or where either method has fewer than "
              f"{compare.MIN_SEEDS} seeds (the smallest two-sided p that {compare.MIN_SEEDS} against {compare.MIN_SEEDS} "
              f"seeds can give is {compare.smallest_p(compare.MIN_SEEDS, compare.MIN_SEEDS):.2f}, a little less with "
-             "tied scores).", "",
-             "| claim (paper) | published | measured (final score, mean ± sample std) | difference [95% CI] | "
-             "P(method > baseline) | Mann-Whitney p | verdict |", "|---|---|---|---|---|---|---|"]
+             "tied scores).", ""]
+    if not family.empty and not compare.family_can_resolve(family):
+        lines += [_cannot_resolve(family), ""]
+    lines += ["| claim (paper) | published | measured (final score, mean ± sample std) | difference [95% CI] | "
+              "P(method > baseline) | Mann-Whitney p (Holm) | verdict |", "|---|---|---|---|---|---|---|"]
     for claim in experiment.claims:
         name = env_names.get(claim.env, claim.env)
         method, baseline = display[claim.method], display[claim.baseline]
@@ -272,8 +295,8 @@ def _claims_section(experiment: Experiment, beyond: dict, display, env_names) ->
         text = lambda m: (f"{rows.loc[m, 'max_average_return']:g}" + ("" if pd.isna(rows.loc[m, 'std'])
                           else f" ± {rows.loc[m, 'std']:g}")) if m in rows.index else "—"
         said = f"{method} {'beats' if claim.paper == 'gain' else 'loses to'} {baseline} on {name}"
-        row = comparisons[(comparisons.env == claim.env) & (comparisons.method == claim.method)
-                          & (comparisons.baseline == claim.baseline)] if not comparisons.empty else comparisons
+        row = family[(family.env == claim.env) & (family.method == claim.method)
+                     & (family.baseline == claim.baseline)] if not family.empty else family
         if row.empty:
             lines.append(f"| {said} | {text(method)} vs {text(baseline)} | no finished runs of both yet | | | | "
                          "not measured yet |")
@@ -283,32 +306,60 @@ def _claims_section(experiment: Experiment, beyond: dict, display, env_names) ->
         claimed_better = claim.paper == "gain"
         verdict = {"better": "supported" if claimed_better else "contradicted",
                    "worse": "contradicted" if claimed_better else "supported"}.get(r.verdict, r.verdict)
-        p_value = "—" if pd.isna(r.mann_whitney_p) else f"{r.mann_whitney_p:.3f}"
+        p_value = "—" if pd.isna(r.mann_whitney_p) else f"{r.mann_whitney_p:.3f} ({r.holm_p:.3f})"
+        scope = f"final score at {_budget_text(experiment, claim.env)}, {r.seeds} vs {r.baseline_seeds} seeds"
         lines.append(f"| {said} | {text(method)} vs {text(baseline)} | {r['mean']:.1f} ± {r['std']:.1f} vs "
                      f"{r.baseline_mean:.1f} ± {r.baseline_std:.1f} ({r.seeds} vs {_plural(r.baseline_seeds, 'seed')}) | "
                      f"{r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | {r.p_improvement:.2f} | "
-                     f"{p_value} | **{verdict}** |")
+                     f"{p_value} | **{verdict}** ({scope}) |")
         verdicts.append("not resolved" if verdict == compare.TOO_FEW_SEEDS else verdict)
-    return lines + [""] + _in_short(experiment, verdicts, beyond, display)
+    return lines + [""] + _in_short(experiment, verdicts, family, beyond, display)
 
 
-def _in_short(experiment: Experiment, verdicts: list[str], beyond: dict, display) -> list[str]:
-    """The verdicts counted, and per pair of the claims the IQM of each method and P(method > baseline)."""
+def _cannot_resolve(family: pd.DataFrame) -> str:
+    best = min(compare.smallest_p(r.seeds, r.baseline_seeds) for r in family.itertuples())
+    return (f"**This family cannot resolve anything:** with {_plural(len(family), 'test')} and these seeds, the "
+            f"smallest Holm-adjusted p any row could reach (every seed of one method above every seed of the other) "
+            f"is {len(family)} × {best:.4f} = {len(family) * best:.3f}, not under {compare.ALPHA:g}; every verdict "
+            "below is *not resolved* whatever the runs did. Read the intervals and P(method > baseline), or run "
+            "more seeds.")
+
+
+def _scope(experiment: Experiment, family: pd.DataFrame) -> str:
+    """What the claims' verdicts compared, in one phrase: the statistic, the budgets and the seeds."""
+    budgets = sorted({_budget_text(experiment, env) for env in family.env}) if not family.empty else []
+    seeds = sorted({f"{r.seeds} vs {r.baseline_seeds}" for r in family.itertuples()}) if not family.empty else []
+    return (f"the final score at {' / '.join(budgets) or 'the experiment budget'}, {' / '.join(seeds) or 'no'} seeds, "
+            f"the rank test's p Holm-adjusted over the {_plural(len(experiment.claims), 'claim')}; the paper's "
+            "claims are about the Max Average Return at its own budget")
+
+
+def _in_short(experiment: Experiment, verdicts: list[str], family: pd.DataFrame, beyond: dict, display) -> list[str]:
+    """The verdicts counted with what they compared, and per pair of the claims the IQM of each method and
+    P(method > baseline)."""
     counts = {v: verdicts.count(v) for v in dict.fromkeys(verdicts)}
-    lines = [f"**In short:** of the paper's {_plural(len(verdicts), 'claim')} tested here, "
+    lines = [f"**In short:** of the paper's {_plural(len(verdicts), 'claim')} tested here ({_scope(experiment, family)}), "
              + ", ".join(f"{n} {v}" for v, n in counts.items()) + "."]
     aggregate_rows = beyond["aggregate"].set_index("algo") if not beyond["aggregate"].empty else None
     for method, baseline in dict.fromkeys((c.method, c.baseline) for c in experiment.claims):
         if aggregate_rows is None or method not in aggregate_rows.index or baseline not in aggregate_rows.index:
             continue
         iqm = lambda m: (f"{display[m]} {aggregate_rows.loc[m, 'iqm']:.3f} [{aggregate_rows.loc[m, 'ci_low']:.3f}, "
-                         f"{aggregate_rows.loc[m, 'ci_high']:.3f}]")
+                         f"{aggregate_rows.loc[m, 'ci_high']:.3f}] ({_iqm_name(aggregate_rows.loc[m, 'runs'])} of "
+                         f"{aggregate_rows.loc[m, 'runs']} runs)")
         p = beyond["improvements"].get((method, baseline))
-        lines.append(f"Over all their runs (final scores normalised per task, 95% stratified-bootstrap intervals): IQM "
-                     f"{iqm(method)} against {iqm(baseline)}"
+        lines.append(f"Over all their runs (final scores normalised per task between fixed points, 0 = a random policy "
+                     f"and 1 = a fixed reference, listed in the aggregate section; 95% stratified-bootstrap intervals): "
+                     f"{iqm(method)} against "
+                     f"{iqm(baseline)}"
                      + (f"; P({display[method]} > {display[baseline]}) = {p:.2f}, averaged over tasks (0.5 is a tie)."
                         if p is not None else "."))
     return [" ".join(lines), ""]
+
+
+def _iqm_name(runs: int) -> str:
+    """IQM, or the mean where there are too few runs to trim (under 4)."""
+    return "IQM" if runs >= 4 else "mean"
 
 
 def _final_scores_table(experiment: Experiment, scores: pd.DataFrame, display, env_names) -> list[str]:
@@ -346,6 +397,21 @@ def planned_runs(experiment: Experiment) -> list[tuple[str, str, int]]:
     planned = [(env, method, seed) for block in experiment.matrix for env in block.envs for method in block.methods
                for seed in block.seeds or experiment.seeds]
     return list(dict.fromkeys(planned))
+
+
+def _anchors_table(experiment: Experiment, env_names) -> list[str]:
+    """The fixed 0 and 1 points of the experiment's tasks and where each comes from."""
+    anchors = aggregate.references()
+    rows = [f"| {env_names.get(env, env)} | {anchors.loc[env, 'zero_return']:g} | {anchors.loc[env, 'zero_source']} | "
+            f"{anchors.loc[env, 'reference_return']:g} | {anchors.loc[env, 'reference_source']} |"
+            for env in experiment.envs() if env in anchors.index]
+    if not rows:
+        return []
+    return (["The normalisation's fixed points (the random policies: "
+             f"{int(anchors['random_episodes'].iloc[0])} episodes each, seeds {anchors['random_seeds'].iloc[0]}, "
+             f"measured at commit {str(anchors['measured_commit'].iloc[0])[:12]} by "
+             "`scripts/measure_score_references.py`):", "",
+             "| task | 0 | from | 1 | from |", "|---|---|---|---|---|"] + rows + [""])
 
 
 def _plural(count: int, word: str) -> str:
@@ -389,28 +455,34 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
     lines += reached
     lines += ["## Beyond the paper: aggregate scores", "", aggregate.__doc__.strip().replace("\n", " "), "",
               "![aggregate](fig_aggregate.png) ([PDF](fig_aggregate.pdf))", ""]
+    lines += _anchors_table(experiment, env_names)
     if not beyond["aggregate"].empty:
-        lines += ["| group | method | runs | tasks | IQM | 95% CI |", "|---|---|---|---|---|---|"]
-        lines += [f"| {r.group} | {display[r.algo]} | {r.runs} | {r.tasks} | {r.iqm:.3f} | "
-                  f"[{r.ci_low:.3f}, {r.ci_high:.3f}] |" for r in beyond["aggregate"].itertuples()]
+        lines += ["| group | method | runs (n) | tasks | IQM (the mean where n < 4) | 95% CI |", "|---|---|---|---|---|---|"]
+        lines += [f"| {r.group} | {display[r.algo]} | {r.runs} | {r.tasks} | {r.iqm:.3f}"
+                  f"{'' if r.runs >= 4 else ' (mean)'} | [{r.ci_low:.3f}, {r.ci_high:.3f}] |"
+                  for r in beyond["aggregate"].itertuples()]
         lines.append("")
         if beyond["aggregate"].groupby("group")["tasks"].nunique().gt(1).any():
             lines += ["The methods of a group were not all run on the same tasks: compare IQMs only between methods "
                       "with the same tasks (the per-task comparisons below set methods side by side on one task).", ""]
     if beyond["left_out"]:
-        lines += [f"Left out of the aggregate (every run scores the same there, so it cannot tell methods apart): "
+        lines += [f"Left out of the aggregate (no fixed 0 and 1 points for it in suite/data/score_references.csv): "
                   f"{', '.join(env_names.get(e, e) for e in beyond['left_out'])}.", ""]
     lines += [f"- P({display[better]} > {display[baseline]}): {'n/a (missing runs)' if p is None else f'{p:.3f}'}"
               for (better, baseline), p in beyond["improvements"].items()]
     if not beyond["comparisons"].empty:
-        lines += ["", "### Per task: the difference of final scores", "", compare.__doc__.strip().replace("\n", " "), "",
-                  "| task | method | baseline | seeds | mean ± sample std | baseline mean ± sample std | difference [95% CI] | "
-                  "P(method > baseline) | Mann-Whitney p | verdict |", "|---|---|---|---|---|---|---|---|---|---|"]
+        lines += ["", "### Per task: the difference of final scores", "", compare.__doc__.strip().replace("\n", " "),
+                  f"The family here is this table's {_plural(len(beyond['comparisons']), 'row')}.", ""]
+        if not compare.family_can_resolve(beyond["comparisons"]):
+            lines += [_cannot_resolve(beyond["comparisons"]), ""]
+        lines += ["| task | method | baseline | seeds | mean ± sample std | baseline mean ± sample std | difference [95% CI] | "
+                  "P(method > baseline) | Mann-Whitney p | Holm-adjusted p | verdict |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
         lines += [f"| {env_names.get(r.env, r.env)} | {display[r.method]} | {display[r.baseline]} | "
                   f"{r.seeds} vs {r.baseline_seeds} | {r.mean:.1f} ± {r.std:.1f} | {r.baseline_mean:.1f} ± "
                   f"{r.baseline_std:.1f} | {r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | "
                   f"{r.p_improvement:.2f} | {'—' if pd.isna(r.mann_whitney_p) else f'{r.mann_whitney_p:.3f}'} | "
-                  f"{r.verdict} |"
+                  f"{'—' if pd.isna(r.holm_p) else f'{r.holm_p:.3f}'} | {r.verdict} |"
                   for r in beyond["comparisons"].itertuples()]
     lines += _final_scores_table(experiment, beyond["scores"], display, env_names)
     if out / "fig_context.png" in written:

@@ -3,11 +3,13 @@
 For each task, over the runs' final scores (the mean of their last three evaluations, as the aggregate):
 each method's mean and standard deviation, the difference of the means with a 95% bootstrap interval
 (seeds resampled within each method), the probability of improvement P(X > Y) (ties ½) and the two-sided
-Mann-Whitney U p-value. The verdict (better / worse) needs both: the interval excludes zero and the rank
-test agrees (p < 0.05). With 3-5 seeds the percentile bootstrap alone is too narrow (it resamples a handful
+Mann-Whitney U p-value, and that p adjusted by Holm's step-down method over the table's family of tests
+(every row of one table). The verdict (better / worse) needs both: the interval excludes zero and the
+rank test agrees (Holm-adjusted p < 0.05). With 3-5 seeds the percentile bootstrap alone is too narrow (it resamples a handful
 of values), and the rank test alone ignores how far apart they are; under 3 seeds of either method there is
 no verdict. With 3 against 3 the smallest p is 0.10 (about 0.08 with ties), so 4 seeds of each (or 3 against
-5) are the fewest that can resolve a difference.
+5) are the fewest that can resolve a difference, before the adjustment: a family of m tests multiplies the
+smallest p by m (5 against 5 seeds: 0.0079, so 7 or more tests of 5 against 5 can resolve nothing).
 """
 
 from __future__ import annotations
@@ -59,13 +61,46 @@ def verdict(low: float, high: float, seeds: int, baseline_seeds: int, p_value: f
     return "not resolved"
 
 
+def holm(p_values: np.ndarray) -> np.ndarray:
+    """Holm's step-down adjustment of a family of p-values (NaN stays NaN and is not counted): the i-th
+    smallest of m is multiplied by m − i + 1, made non-decreasing in that order, and capped at 1."""
+    p = np.asarray(p_values, dtype=float)
+    adjusted = np.full_like(p, np.nan)
+    tested = np.flatnonzero(~np.isnan(p))
+    order = tested[np.argsort(p[tested], kind="stable")]
+    m = len(order)
+    running = 0.0
+    for rank, index in enumerate(order):
+        running = max(running, min(1.0, (m - rank) * p[index]))
+        adjusted[index] = running
+    return adjusted
+
+
+def adjusted(table: pd.DataFrame) -> pd.DataFrame:
+    """`table` (rows of `per_task`) as one family: its Holm-adjusted p and the verdicts taken on it."""
+    if table.empty:
+        return table
+    table = table.copy()
+    table["holm_p"] = holm(table["mann_whitney_p"].to_numpy())
+    table["verdict"] = [verdict(r.ci_low, r.ci_high, r.seeds, r.baseline_seeds, r.holm_p) for r in table.itertuples()]
+    return table
+
+
+def family_can_resolve(table: pd.DataFrame) -> bool:
+    """Whether any row of the family could reach ALPHA after Holm's adjustment, were every seed of one method
+    above every seed of the other: m × the smallest p that its seeds allow."""
+    tested = table[table["mann_whitney_p"].notna()]
+    return any(len(tested) * smallest_p(r.seeds, r.baseline_seeds) < ALPHA for r in tested.itertuples())
+
+
 def spread(values: np.ndarray) -> float:
     """The sample standard deviation (NaN for one value)."""
     return float(values.std(ddof=SPREAD_DDOF)) if len(values) > 1 else float("nan")
 
 
 def per_task(scores: pd.DataFrame, better: str, baseline: str) -> pd.DataFrame:
-    """One row per task where both methods have runs: the statistics above for `better` against `baseline`."""
+    """One row per task where both methods have runs: the statistics above for `better` against `baseline`,
+    the verdict on the unadjusted p (`adjusted` takes it over a family)."""
     rows = []
     for env, task in scores.groupby("env"):
         x = task[task.algo == better]["score"].to_numpy(dtype=float)
