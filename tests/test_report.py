@@ -157,7 +157,7 @@ def test_the_report_lists_the_planned_runs_not_yet_started(synthetic, tmp_path):
 
 def test_the_context_figure_has_its_panels_in_the_experiments_order(tmp_path):
     from suite.report.figures import context_figure
-    episodes = pd.DataFrame({"env": ["HalfCheetah-v5", "Walker2d-v5", "Hopper-v5"], "step": [1000] * 3,
+    episodes = pd.DataFrame({"seed": 0, "env": ["HalfCheetah-v5", "Walker2d-v5", "Hopper-v5"], "step": [1000] * 3,
                              "context/b2_on": [0.9, 0.8, None]})     # Hopper has not updated yet
     drawn = context_figure(episodes, tmp_path / "fig", {"Walker2d-v5": "Walker2d", "HalfCheetah-v5": "HalfCheetah",
                                                          "Hopper-v5": "Hopper"})
@@ -171,7 +171,7 @@ def test_the_report_warns_when_methods_were_run_on_different_tasks(synthetic, tm
     from suite.matrix import experiment
     from suite.report.build import build_report
     write_run(synthetic, "Walker2d-v5", "td3", 0, [0, 100, 200, 300])
-    write_run(synthetic, "Walker2d-v5", "td3", 1, [0, 200, 300, 400])       # one run alone would tie: left out
+    write_run(synthetic, "Walker2d-v5", "td3", 1, [0, 200, 300, 400])
     blocks = [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}, {"envs": ["Walker2d-v5"], "methods": ["td3"]}]
     warning = "The methods of a group were not all run on the same tasks"
     build_report(synthetic, experiment.parse({"profile": "quick", "matrix": blocks}, "tasks-test"), tmp_path / "two")
@@ -202,3 +202,31 @@ def test_several_results_directories_are_reported_as_one_and_a_run_in_two_is_ref
     result = suite_cli("report", "--results", str(first), str(second), "--profile", "quick", "--out", str(out))
     assert result.returncode == 2 and "the same run is in two of the results directories" in result.stderr
     assert str(first / "quick" / "Hopper-v5" / "td3" / "seed-0") in result.stderr
+
+
+def test_the_context_curve_is_a_mean_over_seeds_on_a_common_grid_not_over_interleaved_episodes():
+    """Seed 0 ends episodes at steps 100 and 300 (b2 on 0 then 1: its rolling mean 0, 0.5), seed 1 at 200 and
+    400 (on, on: 1, 1). No step is shared, so a mean per step is one seed's value at a time; on the grid over
+    [200, 300] that both seeds cover, seed 0 interpolates to 0.25 at 200 and 0.5 at 300: means 0.625, 0.75."""
+    from suite.report.figures import seed_mean_on_grid
+    runs = pd.DataFrame({"seed": [0, 0, 1, 1], "step": [100, 300, 200, 400], "context/b2_on": [0.0, 1.0, 1.0, 1.0]})
+    grid, mean, seeds = seed_mean_on_grid(runs, "context/b2_on")
+    assert (grid[0], grid[-1], seeds) == (200.0, 300.0, 2)
+    assert mean[0] == pytest.approx(0.625) and mean[-1] == pytest.approx(0.75)
+
+
+def test_one_colour_per_method_for_every_figure_of_a_report():
+    """The palette is fixed by the report's order of methods: no colour stands for two methods, and a method keeps
+    its colour whatever figure (or subset of methods) draws it."""
+    from suite.report.figures import palette
+    methods = [f"m{i}" for i in range(20)]
+    colours = palette(methods)
+    assert len(set(colours.values())) == 20 and palette(methods[:3]) == {m: colours[m] for m in methods[:3]}
+
+
+def test_a_final_scores_figure_shows_each_seed_and_names_a_method_without_runs(tmp_path):
+    from suite.report.figures import final_scores_figure, palette
+    scores = pd.DataFrame({"env": "Walker2d-v5", "algo": ["amtd"] * 3, "seed": [0, 1, 2], "score": [1.0, 5.0, 9.0]})
+    missing = final_scores_figure([("Walker2d-v5", "Walker2d")], scores, ["amtd", "td3"], {"amtd": "A", "td3": "T"},
+                                  palette(["amtd", "td3"]), "t", {"Walker2d-v5": "100 steps"}, tmp_path / "fig")
+    assert missing == {"Walker2d-v5": ["T"]} and (tmp_path / "fig.png").stat().st_size > 0

@@ -23,7 +23,7 @@ from suite.methods.variant import Method, check_display_name, check_method_name,
 EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
 """The experiments shipped with the suite (the repository's experiments/ folder)."""
 DEFAULT_EXPERIMENT = "paper"
-FIGURE_KINDS = ("curves", "episodes-to-max")
+FIGURE_KINDS = ("curves", "episodes-to-max", "final-scores")
 
 
 @dataclass(frozen=True)

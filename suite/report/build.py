@@ -113,17 +113,26 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
 
     missing: dict[str, list[str]] = {}
     reached: list[str] = []
+    colours = figures.palette(list(dict.fromkeys([*experiment.method_names(), *sorted(set(runs.algo))])))
     for figure in experiment.figures:
         path = out / figure.name
-        if figure.kind == "episodes-to-max":
+        if figure.kind == "final-scores":
+            scores = aggregate.run_scores(evaluations) if not evaluations.empty else pd.DataFrame(
+                columns=["env", "algo", "seed", "score"])
+            absent = figures.final_scores_figure(
+                [(env, env_names[env]) for env in figure.envs], scores, list(figure.methods), display, colours,
+                figure.title, {env: _budget_text(experiment, env) for env in figure.envs}, path)
+            for env, names in absent.items():
+                missing[env] = sorted(set(missing.get(env, [])) | set(names))
+        elif figure.kind == "episodes-to-max":
             env = figure.envs[0]
             to_max = done[done.env == env][["algo", "seed", "path"]].copy()
             to_max["episodes_to_max_return"] = pd.to_numeric(pd.Series(
                 [store.read_status(Path(p)).get("episodes_to_max_return") for p in to_max.path], index=to_max.index,
                 dtype=object))
             missing[env] = figures.cliffwalking_figure({m: _select(episodes, env, m) for m in figure.methods},
-                                                       to_max, display, env_spec(env).max_return, env_names[env],
-                                                       path)
+                                                       to_max, display, colours, env_spec(env).max_return,
+                                                       env_names[env], path)
             reached += _episodes_to_max_table(to_max, figure.methods, cell, env_names[env],
                                               env_spec(env).max_return)
         else:
@@ -131,11 +140,12 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
             source = episodes if discrete else evaluations
             panels = [(env, env_names[env]) for env in figure.envs]
             data = {env: {m: _select(source, env, m) for m in figure.methods} for env in figure.envs}
-            for env, absent in figures.curves_figure(panels, data, display, "discrete" if discrete else "continuous",
-                                                     figure.title, path).items():
+            for env, absent in figures.curves_figure(panels, data, display, colours,
+                                                     "discrete" if discrete else "continuous", figure.title,
+                                                     path).items():
                 missing[env] = sorted(set(missing.get(env, [])) | set(absent))
         written += [path.with_suffix(".png"), path.with_suffix(".pdf")]
-    beyond = _beyond_the_paper(stores, experiment, evaluations, episodes, done, display, out)
+    beyond = _beyond_the_paper(stores, experiment, evaluations, episodes, done, display, colours, out)
     written += beyond.pop("files")
     others = _other_runs(experiment, done, evaluations, cell, env_names)
     (out / "README.md").write_text(_index(experiment, runs, off_budget, budgets, cells_per_block, cell, env_names,
@@ -165,19 +175,23 @@ def _planned_only(experiment: Experiment, frame: pd.DataFrame) -> pd.DataFrame:
     return frame if frame.empty else frame.merge(pairs)
 
 
-def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, episodes, done, display,
+def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, episodes, done, display, colours,
                       out: Path) -> dict:
     evaluations, episodes, done = (_planned_only(experiment, frame) for frame in (evaluations, episodes, done))
-    thresholds = np.linspace(0, 1, 51)
     groups, improvements, frames, left_out = {}, {}, [], []
     by_kind: dict[str, list[str]] = {}
     for name in experiment.method_names():
         by_kind.setdefault(experiment.methods[name].kind, []).append(name)
+    per_kind = {}
     for kind, methods in by_kind.items():
         chosen = evaluations[evaluations.algo.isin(methods)] if not evaluations.empty else evaluations
         scores = aggregate.run_scores(chosen) if not chosen.empty else pd.DataFrame()
-        normalised, flat = aggregate.normalise(scores) if not scores.empty else (scores, [])
-        left_out += flat
+        normalised, without = aggregate.normalise(scores) if not scores.empty else (scores, [])
+        left_out += without
+        per_kind[kind] = (methods, normalised)
+    top = max([1.0, *(n["normalised"].max() for _, n in per_kind.values() if not n.empty)])
+    thresholds = np.linspace(0, top, 51)          # a score may pass the reference (1): the profile shows it
+    for kind, (methods, normalised) in per_kind.items():
         if normalised.empty:
             groups[kind] = (pd.DataFrame(columns=["algo", "iqm", "ci_low", "ci_high"]), {})
             continue
@@ -197,7 +211,7 @@ def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, e
     comparisons = compare.adjusted(raw_comparisons)     # the table's rows are one family
     comparisons.to_csv(out / "comparisons.csv", index=False)
     scores.to_csv(out / "final_scores.csv", index=False)
-    figures.aggregate_figure(groups, display, thresholds, out / "fig_aggregate")
+    figures.aggregate_figure(groups, display, colours, thresholds, out / "fig_aggregate")
     files = [out / "aggregate.csv", out / "comparisons.csv", out / "final_scores.csv", out / "fig_aggregate.png",
              out / "fig_aggregate.pdf"]
     amtd = _first_method_of(experiment, "amtd")

@@ -19,14 +19,23 @@ from suite.report.metrics import SPREAD_DDOF, mean_and_std  # noqa: E402
 
 SMOOTHING = 10
 LETTERS = "abcdefgh"
+LINESTYLES = ("-", "--", ":", "-.")
+"""Curves drawn on one axes that may coincide (the context figure's b2 and b3) differ in style, not only colour."""
+
+
+def palette(methods: list[str]) -> dict[str, str]:
+    """One colour per method for every figure of a report, in the report's order of methods: the same method is
+    the same colour in each figure (and no colour stands for two methods) wherever it appears."""
+    colours = [plt.get_cmap("tab10")(i) for i in range(10)] + [plt.get_cmap("tab20")(2 * i + 1) for i in range(10)]
+    return {method: matplotlib.colors.to_hex(colours[i % len(colours)]) for i, method in enumerate(methods)}
 
 
 def _plural(count: int, word: str) -> str:
     return f"{count} {word}" + ("" if count == 1 else "s")
 
 
-def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], x: str, y: str, title: str,
-          xlabel: str, ylabel: str, legend_columns: int = 2) -> list[str]:
+def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours: dict[str, str], x: str, y: str,
+          title: str, xlabel: str, ylabel: str, legend_columns: int = 2) -> list[str]:
     """Mean ± std over seeds per method; the legend below the axes (it never covers a curve); a note where
     every curve coincides, since then only the top one shows."""
     missing, means = [], []
@@ -37,9 +46,9 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], x: str, 
         stats = mean_and_std(frame, x, y)
         means.append(stats["mean"])
         seeds = _plural(int(stats["seeds"].iloc[0]), "seed")
-        line, = ax.plot(stats.index, stats["mean"], label=f"{display[method]} ({seeds})")
+        ax.plot(stats.index, stats["mean"], color=colours[method], label=f"{display[method]} ({seeds})")
         ax.fill_between(stats.index, stats["mean"] - stats["std"], stats["mean"] + stats["std"],
-                        color=line.get_color(), alpha=0.2)
+                        color=colours[method], alpha=0.2)
     if missing:
         note = textwrap.fill("no finished run yet: " + "; ".join(missing), width=48)   # inside the axes
         ax.text(0.98, 0.03, note, transform=ax.transAxes, ha="right", va="bottom", color="crimson", fontsize=7,
@@ -66,7 +75,7 @@ def smoothed_training(episodes: pd.DataFrame) -> pd.DataFrame:
 
 
 def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.DataFrame]], display: dict[str, str],
-                  kind: str, suptitle: str, path: Path) -> dict[str, list[str]]:
+                  colours: dict[str, str], kind: str, suptitle: str, path: Path) -> dict[str, list[str]]:
     """One row of panels (a), (b), (c): evaluation curves (continuous) or smoothed training returns (discrete)."""
     single = len(panels) == 1
     # one panel: wider, its legend in one column under it (two columns of long names squeezed the axes)
@@ -75,11 +84,11 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
     for letter, ax, (env, name) in zip(LETTERS, np.atleast_1d(axes), panels):
         title = name if len(panels) == 1 else f"({letter}) {name}"     # one panel needs no letter
         if kind == "continuous":
-            missing[env] = _draw(ax, data[env], display, "step", "return_mean", title,
+            missing[env] = _draw(ax, data[env], display, colours, "step", "return_mean", title,
                                  "environment steps", "average evaluation return", 1 if single else 2)
         else:
             smoothed = {m: smoothed_training(f) if not f.empty else f for m, f in data[env].items()}
-            missing[env] = _draw(ax, smoothed, display, "episode", "smoothed", title, "episode",
+            missing[env] = _draw(ax, smoothed, display, colours, "episode", "smoothed", title, "episode",
                                  f"training return (smoothed over {SMOOTHING})", 1 if single else 2)
     fig.suptitle(suptitle)
     fig.tight_layout()
@@ -88,8 +97,19 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
 
 
 def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame, display: dict[str, str],
-                        max_return: float, name: str, path: Path) -> list[str]:
-    """(a) episodes to reach the maximum return, mean ± std over seeds; (b) per seed; (c) smoothed return."""
+                        colours: dict[str, str], max_return: float, name: str, path: Path) -> list[str]:
+    """(a) episodes to reach the maximum return, mean ± std over seeds; (b) per seed; (c) smoothed return.
+    Where no run reached the maximum, (a) and (b) would be empty axes: the figure is the curves alone, and the
+    report's table of episodes to the maximum says that none reached it."""
+    smoothed = {m: smoothed_training(f) if not f.empty else f for m, f in episodes.items()}
+    ylabel = f"training return (smoothed over {SMOOTHING})"
+    if to_max["episodes_to_max_return"].isna().all():
+        fig, ax = plt.subplots(figsize=(7.0, 6.0))
+        missing = _draw(ax, smoothed, display, colours, "episode", "smoothed",
+                        f"{name} (no run reached a training return of {max_return:g})", "episode", ylabel, 1)
+        fig.tight_layout()
+        _save(fig, path)
+        return missing
     fig, axes = plt.subplots(1, 3, figsize=(15.6, 4.8))
     methods = list(episodes)
     labels = [textwrap.fill(display[m], 16) for m in methods]      # long variant names on several lines
@@ -98,34 +118,26 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
         reached = to_max[to_max.algo == method]["episodes_to_max_return"].dropna()
         total = int((to_max.algo == method).sum())
         if len(reached):
-            ax.bar(i, reached.mean(), yerr=reached.std(ddof=SPREAD_DDOF), capsize=4)
+            ax.bar(i, reached.mean(), yerr=reached.std(ddof=SPREAD_DDOF), capsize=4, color=colours[method])
         ax.text(i, 0, f"{len(reached)}/{total} seeds\nreached", ha="center", va="bottom", fontsize=8)
     ax.set_xticks(range(len(methods)), labels, fontsize=8)
     ax.set_xlim(-0.6, len(methods) - 0.4)
     ax.set_ylabel(f"episodes to a training return of {max_return:g}")
     ax.set_title("(a) episodes to reach the maximum return")
-    if to_max["episodes_to_max_return"].isna().all():
-        for axis in axes[:2]:
-            axis.text(0.5, 0.6, f"no run reached {max_return:g}", transform=axis.transAxes, ha="center",
-                      color="crimson")
     ax = axes[1]
     for i, method in enumerate(methods):
         values = to_max[to_max.algo == method]["episodes_to_max_return"]
-        ax.scatter(np.full(values.notna().sum(), i), values.dropna(), zorder=3)
+        ax.scatter(np.full(values.notna().sum(), i), values.dropna(), zorder=3, color=colours[method])
         never = int(values.isna().sum())
         if never:
             ax.text(i, 0.92, f"{never} never", ha="center", color="crimson", fontsize=8,
                     transform=ax.get_xaxis_transform())
     ax.set_xticks(range(len(methods)), labels, fontsize=8)
     ax.set_xlim(-0.6, len(methods) - 0.4)
-    if to_max["episodes_to_max_return"].isna().all():
-        ax.set_ylim(0, 1)
     ax.set_ylabel("episodes, per seed")
     ax.set_title("(b) per seed")
     ax.grid(alpha=0.3)
-    smoothed = {m: smoothed_training(f) if not f.empty else f for m, f in episodes.items()}
-    missing = _draw(axes[2], smoothed, display, "episode", "smoothed", f"(c) {name}", "episode",
-                    f"training return (smoothed over {SMOOTHING})")
+    missing = _draw(axes[2], smoothed, display, colours, "episode", "smoothed", f"(c) {name}", "episode", ylabel)
     fig.suptitle(name)
     fig.tight_layout()
     _save(fig, path)
@@ -141,39 +153,107 @@ def _save(fig, path: Path) -> None:
 
 
 def aggregate_figure(groups: dict[str, tuple[pd.DataFrame, dict[str, np.ndarray]]], display: dict[str, str],
-                     thresholds: np.ndarray, path: Path) -> None:
-    """Per group of tasks: IQM of normalised scores with 95% CIs, and the performance profiles."""
-    fig, axes = plt.subplots(1, 2 * len(groups), figsize=(5.2 * 2 * len(groups), 4.4), squeeze=False)
+                     colours: dict[str, str], thresholds: np.ndarray, path: Path) -> None:
+    """Per group of tasks: IQM of normalised scores with 95% CIs, and the performance profiles. A method run on
+    fewer of the group's tasks than the others is drawn hollow and dashed and its task count named, so that
+    it is not read against the others on equal terms."""
+    fig, axes = plt.subplots(1, 2 * len(groups), figsize=(5.6 * 2 * len(groups), 4.8), squeeze=False)
     for column, (name, (summary, profiles)) in enumerate(groups.items()):
         ax = axes[0, 2 * column]
+        all_tasks = int(summary["tasks"].max()) if not summary.empty else 0
+        partial = {r.algo for r in summary.itertuples() if r.tasks < all_tasks}
         if summary.empty:
             ax.text(0.5, 0.5, "missing: no finished runs", transform=ax.transAxes, ha="center", color="crimson")
         for i, row in enumerate(summary.itertuples()):
-            ax.errorbar(row.iqm, i, xerr=[[row.iqm - row.ci_low], [row.ci_high - row.iqm]], fmt="o", capsize=4)
+            ax.errorbar(row.iqm, i, xerr=[[row.iqm - row.ci_low], [row.ci_high - row.iqm]], fmt="o", capsize=4,
+                        color=colours[row.algo], mfc="white" if row.algo in partial else colours[row.algo])
         # the counts say which IQMs are comparable: an ablation run on one task is not set against three tasks
         ax.set_yticks(range(len(summary)), [f"{display[r.algo]}\n({_plural(r.tasks, 'task')}, {_plural(r.runs, 'run')})"
-                                            for r in summary.itertuples()], fontsize=9)
+                                            + ("; the mean" if r.runs < 4 else "") for r in summary.itertuples()],
+                      fontsize=9)
         low = min([0.0, *summary["ci_low"]]) if not summary.empty else 0.0
-        ax.set_xlim(low - 0.05, 1.05)
+        high = max([1.0, *summary["ci_high"]]) if not summary.empty else 1.0
+        ax.set_xlim(low - 0.05, high + 0.05)
         ax.set_xlabel("IQM of normalised score (95% stratified bootstrap CI)")
         single = not summary.empty and (summary["runs"] == summary["tasks"]).all()
         ax.set_title(f"({LETTERS[2 * column]}) {name}: interquartile mean"
-                     + ("\n(one seed per task: the interval has no width)" if single else ""), fontsize=10)
+                     + ("\n(one seed per task: the interval has no width)" if single else "")
+                     + (f"\n(hollow: on fewer than the group's {all_tasks} tasks)" if partial else ""), fontsize=10)
         ax.grid(alpha=0.3)
         ax = axes[0, 2 * column + 1]
+        tasks = dict(zip(summary["algo"], summary["tasks"])) if not summary.empty else {}
         for algo, fractions in profiles.items():
-            ax.plot(thresholds, fractions, label=display[algo])
+            ax.plot(thresholds, fractions, color=colours[algo], ls="--" if algo in partial else "-",
+                    label=display[algo] + (f" ({_plural(tasks[algo], 'task')} only)" if algo in partial else ""))
         if not profiles:
             ax.text(0.5, 0.5, "missing: no finished runs", transform=ax.transAxes, ha="center", color="crimson")
         ax.set_xlabel("normalised score τ")
         ax.set_ylabel("fraction of runs with score > τ")
         ax.set_ylim(-0.02, 1.02)
         ax.set_title(f"({LETTERS[2 * column + 1]}) {name}: performance profile", fontsize=10)
-        if profiles:
-            ax.legend(fontsize=8, loc="lower left")
+        if profiles:      # below the axes: inside, it covered the curves
+            ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.16), ncol=1, frameon=False)
         ax.grid(alpha=0.3)
     fig.tight_layout()
     _save(fig, path)
+
+
+def final_scores_figure(panels: list[tuple[str, str]], scores: pd.DataFrame, methods: list[str],
+                        display: dict[str, str], colours: dict[str, str], suptitle: str, budget: dict[str, str],
+                        path: Path) -> dict[str, list[str]]:
+    """Per task, every run's final score as a point per seed, with each method's mean ± sample std: many
+    variants on one task read apart here, where their overlapping curve bands could not."""
+    fig, axes = plt.subplots(1, len(panels), figsize=(max(6.0, 1.3 * len(methods) + 2.0) * len(panels), 4.8),
+                             squeeze=False)
+    missing = {}
+    labels = [textwrap.fill(display[m], 16) for m in methods]
+    for letter, ax, (env, name) in zip(LETTERS, axes[0], panels):
+        missing[env] = []
+        for i, method in enumerate(methods):
+            values = scores[(scores.env == env) & (scores.algo == method)]["score"].to_numpy(dtype=float)
+            if not len(values):
+                missing[env].append(display[method])
+                ax.text(i, 0.03, "no run", transform=ax.get_xaxis_transform(), ha="center", color="crimson",
+                        fontsize=8)
+                continue
+            jitter = np.linspace(-0.12, 0.12, len(values)) if len(values) > 1 else np.zeros(1)
+            ax.scatter(i + jitter, values, color=colours[method], zorder=3, s=22)
+            spread = values.std(ddof=SPREAD_DDOF) if len(values) > 1 else 0.0
+            ax.errorbar(i + 0.3, values.mean(), yerr=spread, fmt="_", color=colours[method], capsize=5, ms=14)
+            ax.text(i, 1.0, f"{len(values)} seeds", transform=ax.get_xaxis_transform(), ha="center", va="bottom",
+                    fontsize=8)
+        ax.set_xticks(range(len(methods)), labels, fontsize=8)
+        ax.set_xlim(-0.6, len(methods) - 0.3)
+        ax.set_ylabel("final score (mean of the last three evaluations)")
+        ax.set_title((name if len(panels) == 1 else f"({letter}) {name}") + f", {budget[env]}\n", fontsize=10)
+        ax.grid(alpha=0.3, axis="y")
+    fig.suptitle(suptitle + "\n(points: one per seed; bars: mean ± sample std)", fontsize=11)
+    fig.tight_layout()
+    _save(fig, path)
+    return missing
+
+
+GRID_POINTS = 200
+
+
+def seed_mean_on_grid(runs: pd.DataFrame, column: str) -> tuple[np.ndarray, np.ndarray, int]:
+    """The mean over seeds of each seed's own rolling mean of `column` (over SMOOTHING episodes), each seed
+    interpolated onto one grid of environment steps over the span that every seed covers: the seeds' episodes
+    end at different steps, so a mean taken per step would average almost nothing (or interleave seeds)."""
+    per_seed = []
+    for _, run in runs.groupby("seed"):
+        series = run.sort_values("step").set_index("step")[column].dropna()
+        if len(series):
+            per_seed.append(series.rolling(SMOOTHING, min_periods=1).mean())
+    if not per_seed:
+        return np.array([]), np.array([]), 0
+    start, stop = max(s.index[0] for s in per_seed), min(s.index[-1] for s in per_seed)
+    if stop <= start:
+        grid = np.array([float(start)])
+    else:
+        grid = np.linspace(start, stop, GRID_POINTS)
+    values = np.stack([np.interp(grid, s.index.to_numpy(dtype=float), s.to_numpy(dtype=float)) for s in per_seed])
+    return grid, values.mean(axis=0), len(per_seed)
 
 
 def context_figure(episodes: pd.DataFrame, path: Path, env_names: dict[str, str] | None = None) -> list[str]:
@@ -194,14 +274,15 @@ def context_figure(episodes: pd.DataFrame, path: Path, env_names: dict[str, str]
     fig, axes = plt.subplots(nrows, ncols, figsize=(5.2 * ncols, 4.0 * nrows), squeeze=False)
     for letter, ax, env in zip(LETTERS, axes.flat, drawn):
         runs = episodes[episodes.env == env]
-        for column in columns:
-            series = runs.groupby("step")[column].mean().dropna()
+        for style, column in zip(LINESTYLES * len(columns), columns):
+            steps, mean, seeds = seed_mean_on_grid(runs, column)
+            if not seeds:
+                continue
             j = column.removeprefix("context/b").removesuffix("_on")
-            ax.plot(series.index, series.rolling(SMOOTHING, min_periods=1).mean(),
-                    marker="o" if len(series) < SMOOTHING else None,
-                    label=f"b{j}: the {j}-segment backup R({j})")
-            if len(series) == 1:
-                ax.set_xlim(series.index[0] * 0.5, series.index[0] * 1.5 + 1)
+            ax.plot(steps, mean, ls=style, marker="o" if len(steps) < SMOOTHING else None,
+                    label=f"b{j}: the {j}-segment backup R({j}), mean of {_plural(seeds, 'seed')}")
+            if len(steps) == 1:
+                ax.set_xlim(steps[0] * 0.5, steps[0] * 1.5 + 1)
         ax.set_ylim(0, 1.05)
         ax.set_xlabel("environment steps")
         ax.set_ylabel("fraction of sampled backups switched on")
