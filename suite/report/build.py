@@ -18,7 +18,7 @@ from suite.core.names import markdown_cell, one_line
 from suite.envs.registry import env_spec, plan_env
 from suite.matrix.experiment import Experiment
 from suite.methods.registry import algorithms
-from suite.report import aggregate, compare, factorial, figures, tables
+from suite.report import aggregate, compare, factorial, figures, identity, tables
 from suite.run import store
 from suite.run.provenance import git_commit
 from suite.run.state import RunState
@@ -513,6 +513,8 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
     lines.append("")
     if others:
         lines += ["## Other finished runs of this profile (not in the experiment)", "", others]
+    lines += identity.section(_planned_only(experiment, done), experiment.method_names(), experiment.envs(), display,
+                              env_names)
     not_done = _planned_only(experiment, runs[runs.state != RunState.DONE])   # not another experiment's runs
     lines += ["## Missing, failed and excluded runs", ""]
     absent = [f"{env_names.get(env, env)}: {', '.join(methods)}" for env, methods in missing.items() if methods]

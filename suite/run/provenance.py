@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import hashlib
 import platform
+import re
 import subprocess
 import sys
 from functools import cache
@@ -36,6 +37,47 @@ def compute_files(root: Path) -> dict[str, bytes]:
     return {path.relative_to(root).as_posix(): path.read_bytes()
             for top in COMPUTE_PATHS for path in sorted((root / top).rglob("*"))
             if path.suffix in (".py", ".toml", ".csv") and "__pycache__" not in path.parts}
+
+
+COMMIT = re.compile(r"[0-9a-f]{40}")
+
+
+@cache
+def digest_at_commit(commit: str) -> str | None:
+    """The code digest of a clean commit of this repository, from git (for runs recorded before the digest
+    was): the same rule as `compute_files`, and where that commit predates the suite/run layout also every
+    top-level suite/*.py (the harness lived there; a superset, so that two commits whose harness differed
+    never share a digest). None for a '-dirty' commit (its changes were never committed), an unknown one, or
+    anything that is not a 40-digit hex commit (a recorded commit is data: it never reaches git as an option)."""
+    if not COMMIT.fullmatch(commit or ""):
+        return None
+    root = Path(__file__).resolve().parents[2]
+    try:
+        listing = subprocess.run(["git", "ls-tree", "-r", "--full-tree", commit, "--", "algorithms", "baselines", "suite"],
+                                 cwd=root, capture_output=True, text=True, check=True, timeout=30).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    blobs = {}
+    for line in listing.splitlines():
+        meta, path = line.split("\t", 1)
+        blobs[path] = meta.split()[2]
+    old_layout = not any(path.startswith("suite/run/") for path in blobs)
+    chosen = {path: blob for path, blob in blobs.items()
+              if Path(path).suffix in (".py", ".toml", ".csv") and "__pycache__" not in path
+              and (any(path == top or path.startswith(top + "/") for top in COMPUTE_PATHS)
+                   or (old_layout and path.count("/") == 1 and path.startswith("suite/")))}
+    try:
+        contents = subprocess.run(["git", "cat-file", "--batch"], cwd=root, capture_output=True, check=True, timeout=60,
+                                  input="".join(f"{blob}\n" for blob in chosen.values()).encode()).stdout
+    except (OSError, subprocess.SubprocessError):
+        return None
+    files, offset = {}, 0
+    for path in chosen:
+        header_end = contents.index(b"\n", offset)
+        size = int(contents[offset:header_end].split()[2])
+        files[path] = contents[header_end + 1:header_end + 1 + size]
+        offset = header_end + 1 + size + 1
+    return code_digest(files)
 
 
 @cache
