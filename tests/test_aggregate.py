@@ -188,3 +188,51 @@ def test_a_family_whose_seeds_can_never_reach_the_level_after_holm_is_recognised
     from suite.report.compare import family_can_resolve
     family = lambda m: pd.DataFrame({"seeds": [5] * m, "baseline_seeds": [5] * m, "mann_whitney_p": [0.5] * m})
     assert family_can_resolve(family(6)) and not family_can_resolve(family(7))
+
+
+def test_the_verdict_needs_the_whole_interval_on_one_side_of_zero_and_p_under_alpha():
+    """Hand-set intervals and p: each boundary (an interval touching zero, p equal to α) is no verdict."""
+    from suite.report.compare import ALPHA, verdict
+    assert verdict(0.5, 3.0, 5, 5, 0.01) == "better" and verdict(-3.0, -0.5, 5, 5, 0.01) == "worse"
+    assert verdict(0.0, 3.0, 5, 5, 0.01) == "not resolved" and verdict(-3.0, 0.0, 5, 5, 0.01) == "not resolved"
+    assert verdict(-3.0, 0.5, 5, 5, 0.01) == "not resolved" and verdict(1.0, 3.0, 5, 5, ALPHA) == "not resolved"
+
+
+def test_a_worse_method_is_called_worse_after_the_holm_adjustment():
+    from suite.report.compare import adjusted, per_task
+    rows = lambda env, algo, scores: [{"env": env, "algo": algo, "seed": s, "score": v} for s, v in enumerate(scores)]
+    table = adjusted(per_task(pd.DataFrame(rows("t", "x", [0.0, 1, 2, 3, 4]) + rows("t", "y", [10.0, 11, 12, 13, 14])),
+                              "x", "y"))
+    assert table["verdict"].tolist() == ["worse"] and table["holm_p"].iloc[0] == table["mann_whitney_p"].iloc[0]
+
+
+def test_the_sample_spread_of_two_values_and_none_of_one():
+    from suite.report.compare import spread
+    assert spread(np.array([1.0, 3.0])) == pytest.approx(np.sqrt(2)) and np.isnan(spread(np.array([5.0])))
+
+
+def test_per_task_rows_skip_a_task_one_method_lacks_and_test_only_two_or_more_seeds_each():
+    """Tasks in order a (x only), b (2 vs 1 seeds), c (1 vs 2), d (2 vs 2): a has no row, b and c no rank test
+    (one seed has no rank), d has one; every column the report reads is there."""
+    from suite.report.compare import per_task
+    rows = lambda env, algo, scores: [{"env": env, "algo": algo, "seed": s, "score": v} for s, v in enumerate(scores)]
+    scores = pd.DataFrame(rows("a", "x", [1.0, 2.0]) + rows("b", "x", [5.0, 6.0]) + rows("b", "y", [1.0])
+                          + rows("c", "x", [5.0]) + rows("c", "y", [1.0, 2.0])
+                          + rows("d", "x", [5.0, 6.0]) + rows("d", "y", [1.0, 2.0]))
+    table = per_task(scores, "x", "y")
+    assert table["env"].tolist() == ["b", "c", "d"]
+    assert set(table.columns) == {"env", "method", "baseline", "seeds", "baseline_seeds", "mean", "std", "baseline_mean",
+                                  "baseline_std", "difference", "ci_low", "ci_high", "p_improvement", "mann_whitney_p",
+                                  "verdict"}
+    p = table.set_index("env")["mann_whitney_p"]
+    assert np.isnan(p["b"]) and np.isnan(p["c"]) and p["d"] == pytest.approx(1 / 3)
+    d = table.set_index("env").loc["d"]
+    assert (d.method, d.baseline, d["mean"], d.baseline_mean, d.baseline_std) == ("x", "y", 5.5, 1.5, pytest.approx(np.sqrt(0.5)))
+
+
+def test_the_bootstrap_interval_is_the_same_every_time_it_is_computed():
+    """Seeded: a report rebuilt from the same runs shows the same interval (unseeded, it would move)."""
+    from suite.report.compare import difference_interval
+    rng = np.random.default_rng(7)
+    x, y = rng.normal(size=6), rng.normal(size=6)
+    assert difference_interval(x, y) == difference_interval(x, y)

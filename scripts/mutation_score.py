@@ -1,0 +1,95 @@
+"""Mutation score of the test suite over the modules where a wrong line changes a number (mutmut).
+
+mutmut (a `dev` dependency) plants one plausible bug at a time (a flipped comparison, a changed constant, a
+dropped call) in the modules of `[tool.mutmut] only_mutate` in pyproject.toml and runs the fast tests
+listed there that reach the mutated function; a mutant that no test fails on "survived". This script runs
+it in a scratch copy of the repository's tracked files (so the work tree gets no `mutants/` and a study
+running from it is not disturbed), optionally narrowed to some of the modules, and prints the score and
+every survivor, the lines that docs/mutation.md records.
+
+    python scripts/mutation_score.py --children 2                       # every scoped module
+    python scripts/mutation_score.py --only "suite/report/*" --children 1
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def scratch_copy(target: Path) -> None:
+    """The tracked files (with their uncommitted edits) under `target`."""
+    files = subprocess.run(["git", "ls-files", "-z"], cwd=ROOT, capture_output=True, check=True).stdout.split(b"\0")
+    for name in filter(None, (f.decode() for f in files)):
+        if name.startswith(("results/", "reports/")):
+            continue
+        source = ROOT / name
+        if source.is_file():
+            (target / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, target / name)
+
+
+def narrowed(pyproject: str, only: list[str]) -> str:
+    """pyproject.toml with `only_mutate` replaced by `only`."""
+    listed = "[" + ", ".join(json.dumps(o) for o in only) + "]"
+    return re.sub(r"only_mutate = \[[^\]]*\]", f"only_mutate = {listed}", pyproject, count=1)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--only", action="append", help="glob of modules to mutate (repeatable); default: all scoped")
+    parser.add_argument("--children", type=int, default=1, help="mutants tested at once (default 1)")
+    parser.add_argument("--keep", type=Path, help="copy the mutants/ directory (mutmut's results) here")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory(prefix="mutation-") as scratch:
+        work = Path(scratch)
+        scratch_copy(work)
+        config = (work / "pyproject.toml").read_text()
+        if args.only:
+            config = narrowed(config, args.only)
+            (work / "pyproject.toml").write_text(config)
+        scope = tomllib.loads(config)["tool"]["mutmut"]["only_mutate"]
+        started = time.monotonic()
+        run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(args.children)], cwd=work,
+                             capture_output=True, text=True)
+        results = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=work,
+                                 capture_output=True, text=True)
+        if run.returncode != 0 and not results.stdout.strip():
+            print(run.stdout[-4000:], run.stderr[-4000:], sep="\n")
+            return 1
+        states: dict[str, str] = {}
+        for line in results.stdout.splitlines():
+            name, _, state = line.strip().rpartition(": ")
+            if name:
+                states[name] = state
+        if args.keep:
+            shutil.copytree(work / "mutants", args.keep, dirs_exist_ok=True)
+        counts = {state: list(states.values()).count(state) for state in sorted(set(states.values()))}
+        tested = counts.get("killed", 0) + counts.get("survived", 0) + counts.get("timeout", 0)
+        killed = counts.get("killed", 0) + counts.get("timeout", 0)
+        print(f"scope: {', '.join(scope)}")
+        print(f"mutants: {len(states)} ({', '.join(f'{n} {s}' for s, n in counts.items())}); "
+              f"{time.monotonic() - started:.0f} s")
+        if tested:
+            print(f"score: {killed} of {tested} killed ({100 * killed / tested:.1f}%)")
+        for name, state in sorted(states.items()):
+            if state == "survived":
+                diff = subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=work, capture_output=True,
+                                      text=True).stdout
+                changed = [l for l in diff.splitlines() if l.startswith(("+", "-")) and not l.startswith(("+++", "---"))]
+                print(f"survived {name}: " + " | ".join(l.strip() for l in changed))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
