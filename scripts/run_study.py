@@ -24,6 +24,7 @@ import sys
 import time
 from pathlib import Path
 
+from suite.envs.registry import KINDS, env_spec
 from suite.matrix import experiment
 from suite.matrix.plan import plan
 from suite.run.locks import RunLock
@@ -60,12 +61,16 @@ def main() -> int:
     parser.add_argument("--no-commit", action="store_true", help="leave finished runs uncommitted")
     parser.add_argument("--code", type=Path, default=None,
                         help="a checkout of the suite to run every run from (default: this one)")
+    parser.add_argument("--kind", choices=KINDS, default=None,
+                        help="only the runs on environments of this kind (e.g. the continuous part of a study whose "
+                             "discrete runs wait for a change of defaults)")
     args = parser.parse_args()
     if args.code is not None and not (args.code / "suite" / "__main__.py").is_file():
         parser.error(f"--code {args.code}: not a checkout of the suite (no suite/__main__.py)")
     results = args.results.resolve()
     chosen = experiment.load(args.experiment)
-    runs = sorted(plan(chosen, args.results), key=lambda r: r.key.seed)
+    runs = sorted((r for r in plan(chosen, args.results) if args.kind in (None, env_spec(r.key.env).kind)),
+                  key=lambda r: r.key.seed)
     for run in runs:
         key = run.key
         state = plan(chosen, args.results, [key.algo], [key.env], [key.seed])[0].state
