@@ -54,7 +54,6 @@ def _grown(path: Path, existing: np.memmap, shape) -> np.memmap:
     array = _allocate(staging, existing.dtype, shape)
     array[: existing.shape[0]] = existing
     array.flush()
-    del existing
     os.replace(staging, path)
     return np.load(path, mmap_mode="r+")
 

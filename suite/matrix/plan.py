@@ -8,6 +8,8 @@ never `done`.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -56,33 +58,42 @@ def plan(experiment: Experiment, results: Path, methods: list[str] | None = None
     overrides = overrides or {}
     chosen = [experiment.methods[m] for m in experiment.method_names() if not methods or m in methods]
     _check_overrides_apply(overrides, chosen)
-    planned = sum(len([e for e in block.envs if not envs or e in envs])
-                  * len([m for m in chosen if m.name in block.methods]) * len(_block_seeds(block, experiment, seeds))
-                  for block in experiment.matrix)
+    names = [m.name for m in chosen]
+    planned = sum(1 for _ in planned_cells(experiment, names, envs, seeds))
     if planned > MAX_PLANNED_RUNS:
         raise UsageError(f"the plan holds {planned:,} runs, more than the limit of {MAX_PLANNED_RUNS:,}: "
                          "narrow --seeds, --algos or --envs")
     runs, seen = [], set()
-    for block in experiment.matrix:
-        for env_id in block.envs:
-            if envs and env_id not in envs:
-                continue
-            for method in chosen:
-                if method.name not in block.methods:
-                    continue
-                fields = {f for f, *_ in _describe(method.algo)}
-                own = {k: v for k, v in overrides.items() if k in fields}
-                for seed in _block_seeds(block, experiment, seeds):
-                    spec = build_spec(method, env_id, seed, experiment.profile, overrides=own, device=device,
-                                      checkpoint_every_s=checkpoint_every_s, viewer=viewer,
-                                      env_kwargs={**block.env_kwargs, **(env_kwargs or {})})
-                    if spec.key not in seen:
-                        seen.add(spec.key)
-                        runs.append(PlannedRun(spec, stored_state(spec, results)))
+    for block, env_id, name, seed in planned_cells(experiment, names, envs, seeds):
+        method = experiment.methods[name]
+        fields = {f for f, *_ in _describe(method.algo)}
+        own = {k: v for k, v in overrides.items() if k in fields}
+        spec = build_spec(method, env_id, seed, experiment.profile, overrides=own, device=device,
+                          checkpoint_every_s=checkpoint_every_s, viewer=viewer,
+                          env_kwargs={**block.env_kwargs, **(env_kwargs or {})})
+        if spec.key not in seen:
+            seen.add(spec.key)
+            runs.append(PlannedRun(spec, stored_state(spec, results)))
     if not runs:
         raise UsageError(f"the filters leave no run of experiment {experiment.name!r}: its methods run on "
                          + "; ".join(f"{', '.join(b.envs)}: {', '.join(b.methods)}" for b in experiment.matrix))
     return runs
+
+
+def planned_cells(experiment: Experiment, methods: list[str] | None = None, envs: list[str] | None = None,
+                  seeds: list[int] | None = None) -> Iterator[tuple[object, str, str, int]]:
+    """(block, env, method, seed) of every run the matrix plans, in its order, narrowed by the filters: the
+    one home of which runs an experiment plans (the planner, the plan's size check and the report read it).
+    A run that two blocks both plan comes twice; callers keep the first."""
+    for block in experiment.matrix:
+        for env_id in block.envs:
+            if envs and env_id not in envs:
+                continue
+            for name in experiment.method_names():
+                if name not in block.methods or (methods and name not in methods):
+                    continue
+                for seed in _block_seeds(block, experiment, seeds):
+                    yield block, env_id, name, seed
 
 
 def _block_seeds(block, experiment: Experiment, seeds: list[int] | None) -> list[int]:

@@ -17,6 +17,7 @@ from suite.core.errors import UsageError
 from suite.core.names import markdown_cell, one_line
 from suite.envs.registry import env_spec, plan_env
 from suite.matrix.experiment import Experiment
+from suite.matrix.plan import planned_cells
 from suite.methods.registry import algorithms
 from suite.report import aggregate, compare, factorial, figures, identity, tables
 from suite.run import store
@@ -145,7 +146,7 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
                                                      path).items():
                 missing[env] = sorted(set(missing.get(env, [])) | set(absent))
         written += [path.with_suffix(".png"), path.with_suffix(".pdf")]
-    beyond = _beyond_the_paper(stores, experiment, evaluations, episodes, done, display, colours, out)
+    beyond = _beyond_the_paper(stores, experiment, evaluations, episodes, done, display, cell, colours, out)
     written += beyond.pop("files")
     others = _other_runs(experiment, done, evaluations, cell, env_names)
     (out / "README.md").write_text(_index(experiment, runs, off_budget, budgets, cells_per_block, cell, env_names,
@@ -175,8 +176,8 @@ def _planned_only(experiment: Experiment, frame: pd.DataFrame) -> pd.DataFrame:
     return frame if frame.empty else frame.merge(pairs)
 
 
-def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, episodes, done, display, colours,
-                      out: Path) -> dict:
+def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, episodes, done, display, cell,
+                      colours, out: Path) -> dict:
     evaluations, episodes, done = (_planned_only(experiment, frame) for frame in (evaluations, episodes, done))
     groups, improvements, frames, left_out = {}, {}, [], []
     by_kind: dict[str, list[str]] = {}
@@ -230,7 +231,7 @@ def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, e
     files.append(out / "steps_per_second.csv")
     design = experiment.factorial
     factorial_lines = [] if design is None else factorial.section(
-        design, scores, episodes, {m: markdown_cell(t) for m, t in display.items()},
+        design, scores, episodes, cell,
         f"{plan_env(design.env, experiment.profile).budget:,} {env_spec(design.env).budget_unit}")
     return {"files": files, "aggregate": table, "improvements": improvements, "speed": speed, "left_out": left_out,
             "comparisons": comparisons, "raw_comparisons": raw_comparisons, "scores": scores, "factorial": factorial_lines}
@@ -406,11 +407,8 @@ def _episodes_to_max_table(to_max: pd.DataFrame, methods, display, name: str, ma
 
 
 def planned_runs(experiment: Experiment) -> list[tuple[str, str, int]]:
-    """(env, method, seed) of every run the experiment's matrix plans, in its order (blocks without seeds of
-    their own take the experiment's)."""
-    planned = [(env, method, seed) for block in experiment.matrix for env in block.envs for method in block.methods
-               for seed in block.seeds or experiment.seeds]
-    return list(dict.fromkeys(planned))
+    """(env, method, seed) of every run the experiment's matrix plans, in its order (`plan.planned_cells`)."""
+    return list(dict.fromkeys((env, method, seed) for _, env, method, seed in planned_cells(experiment)))
 
 
 def _anchors_table(experiment: Experiment, env_names) -> list[str]:
