@@ -29,13 +29,15 @@ import torch.nn.functional as F
 
 from baselines.common.batch import Batch
 from baselines.common.episode import EpisodeBuffer
-from baselines.common.networks import adam, soft_update
+from baselines.common.networks import adam, rmsprop, soft_update
 from baselines.common.policies import SoftmaxPolicy, StateValue, td0_target
 from suite.core.agent import EnvInfo, Transition
 from suite.core.config import param
 
 
 Schedule = Literal["step", "episode"]
+Optimizer = Literal["adam", "rmsprop"]
+OPTIMIZERS = {"adam": adam, "rmsprop": rmsprop}
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,9 @@ class ACConfig:
     tau: float = param(0.1, "Polyak rate of the critic's target network (the paper's 0.001, and why not: "
                             "docs/method.md, readings)", low=0, high=1)
     entropy_coef: float = param(0.0, "weight of the entropy bonus in the actor loss", low=0)
+    optimizer: Optimizer = param("adam", "optimiser of actor and critic: adam (paper) or rmsprop (as A2C)")
+    max_grad_norm: float = param(0.0, "clip each network's gradient to this L2 norm before its step "
+                                      "(0: no clipping; A2C: 0.5)", low=0)
 
 
 class ActorCriticNets(torch.nn.Module):
@@ -85,15 +90,19 @@ def actor_critic_update(nets: ActorCriticNets, actor_optimizer, critic_optimizer
     distribution = nets.actor.distribution(batch.obs)
     entropy = distribution.entropy().mean()
     actor_loss = -(distribution.log_prob(batch.action) * advantage).mean() - config.entropy_coef * entropy
-    critic_optimizer.zero_grad(set_to_none=True)
-    critic_loss.backward()
-    critic_optimizer.step()
-    actor_optimizer.zero_grad(set_to_none=True)
-    actor_loss.backward()
-    actor_optimizer.step()
+    _step(critic_optimizer, critic_loss, nets.critic, config.max_grad_norm)
+    _step(actor_optimizer, actor_loss, nets.actor, config.max_grad_norm)
     soft_update(nets.critic_target, nets.critic, config.tau)
     return {"losses/critic": critic_loss.detach(), "losses/actor": actor_loss.detach(),
             "policy/entropy": entropy.detach(), "td/abs_error": advantage.abs().mean()}
+
+
+def _step(optimizer, loss: torch.Tensor, network: torch.nn.Module, max_grad_norm: float) -> None:
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    if max_grad_norm > 0:
+        torch.nn.utils.clip_grad_norm_(network.parameters(), max_grad_norm)
+    optimizer.step()
 
 
 class ActorCritic:
@@ -104,8 +113,9 @@ class ActorCritic:
         self.device = info.device
         obs_dim = int(np.prod(info.observation_space.shape))
         self.nets = ActorCriticNets(obs_dim, int(info.action_space.n), config.hidden).to(self.device)
-        self.actor_optimizer = adam(self.nets.actor.parameters(), config.actor_lr)
-        self.critic_optimizer = adam(self.nets.critic.parameters(), config.critic_lr)
+        optimizer = OPTIMIZERS[config.optimizer]
+        self.actor_optimizer = optimizer(self.nets.actor.parameters(), config.actor_lr)
+        self.critic_optimizer = optimizer(self.nets.critic.parameters(), config.critic_lr)
         self.episode = EpisodeBuffer()
         self.pending: dict[str, list[torch.Tensor]] = {}
         """Metrics of the updates since the episode started, averaged at its end."""

@@ -36,6 +36,17 @@ AGENTS = {
     "ac, step, lr 7e-4, tau 0.1, entropy 0.01": (
         "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "entropy_coef=0.01"]),
     "ac, step, lr 1e-3, tau 0.1": ("suite", "ac", ["schedule=step", "actor_lr=1e-3", "critic_lr=1e-3"]),
+    "ac, step, lr 1e-3 / 1e-2 (paper), tau 0.1": ("suite", "ac", ["schedule=step"]),
+    "ac, step, lr 7e-4 / 7e-3, tau 0.1": ("suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-3"]),
+    "ac, step, rmsprop 7e-4, clip 0.5, tau 1": (
+        "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "optimizer=rmsprop", "max_grad_norm=0.5",
+                        "tau=1"]),
+    "ac, step, rmsprop 7e-4, clip 0.5, tau 0.1": (
+        "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "optimizer=rmsprop", "max_grad_norm=0.5"]),
+    "ac, step, rmsprop 1e-3 / 1e-2 (paper), clip 0.5, tau 0.1": (
+        "suite", "ac", ["schedule=step", "optimizer=rmsprop", "max_grad_norm=0.5"]),
+    "ac, step, rmsprop 7e-4 / 7e-3, clip 0.5, tau 0.1": (
+        "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-3", "optimizer=rmsprop", "max_grad_norm=0.5"]),
     "active-ac K=4, step, lr 7e-4, updates=selected": (
         "suite", "active-ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "updates=selected"]),
     "active-ac K=4, step, lr 7e-4, updates=steps": (

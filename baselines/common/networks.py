@@ -68,6 +68,12 @@ def adam(parameters, lr: float) -> torch.optim.Adam:
     return torch.optim.Adam(parameters, lr=lr, fused=True)
 
 
+def rmsprop(parameters, lr: float) -> torch.optim.RMSprop:
+    """RMSprop as A2C uses it (Mnih et al. 2016; Stable-Baselines3's A2C: α = 0.99, ε = 1e-5): no momentum,
+    so a run of same-signed small gradients does not grow into full-size steps as under Adam."""
+    return torch.optim.RMSprop(parameters, lr=lr, alpha=0.99, eps=1e-5)
+
+
 @contextmanager
 def frozen(module: nn.Module) -> Iterator[None]:
     """Keep `module`'s parameters out of the graph built inside: the actor's loss backpropagates through
