@@ -159,10 +159,10 @@ def test_the_context_figure_has_its_panels_in_the_experiments_order(tmp_path):
     from suite.report.figures import context_figure
     episodes = pd.DataFrame({"seed": 0, "env": ["HalfCheetah-v5", "Walker2d-v5", "Hopper-v5"], "step": [1000] * 3,
                              "context/b2_on": [0.9, 0.8, None]})     # Hopper has not updated yet
-    drawn = context_figure(episodes, tmp_path / "fig", {"Walker2d-v5": "Walker2d", "HalfCheetah-v5": "HalfCheetah",
+    drawn = context_figure(episodes, "Active Multi-step TD", tmp_path / "fig", {"Walker2d-v5": "Walker2d", "HalfCheetah-v5": "HalfCheetah",
                                                          "Hopper-v5": "Hopper"})
     assert drawn == ["Walker2d-v5", "HalfCheetah-v5"] and (tmp_path / "fig.png").stat().st_size > 0
-    assert context_figure(episodes.assign(**{"context/b2_on": None}), tmp_path / "none", {}) == []
+    assert context_figure(episodes.assign(**{"context/b2_on": None}), "A", tmp_path / "none", {}) == []
 
 
 def test_the_report_warns_when_methods_were_run_on_different_tasks(synthetic, tmp_path):

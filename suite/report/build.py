@@ -215,15 +215,15 @@ def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, e
     figures.aggregate_figure(groups, display, colours, thresholds, out / "fig_aggregate")
     files = [out / "aggregate.csv", out / "comparisons.csv", out / "final_scores.csv", out / "fig_aggregate.png",
              out / "fig_aggregate.pdf"]
-    amtd = _first_method_of(experiment, "amtd")
-    amtd_episodes = episodes[episodes.algo == amtd] if not episodes.empty and amtd else pd.DataFrame()
+    context = _first_logging(experiment, episodes, figures.CONTEXT_COLUMNS)
     env_names = {env: env_spec(env).display for env in experiment.envs()}
-    if figures.context_figure(amtd_episodes, out / "fig_context", env_names):
+    if context and figures.context_figure(episodes[episodes.algo == context], display[context], out / "fig_context",
+                                          env_names):
         files += [out / "fig_context.png", out / "fig_context.pdf"]
-    selection = _selection_trace(stores, done, amtd, experiment.envs())
+    selection = _selection_trace(stores, done, experiment)
     if selection is not None:
         trace, row = selection
-        figures.selection_figure(trace, f"{display[amtd]}: selection in episode {row.episode} of "
+        figures.selection_figure(trace, f"{display[row.algo]}: selection in episode {row.episode} of "
                                  f"{row.env}, seed {row.seed}", out / "fig_selection")
         files += [out / "fig_selection.png", out / "fig_selection.pdf"]
     speed = done.groupby("algo")["steps_per_second"].median().rename("median env steps/s").reset_index()
@@ -237,28 +237,34 @@ def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, e
             "comparisons": comparisons, "raw_comparisons": raw_comparisons, "scores": scores, "factorial": factorial_lines}
 
 
-def _first_method_of(experiment: Experiment, algo: str) -> str | None:
-    """The method that stands for `algo` in the diagnostics figures: the algorithm itself, else its first variant."""
-    names = [m for m in experiment.method_names() if experiment.methods[m].algo == algo]
-    return algo if algo in names else (names[0] if names else None)
-
-
-def _selection_trace(stores: list[Path], done: pd.DataFrame, method: str | None,
-                     envs: list[str]) -> tuple[pd.DataFrame, object] | None:
-    """The last stored trace (the most trained agent) of the first finished run of `method`, in the
-    experiment's order of environments."""
-    if method is None:
+def _first_logging(experiment: Experiment, episodes: pd.DataFrame, pattern) -> str | None:
+    """The first method, in the experiment's order, whose episodes log a column that `pattern` matches (a
+    method that has context switches to draw logs them; the report names no algorithm)."""
+    if episodes.empty:
         return None
+    columns = [c for c in episodes.columns if pattern.fullmatch(c)]
+    for method in experiment.method_names():
+        rows = episodes[episodes.algo == method]
+        if columns and not rows.empty and rows[columns].notna().any().any():
+            return method
+    return None
+
+
+def _selection_trace(stores: list[Path], done: pd.DataFrame, experiment: Experiment) -> tuple[pd.DataFrame, object] | None:
+    """The last stored trace (the most trained agent) of the first finished run that stored traces, in the
+    experiment's order of methods, then of environments."""
     traces = _read_stores(stores, store.list_traces)
     if traces.empty:
         return None
     traces = traces.merge(done[KEY])
-    traces = traces[traces.algo == method]
+    methods = {m: i for i, m in enumerate(experiment.method_names())}
+    traces = traces[traces.algo.isin(methods)]
     if traces.empty:
         return None
-    rank = {env: i for i, env in enumerate(envs)}
-    traces = traces.assign(rank=traces.env.map(rank).fillna(len(rank)))
-    row = traces.sort_values(["rank", "env", "seed", "episode"], ascending=[True, True, True, False]).iloc[0]
+    rank = {env: i for i, env in enumerate(experiment.envs())}
+    traces = traces.assign(method_rank=traces.algo.map(methods), rank=traces.env.map(rank).fillna(len(rank)))
+    row = traces.sort_values(["method_rank", "rank", "env", "seed", "episode"],
+                             ascending=[True, True, True, True, False]).iloc[0]
     return pd.read_csv(row.path), row
 
 

@@ -4,6 +4,7 @@ panel, never silently left out."""
 from __future__ import annotations
 
 import math
+import re
 import textwrap
 from pathlib import Path
 
@@ -256,12 +257,16 @@ def seed_mean_on_grid(runs: pd.DataFrame, column: str) -> tuple[np.ndarray, np.n
     return grid, values.mean(axis=0), len(per_seed)
 
 
-def context_figure(episodes: pd.DataFrame, path: Path, env_names: dict[str, str] | None = None) -> list[str]:
+CONTEXT_COLUMNS = re.compile(r"context/b\d+_on")
+"""The per-episode fraction of sampled backups j switched on, that a method with a context classifier logs."""
+
+
+def context_figure(episodes: pd.DataFrame, method: str, path: Path, env_names: dict[str, str] | None = None) -> list[str]:
     """The fraction of each backup b_j switched on over training (amtd), mean over seeds per environment, one
     panel per environment in the order of `env_names` (the experiment's); environments whose runs have not
     updated yet are named, not drawn empty. Returns the environments drawn (none: no figure written)."""
     env_names = env_names or {}
-    columns = sorted(c for c in episodes.columns if c.startswith("context/b") and c.endswith("_on"))
+    columns = sorted(c for c in episodes.columns if CONTEXT_COLUMNS.fullmatch(c))
     if episodes.empty or not columns:
         return []
     present = set(episodes["env"])
@@ -292,7 +297,7 @@ def context_figure(episodes: pd.DataFrame, path: Path, env_names: dict[str, str]
     for ax in axes.flat[len(drawn):]:
         ax.set_visible(False)
     waiting = [env_names.get(env, env) for env in envs if env not in drawn]
-    fig.suptitle("Active Multi-step TD: how often the classifier keeps backup j on (b_j = 1; b_1 is always on)"
+    fig.suptitle(f"{method}: how often the classifier keeps backup j on (b_j = 1; b_1 is always on)"
                  + (f"\n(no update yet, so nothing to show: {', '.join(waiting)})" if waiting else ""), fontsize=10)
     fig.tight_layout()
     _save(fig, path)

@@ -12,14 +12,11 @@ import pandas as pd
 
 from suite.report.metrics import Cell, max_average_return
 
-PAPER_ENVS = ["HalfCheetah-v5", "Hopper-v5", "Walker2d-v5", "Ant-v5", "Reacher-v5", "InvertedPendulum-v5",
-              "BipedalWalker-v3"]
-PAPER_METHODS = ["ddpg", "td3", "amtd"]
 PAPER_SEEDS = 5
 
 
-def table1(evaluations: pd.DataFrame, envs=PAPER_ENVS, methods=PAPER_METHODS,
-           x: str = "step") -> dict[tuple[str, str], Cell | None]:
+def table1(evaluations: pd.DataFrame, envs, methods, x: str = "step") -> dict[tuple[str, str], Cell | None]:
+    """The Max Average Return of each (environment, method) of one matrix block (None: no shared trained point)."""
     cells = {}
     for env in envs:
         for method in methods:
