@@ -13,7 +13,8 @@ MEANS = {"td3": 5000, "every": 5010, "rand1": 3000, "rand": 2990, "score1": 3100
 
 
 def scores(seeds: int = 4) -> pd.DataFrame:
-    offsets = [-300.0, -100.0, 200.0, 600.0][:seeds]   # mean +100 for 4 seeds, skewed: a median would differ
+    # mean +100 for 4 seeds, skewed (a median would differ); 0 for 8
+    offsets = [-300.0, -100.0, 200.0, 600.0, -250.0, 50.0, 150.0, -350.0][:seeds]
     return pd.DataFrame([{"env": DESIGN.env, "algo": algo, "seed": s, "score": mean + offsets[s]}
                          for algo, mean in MEANS.items() for s in range(seeds)])
 
@@ -27,19 +28,26 @@ def test_the_grid_is_the_mean_and_sample_std_of_each_cell():
 
 
 def test_each_factor_is_compared_between_adjacent_levels_at_every_level_of_the_other():
-    found = factorial.effects(scores(), DESIGN)
+    """8 seeds a cell: every 'random' seed below every 'all' one gives p = 2/12870, ×7 effects under Holm
+    still 0.001: worse. With 4 seeds a cell the same difference gives p = 2/70, ×7 = 0.2: not resolved."""
+    found = factorial.effects(scores(seeds=8), DESIGN)
     assert len(found) == 2 * 2 + 3 * 1
     thinning = found[(found.factor == "stored") & (found.from_level == "all") & (found.held_at == "one")].iloc[0]
     assert (thinning.method, thinning.baseline) == ("rand1", "td3")
     assert np.isclose(thinning.difference, -2000.0) and thinning.verdict == "worse"
     target = found[(found.factor == "target") & (found.held_at == "scored")].iloc[0]
     assert (target.method, target.baseline) == ("amtd", "score1") and target.verdict == "not resolved"
+    assert np.isclose(thinning.holm_p, 7 * 2 / 12870)
+    four = factorial.effects(scores(seeds=4), DESIGN)
+    assert (four.verdict == "not resolved").all() and np.isclose(four.holm_p.min(), 7 * 2 / 70)
 
 
 def test_the_reading_names_the_factor_whose_effects_are_resolved():
-    lines = factorial.section(DESIGN, scores(), pd.DataFrame(), {}, "100,000 steps")
+    lines = factorial.section(DESIGN, scores(seeds=8), pd.DataFrame(), {}, "100,000 steps")
     reading = lines[-2]
     assert "changes by -1890.0" in reading and "explained by the stored factor" in reading
+    four = "\n".join(factorial.section(DESIGN, scores(seeds=4), pd.DataFrame(), {}, "100,000 steps"))
+    assert "no effect can be resolved, whatever the runs did" in four and "7 × 0.0286 = 0.200" in four
     few = factorial.section(DESIGN, scores(seeds=2), pd.DataFrame(), {}, "100,000 steps")[-2]
     assert "cannot tell" in few
 

@@ -2,7 +2,8 @@
 of each factor at each level of the other, and what they say about the corner-to-corner difference.
 
 An effect is the difference of final scores between two adjacent levels of one factor with the other
-held fixed, judged by `compare.per_task` (bootstrap interval and Mann-Whitney test). Which factor
+held fixed, judged by `compare.per_task` (bootstrap interval and Mann-Whitney test, Holm-adjusted over the
+design's effects). Which factor
 "explains" a difference is read off the resolved effects only: where none is resolved, the budget and
 the seeds cannot tell.
 """
@@ -56,7 +57,11 @@ def effects(scores: pd.DataFrame, design: Factorial) -> pd.DataFrame:
         result = compare.per_task(task, method, baseline) if not task.empty else pd.DataFrame()
         rows.append({**row, **(result.iloc[0].drop(["env", "method", "baseline"]).to_dict() if not result.empty
                                else {"seeds": 0, "baseline_seeds": 0, "verdict": "no runs of both yet"})})
-    return pd.DataFrame(rows)
+    frame = pd.DataFrame(rows)
+    measured = frame["seeds"].gt(0) & frame["baseline_seeds"].gt(0)
+    if measured.any():                    # the table's effects are one family: Holm over them, verdicts on it
+        frame.loc[measured, ["holm_p", "verdict"]] = compare.adjusted(frame[measured])[["holm_p", "verdict"]]
+    return frame
 
 
 def diagnostic(episodes: pd.DataFrame, design: Factorial) -> dict[str, float | None]:
@@ -94,15 +99,21 @@ def section(design: Factorial, scores: pd.DataFrame, episodes: pd.DataFrame, dis
             texts.append(f"{display.get(c.method, c.method)}: {value} ({c.seeds} seed{'' if c.seeds == 1 else 's'})")
         lines.append(f"| {row_level} | " + " | ".join(texts) + " |")
     lines += ["", f"Each factor's effect between adjacent levels with the other held fixed (difference of final "
-              f"scores, 95% bootstrap interval, Mann-Whitney p; the verdict rule of the comparisons below), at "
-              f"{budget}:", "",
-              "| factor | from → to | at | seeds | difference [95% CI] | Mann-Whitney p | verdict |",
+              f"scores, 95% bootstrap interval, Mann-Whitney p and its Holm adjustment over the table's "
+              f"{len(found)} effects; the verdict rule of the comparisons below, on the adjusted p), at {budget}:", ""]
+    tested = found[found["seeds"].gt(0) & found["baseline_seeds"].gt(0)]
+    if not tested.empty and not compare.family_can_resolve(tested):
+        best = min(compare.smallest_p(r.seeds, r.baseline_seeds) for r in tested.itertuples())
+        lines += [f"With {len(tested)} effects and these seeds the smallest Holm-adjusted p any effect could reach is "
+                  f"{len(tested)} × {best:.4f} = {len(tested) * best:.3f}, not under {compare.ALPHA:g}: no effect "
+                  "can be resolved, whatever the runs did; the sizes below are what this budget can say.", ""]
+    lines += ["| factor | from → to | at | seeds | difference [95% CI] | Mann-Whitney p (Holm) | verdict |",
               "|---|---|---|---|---|---|---|"]
     for e in found.itertuples():
         if not e.seeds or not e.baseline_seeds:
             lines.append(f"| {e.factor} | {e.from_level} → {e.to_level} | {e.held_at} | — | — | — | {e.verdict} |")
             continue
-        p_value = "—" if pd.isna(e.mann_whitney_p) else f"{e.mann_whitney_p:.3f}"
+        p_value = "—" if pd.isna(e.mann_whitney_p) else f"{e.mann_whitney_p:.3f} ({e.holm_p:.3f})"
         lines.append(f"| {e.factor} | {e.from_level} → {e.to_level} | {e.held_at} | {e.seeds} vs "
                      f"{e.baseline_seeds} | {e.difference:+.1f} [{e.ci_low:+.1f}, {e.ci_high:+.1f}] | {p_value} | "
                      f"{e.verdict} |")
@@ -140,7 +151,7 @@ def _reading(design: Factorial, cells: pd.DataFrame, found: pd.DataFrame, budget
         return text + (f" No effect is resolved at {budget} with these seeds: this budget cannot tell which "
                        "factor explains the difference.")
     listed = "; ".join(f"{r.factor} {r.from_level} → {r.to_level} at {r.held_at}: {r.verdict} "
-                       f"({r.difference:+.1f}, p = {r.mann_whitney_p:.3f}, {r.seeds} vs {r.baseline_seeds} seeds)"
+                       f"({r.difference:+.1f}, Holm-adjusted p = {r.holm_p:.3f}, {r.seeds} vs {r.baseline_seeds} seeds)"
                        for r in resolved.itertuples())
     who = (f"the {factors[0]} factor" if len(factors) == 1 else "both factors")
     return text + f" Resolved effects at {budget}: {listed}. At this budget the difference is explained by {who}."
