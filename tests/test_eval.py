@@ -40,24 +40,28 @@ def test_eval_writes_a_video_that_decodes_to_every_frame(results, tmp_path):
 
 
 def test_load_policy_acts_as_the_stored_agent(results):
+    """policy.pt alone gives the stored agent's greedy action on every state of an episode (and so the same
+    return): compared action by action, not by a return that any policy reaches on a task rewarding each step."""
     smoke_run(results, "td3", "InvertedPendulum-v5", *SMALL_NETS)
     run_dir = results / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0"
     state = torch.load(run_dir / "policy.pt", weights_only=True)
     assert all(isinstance(v, torch.Tensor) for v in state.values()) and any(k.startswith("actor.") for k in state)
     policy = load_policy(run_dir)
-    env = make_env(env_spec("InvertedPendulum-v5"))
-    obs, _ = env.reset(seed=3)
-    total, done = 0.0, False
-    while not done:
-        obs, reward, terminated, truncated, _ = env.step(policy(obs))
-        total += reward
-        done = terminated or truncated
     from suite.run.policy import load_agent
     agent, *_, scratch = load_agent(run_dir)
+    env = make_env(env_spec("InvertedPendulum-v5"))
     obs, _ = env.reset(seed=3)
-    assert np.array_equal(policy(obs), agent.act(obs, explore=False))
+    steps, done = 0, False
+    while not done:
+        action = policy(obs)
+        assert np.array_equal(action, agent.act(obs, explore=False))
+        obs, _, terminated, truncated, _ = env.step(action)
+        steps, done = steps + 1, terminated or truncated
+    probes = np.random.default_rng(0).normal(size=(20, *obs.shape)).astype(np.float32)
+    actions = np.stack([policy(o) for o in probes])
+    assert all(np.array_equal(policy(o), agent.act(o, explore=False)) for o in probes)
+    assert steps > 0 and np.unique(actions.round(6), axis=0).shape[0] > 1     # a policy, not a constant
     scratch.cleanup()
-    assert total > 0
 
 
 def test_eval_of_something_that_is_not_a_run_exits_2(tmp_path):
