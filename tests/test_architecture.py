@@ -95,3 +95,29 @@ def test_an_algorithm_joins_the_suite_with_one_module_and_one_registry_row(tmp_p
     assert "TD3 twin" in index
     table = pd.read_csv(report / "table1.csv")
     assert {"td3-twin", "td3"} <= set(table[table.env == "InvertedPendulum-v5"].algo)
+
+
+def test_no_registered_algorithm_or_environment_id_is_named_in_suite_code():
+    """The harness, planner and report read algorithms and environments from data (suite/data/*.toml,
+    experiments/): a string literal equal to a registered id in suite/ (docstrings aside) is code that knows
+    one of them, and breaks when that entry is renamed or another is added."""
+    from suite.envs.registry import environments
+    from suite.methods.registry import algorithms
+    ids = set(algorithms()) | set(environments())
+    named = []
+    for path in sorted((ROOT / "suite").rglob("*.py")):
+        tree = ast.parse(path.read_text())
+        docstrings = {id(node.body[0].value) for node in ast.walk(tree)
+                      if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+                      and node.body and isinstance(node.body[0], ast.Expr) and isinstance(node.body[0].value, ast.Constant)}
+        named += [f"{path.relative_to(ROOT)}:{node.lineno} {node.value!r}" for node in ast.walk(tree)
+                  if isinstance(node, ast.Constant) and isinstance(node.value, str) and node.value in ids
+                  and id(node) not in docstrings]
+    assert not named, "registry ids in suite/ code: " + ", ".join(named)
+
+
+def test_no_committed_report_cites_a_path_outside_the_repository():
+    """A clone has no ../shared/: a report that cites it sends its reader nowhere."""
+    cited = [str(path.relative_to(ROOT)) for path in sorted((ROOT / "reports").rglob("README.md"))
+             if "shared/" in path.read_text()]
+    assert not cited, f"reports citing a path outside the repository: {cited}"
