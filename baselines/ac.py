@@ -4,8 +4,10 @@ A softmax actor and a state-value critic, one hidden layer of 20 units each (the
 and a target critic moved by τ after each update. Two schedules (`schedule`; the measurements behind the
 default are in docs/method.md, "The discrete actor-critic's schedule"):
 
-- `step`: the paper's "in every time step t, the actor-critic algorithm updates parameters ... with
-  temporal difference": one TD(0) update on each transition as it arrives;
+- `step` (the default): the paper's "in every time step t, the actor-critic algorithm updates parameters
+  ... with temporal difference": one TD(0) update on each transition as it arrives, with the paper's
+  learning rates under A2C's RMSprop and gradient clipping (what made it reach CliffWalking's optimum on
+  every seed, as A2C does; Adam without clipping stays on the safe detour);
 - `episode`: at each episode end, `epochs` passes over that episode's transitions in consecutive batches
   of `batch_size` (the suite's reading before round 3; passes 2 and on use samples of an older policy).
 
@@ -43,11 +45,12 @@ OPTIMIZERS = {"adam": adam, "rmsprop": rmsprop}
 @dataclass(frozen=True)
 class ACConfig:
     hidden: tuple[int, ...] = param((20,), "hidden layers of actor and critic (paper: one layer of 20)", low=1)
-    actor_lr: float = param(1e-3, "Adam learning rate of the actor (paper)", low=0, low_open=True)
-    critic_lr: float = param(1e-2, "Adam learning rate of the critic (paper)", low=0, low_open=True)
-    schedule: Schedule = param("episode", "step: one TD(0) update on each transition as it arrives (the paper's "
-                               "vanilla actor-critic); episode: at each episode end, `epochs` passes over the "
-                               "episode in batches of `batch_size` (docs/method.md, readings)")
+    actor_lr: float = param(1e-3, "learning rate of the actor (paper)", low=0, low_open=True)
+    critic_lr: float = param(1e-2, "learning rate of the critic (paper)", low=0, low_open=True)
+    schedule: Schedule = param("step", "step: one TD(0) update on each transition as it arrives (the paper's "
+                               "vanilla actor-critic; the default, measured: docs/method.md); episode: at each "
+                               "episode end, `epochs` passes over the episode in batches of `batch_size` (the "
+                               "suite's reading before round 3)")
     batch_size: int = param(100, "transitions per gradient step under the episode schedule (paper)", low=1)
     epochs: int = param(4, "passes over each episode's transitions at its end, episode schedule (docs/method.md)",
                         low=1)
@@ -55,9 +58,12 @@ class ACConfig:
     tau: float = param(0.1, "Polyak rate of the critic's target network (the paper's 0.001, and why not: "
                             "docs/method.md, readings)", low=0, high=1)
     entropy_coef: float = param(0.0, "weight of the entropy bonus in the actor loss", low=0)
-    optimizer: Optimizer = param("adam", "optimiser of actor and critic: adam (paper) or rmsprop (as A2C)")
-    max_grad_norm: float = param(0.0, "clip each network's gradient to this L2 norm before its step "
-                                      "(0: no clipping; A2C: 0.5)", low=0)
+    optimizer: Optimizer = param("rmsprop", "optimiser of actor and critic: rmsprop (as A2C; the default, "
+                                            "measured: docs/method.md) or adam (the paper's)")
+    actor_max_grad_norm: float = param(0.5, "clip the actor's gradient to this L2 norm before its step "
+                                            "(0: no clipping; A2C clips its gradient at 0.5)", low=0)
+    critic_max_grad_norm: float = param(0.5, "clip the critic's gradient to this L2 norm before its step "
+                                             "(0: no clipping)", low=0)
 
 
 class ActorCriticNets(torch.nn.Module):
@@ -90,8 +96,8 @@ def actor_critic_update(nets: ActorCriticNets, actor_optimizer, critic_optimizer
     distribution = nets.actor.distribution(batch.obs)
     entropy = distribution.entropy().mean()
     actor_loss = -(distribution.log_prob(batch.action) * advantage).mean() - config.entropy_coef * entropy
-    _step(critic_optimizer, critic_loss, nets.critic, config.max_grad_norm)
-    _step(actor_optimizer, actor_loss, nets.actor, config.max_grad_norm)
+    _step(critic_optimizer, critic_loss, nets.critic, config.critic_max_grad_norm)
+    _step(actor_optimizer, actor_loss, nets.actor, config.actor_max_grad_norm)
     soft_update(nets.critic_target, nets.critic, config.tau)
     return {"losses/critic": critic_loss.detach(), "losses/actor": actor_loss.detach(),
             "policy/entropy": entropy.detach(), "td/abs_error": advantage.abs().mean()}

@@ -39,18 +39,25 @@ AGENTS = {
     "ac, step, lr 1e-3 / 1e-2 (paper), tau 0.1": ("suite", "ac", ["schedule=step"]),
     "ac, step, lr 7e-4 / 7e-3, tau 0.1": ("suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-3"]),
     "ac, step, rmsprop 7e-4, clip 0.5, tau 1": (
-        "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "optimizer=rmsprop", "max_grad_norm=0.5",
+        "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "optimizer=rmsprop", "actor_max_grad_norm=0.5", "critic_max_grad_norm=0.5",
                         "tau=1"]),
     "ac, step, rmsprop 7e-4, clip 0.5, tau 0.1": (
-        "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "optimizer=rmsprop", "max_grad_norm=0.5"]),
+        "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "optimizer=rmsprop", "actor_max_grad_norm=0.5", "critic_max_grad_norm=0.5"]),
+    "ac, step, adam 1e-3 / 1e-2 (paper), clip 0.5, tau 0.1": (
+        "suite", "ac", ["schedule=step", "actor_max_grad_norm=0.5", "critic_max_grad_norm=0.5"]),
+    "ac, step, adam 1e-3 / 1e-2 (paper), actor clip 0.5, tau 0.1": ("suite", "ac", ["schedule=step", "actor_max_grad_norm=0.5"]),
+    "ac, step, rmsprop 1e-3 / 1e-2 (paper), actor clip 0.5, tau 0.1": (
+        "suite", "ac", ["schedule=step", "optimizer=rmsprop", "actor_max_grad_norm=0.5"]),
     "ac, step, rmsprop 1e-3 / 1e-2 (paper), clip 0.5, tau 0.1": (
-        "suite", "ac", ["schedule=step", "optimizer=rmsprop", "max_grad_norm=0.5"]),
+        "suite", "ac", ["schedule=step", "optimizer=rmsprop", "actor_max_grad_norm=0.5", "critic_max_grad_norm=0.5"]),
     "ac, step, rmsprop 7e-4 / 7e-3, clip 0.5, tau 0.1": (
-        "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-3", "optimizer=rmsprop", "max_grad_norm=0.5"]),
+        "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-3", "optimizer=rmsprop", "actor_max_grad_norm=0.5", "critic_max_grad_norm=0.5"]),
     "active-ac K=4, step, lr 7e-4, updates=selected": (
         "suite", "active-ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "updates=selected"]),
     "active-ac K=4, step, lr 7e-4, updates=steps": (
         "suite", "active-ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "updates=steps"]),
+    "active-ac K=4, step, rmsprop 1e-3 / 1e-2 (paper), clip 0.5, updates=steps": (
+        "suite", "active-ac", ["schedule=step", "optimizer=rmsprop", "actor_max_grad_norm=0.5", "critic_max_grad_norm=0.5", "updates=steps"]),
     "dqn (suite defaults)": ("suite", "dqn", []),
     "SB3 A2C, 20 hidden units": ("sb3", "A2C", {"policy_kwargs": {"net_arch": [20]}}),
     "SB3 DQN, the suite's dqn settings": ("sb3", "DQN", {
