@@ -6,7 +6,8 @@ has its 200-step limit and one-hot observations), seeds 0..n-1; each ends with a
 suite: its last evaluation, 10 episodes without exploration; SB3: `evaluate_policy(deterministic=True)`,
 10 episodes). Needs the `bench` extra (`pip install -e '.[bench]'`).
 
-    python benchmarks/discrete_vs_sb3.py --envs CliffWalking-v1 --episodes 300 --seeds 3
+    python benchmarks/discrete_vs_sb3.py --envs CliffWalking-v1,CartPole-v1 --episodes 300 --seeds 3 \
+        --only "(the default); SB3 A2C"
 """
 
 from __future__ import annotations
@@ -27,37 +28,39 @@ from suite.run.store import read_table
 
 EVAL_EPISODES = 10
 
+ADAM = ["optimizer=adam", "actor_max_grad_norm=0", "critic_max_grad_norm=0"]
+"""Adam without clipping: the settings of every round-3 reading before the optimiser and clipping existed."""
+CLIPPED = ["actor_max_grad_norm=0.5", "critic_max_grad_norm=0.5"]
+STEP, RMSPROP = ["schedule=step"], ["optimizer=rmsprop"]
+LR_7E4 = ["actor_lr=7e-4", "critic_lr=7e-4"]
+
+# name: ("suite", algo, --set overrides) or ("sb3", class, constructor keyword arguments). Each suite row
+# states every setting that differs between the readings, so that it measures the same agent whatever the
+# defaults are (the default `ac` is the row marked so; docs/method.md holds the numbers).
 AGENTS = {
-    # name: ("suite", algo, --set overrides) or ("sb3", class, constructor keyword arguments)
-    "ac, episode schedule (defaults before round 3)": ("suite", "ac", ["schedule=episode"]),
-    "ac, step, paper (lr 1e-3 / 1e-2, tau 0.001)": ("suite", "ac", ["schedule=step", "tau=0.001"]),
-    "ac, step, lr 7e-4, tau 0.1": ("suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4"]),
-    "ac, step, lr 7e-4, tau 1": ("suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "tau=1"]),
-    "ac, step, lr 7e-4, tau 0.1, entropy 0.01": (
-        "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "entropy_coef=0.01"]),
-    "ac, step, lr 1e-3, tau 0.1": ("suite", "ac", ["schedule=step", "actor_lr=1e-3", "critic_lr=1e-3"]),
-    "ac, step, lr 1e-3 / 1e-2 (paper), tau 0.1": ("suite", "ac", ["schedule=step"]),
-    "ac, step, lr 7e-4 / 7e-3, tau 0.1": ("suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-3"]),
-    "ac, step, rmsprop 7e-4, clip 0.5, tau 1": (
-        "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "optimizer=rmsprop", "actor_max_grad_norm=0.5", "critic_max_grad_norm=0.5",
-                        "tau=1"]),
-    "ac, step, rmsprop 7e-4, clip 0.5, tau 0.1": (
-        "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "optimizer=rmsprop", "actor_max_grad_norm=0.5", "critic_max_grad_norm=0.5"]),
-    "ac, step, adam 1e-3 / 1e-2 (paper), clip 0.5, tau 0.1": (
-        "suite", "ac", ["schedule=step", "actor_max_grad_norm=0.5", "critic_max_grad_norm=0.5"]),
-    "ac, step, adam 1e-3 / 1e-2 (paper), actor clip 0.5, tau 0.1": ("suite", "ac", ["schedule=step", "actor_max_grad_norm=0.5"]),
-    "ac, step, rmsprop 1e-3 / 1e-2 (paper), actor clip 0.5, tau 0.1": (
-        "suite", "ac", ["schedule=step", "optimizer=rmsprop", "actor_max_grad_norm=0.5"]),
-    "ac, step, rmsprop 1e-3 / 1e-2 (paper), clip 0.5, tau 0.1": (
-        "suite", "ac", ["schedule=step", "optimizer=rmsprop", "actor_max_grad_norm=0.5", "critic_max_grad_norm=0.5"]),
-    "ac, step, rmsprop 7e-4 / 7e-3, clip 0.5, tau 0.1": (
-        "suite", "ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-3", "optimizer=rmsprop", "actor_max_grad_norm=0.5", "critic_max_grad_norm=0.5"]),
-    "active-ac K=4, step, lr 7e-4, updates=selected": (
-        "suite", "active-ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "updates=selected"]),
-    "active-ac K=4, step, lr 7e-4, updates=steps": (
-        "suite", "active-ac", ["schedule=step", "actor_lr=7e-4", "critic_lr=7e-4", "updates=steps"]),
-    "active-ac K=4, step, rmsprop 1e-3 / 1e-2 (paper), clip 0.5, updates=steps": (
-        "suite", "active-ac", ["schedule=step", "optimizer=rmsprop", "actor_max_grad_norm=0.5", "critic_max_grad_norm=0.5", "updates=steps"]),
+    "ac, episode schedule, adam (the round-2 agent)": ("suite", "ac", ["schedule=episode", *ADAM]),
+    "ac, step, adam, paper lr 1e-3 / 1e-2, tau 0.001": ("suite", "ac", [*STEP, *ADAM, "tau=0.001"]),
+    "ac, step, adam, paper lr, tau 0.1": ("suite", "ac", [*STEP, *ADAM]),
+    "ac, step, adam, lr 7e-4, tau 0.1": ("suite", "ac", [*STEP, *ADAM, *LR_7E4]),
+    "ac, step, adam, lr 7e-4, tau 1": ("suite", "ac", [*STEP, *ADAM, *LR_7E4, "tau=1"]),
+    "ac, step, adam, lr 7e-4, tau 0.1, entropy 0.01": ("suite", "ac", [*STEP, *ADAM, *LR_7E4, "entropy_coef=0.01"]),
+    "ac, step, adam, lr 1e-3 / 1e-3, tau 0.1": ("suite", "ac", [*STEP, *ADAM, "actor_lr=1e-3", "critic_lr=1e-3"]),
+    "ac, step, adam, lr 7e-4 / 7e-3, tau 0.1": ("suite", "ac", [*STEP, *ADAM, "actor_lr=7e-4", "critic_lr=7e-3"]),
+    "ac, step, adam, paper lr, both clipped 0.5": ("suite", "ac", [*STEP, "optimizer=adam", *CLIPPED]),
+    "ac, step, adam, paper lr, actor clipped 0.5": (
+        "suite", "ac", [*STEP, "optimizer=adam", "actor_max_grad_norm=0.5", "critic_max_grad_norm=0"]),
+    "ac, step, rmsprop, lr 7e-4, both clipped 0.5, tau 1": ("suite", "ac", [*STEP, *RMSPROP, *LR_7E4, *CLIPPED, "tau=1"]),
+    "ac, step, rmsprop, lr 7e-4, both clipped 0.5": ("suite", "ac", [*STEP, *RMSPROP, *LR_7E4, *CLIPPED]),
+    "ac, step, rmsprop, lr 7e-4 / 7e-3, both clipped 0.5": (
+        "suite", "ac", [*STEP, *RMSPROP, "actor_lr=7e-4", "critic_lr=7e-3", *CLIPPED]),
+    "ac, step, rmsprop, paper lr, both clipped 0.5 (the default)": ("suite", "ac", [*STEP, *RMSPROP, *CLIPPED]),
+    "ac, step, rmsprop, paper lr, actor clipped 0.5": (
+        "suite", "ac", [*STEP, *RMSPROP, "actor_max_grad_norm=0.5", "critic_max_grad_norm=0"]),
+    "active-ac K=4, step, adam, lr 7e-4, updates=selected": (
+        "suite", "active-ac", [*STEP, *ADAM, *LR_7E4, "updates=selected"]),
+    "active-ac K=4, step, adam, lr 7e-4, updates=steps": ("suite", "active-ac", [*STEP, *ADAM, *LR_7E4, "updates=steps"]),
+    "active-ac K=4, step, rmsprop, paper lr, both clipped 0.5, updates=steps (the default)": (
+        "suite", "active-ac", [*STEP, *RMSPROP, *CLIPPED, "updates=steps"]),
     "dqn (suite defaults)": ("suite", "dqn", []),
     "SB3 A2C, 20 hidden units": ("sb3", "A2C", {"policy_kwargs": {"net_arch": [20]}}),
     "SB3 DQN, the suite's dqn settings": ("sb3", "DQN", {
