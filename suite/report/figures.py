@@ -336,7 +336,7 @@ def selection_figure(trace: pd.DataFrame, title: str, path: Path) -> None:
     ax.set_ylabel(f"score {names[0]} + {names[1]}")
     ax.set_title(f"(a) {len(kept)} of {len(trace)} steps kept; the kept step is the argmax of\n"
                  + ", ".join(f"{name} in {share:.0%}" for name, share in agree.items())
-                 + f" of intervals (chance {1 / interval:.0%})"
+                 + f" of intervals (chance {1 / interval:.0%}; a step can be the argmax of both)"
                  + ("" if "policy term" in agree else "; no policy term (a warm-up episode)")
                  + (f"\n({warm_intervals} warm-up intervals left out for the policy term)"
                     if warm_intervals and "policy term" in agree else ""), fontsize=10)
