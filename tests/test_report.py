@@ -230,3 +230,13 @@ def test_a_final_scores_figure_shows_each_seed_and_names_a_method_without_runs(t
     missing = final_scores_figure([("Walker2d-v5", "Walker2d")], scores, ["amtd", "td3"], {"amtd": "A", "td3": "T"},
                                   palette(["amtd", "td3"]), "t", {"Walker2d-v5": "100 steps"}, tmp_path / "fig")
     assert missing == {"Walker2d-v5": ["T"]} and (tmp_path / "fig.png").stat().st_size > 0
+
+
+def test_the_index_states_the_planned_seeds_beside_the_stored_ones(synthetic, tmp_path):
+    """A smoke report once said "Seeds: 0" of a profile that plans three: the seeds planned come first."""
+    from suite.matrix import experiment
+    from suite.report.build import build_report
+    chosen = experiment.parse({"profile": "quick", "seeds": [0, 1, 2, 3],
+                               "matrix": [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}]}, "seeds-test")
+    build_report(synthetic, chosen, tmp_path / "r")
+    assert "Seeds planned: 0, 1, 2, 3 (stored: 0, 1, 2)." in (tmp_path / "r" / "README.md").read_text()

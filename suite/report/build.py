@@ -442,6 +442,7 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
     commits = sorted(set(runs["commit"]))
     seeds = sorted(set(runs.seed))
     planned = planned_runs(experiment)
+    planned_seeds = sorted({seed for _, _, seed in planned})
     done = runs[runs.state == RunState.DONE]
     planned_done = set(zip(done.env, done.algo, done.seed)) & set(planned)
     lines = [f"# Report: experiment `{experiment.name}`, profile `{profile.name}`", "",
@@ -451,7 +452,8 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
              f"{_plural(len(runs), 'stored run')} (commits of the runs: {', '.join(c[:12] for c in commits)}).",
              "", f"Finished: {len(planned_done)} of the experiment's {len(planned)} planned runs (the others are "
              "listed at the end).",
-             "", f"Seeds: {', '.join(map(str, seeds))}. Budgets: "
+             "", f"Seeds planned: {', '.join(map(str, planned_seeds))}"
+             + ("" if seeds == planned_seeds else f" (stored: {', '.join(map(str, seeds)) or 'none'})") + ". Budgets: "
              + "; ".join(f"{env_names.get(env, env)} {budget:,} {env_spec(env).budget_unit}"
                          for env, budget in budgets.items()) + ".", "",
              "Every number in `table1.*` and every curve is **measured** by this suite. The block "
@@ -509,11 +511,12 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
     if out / "fig_selection.png" in written:
         lines += ["", "### The selection pattern of one Active Multi-step TD episode", "",
                   "![selection](fig_selection.png) ([PDF](fig_selection.pdf))"]
-    lines += ["", "### Speed", "", "The median over each method's finished runs of the environment steps per second "
-              "of wall time that each run recorded (a run that shared its machine with others, as a study's runs "
-              "do, records less than it would alone; `benchmarks/` measures speed).", "",
-              "| method | median env steps/s |", "|---|---|"]
-    lines += [f"| {display.get(r.algo, r.algo)} | {r[2]:.1f} |" for r in beyond["speed"].itertuples()]
+    if not beyond["speed"].empty:
+        lines += ["", "### Speed", "", "The median over each method's finished runs of the environment steps per second "
+                  "of wall time that each run recorded (a run that shared its machine with others, as a study's runs "
+                  "do, records less than it would alone; `benchmarks/` measures speed).", "",
+                  "| method | median env steps/s |", "|---|---|"]
+        lines += [f"| {display.get(r.algo, r.algo)} | {r[2]:.1f} |" for r in beyond["speed"].itertuples()]
     lines.append("")
     if others:
         lines += ["## Other finished runs of this profile (not in the experiment)", "", others]
