@@ -222,6 +222,10 @@ def test_one_colour_per_method_for_every_figure_of_a_report():
     methods = [f"m{i}" for i in range(20)]
     colours = palette(methods)
     assert len(set(colours.values())) == 20 and palette(methods[:3]) == {m: colours[m] for m in methods[:3]}
+    registry = ["amtd", "td3", "ddpg"]
+    claims, factorial = palette(["amtd", "td3", "v1"], registry), palette(["td3", "v1", "v2", "amtd"], registry)
+    assert claims["td3"] == factorial["td3"] and claims["amtd"] == factorial["amtd"]      # across reports
+    assert len(set(factorial.values())) == 4 and factorial["v1"] == palette(["ddpg"], registry)["ddpg"]
 
 
 def test_a_final_scores_figure_shows_each_seed_and_names_a_method_without_runs(tmp_path):

@@ -114,7 +114,7 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
 
     missing: dict[str, list[str]] = {}
     reached: list[str] = []
-    colours = figures.palette(list(dict.fromkeys([*experiment.method_names(), *sorted(set(runs.algo))])))
+    colours = figures.palette(experiment.method_names(), fixed=list(algorithms()))      # figures draw these
     for figure in experiment.figures:
         path = out / figure.name
         if figure.kind == "final-scores":

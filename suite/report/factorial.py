@@ -148,8 +148,15 @@ def _reading(design: Factorial, cells: pd.DataFrame, found: pd.DataFrame, budget
     resolved = found[found.verdict.isin(["better", "worse"])]
     factors = sorted(set(resolved.factor))
     if not factors:
+        measured = found[found["seeds"].gt(0) & found["baseline_seeds"].gt(0)]
+        apart = measured[(measured.ci_low > 0) | (measured.ci_high < 0)] if not measured.empty else measured
+        sizes = ("" if apart.empty else " Effects whose bootstrap interval excludes zero, without a verdict (the "
+                 "rank test does not reach the level): " + "; ".join(
+                     f"{r.factor} {r.from_level} → {r.to_level} at {r.held_at} {r.difference:+.1f} "
+                     f"[{r.ci_low:+.1f}, {r.ci_high:+.1f}], {r.seeds} vs {r.baseline_seeds} seeds"
+                     for r in apart.itertuples()) + "; every other effect's interval includes zero.")
         return text + (f" No effect is resolved at {budget} with these seeds: this budget cannot tell which "
-                       "factor explains the difference.")
+                       "factor explains the difference." + sizes)
     listed = "; ".join(f"{r.factor} {r.from_level} → {r.to_level} at {r.held_at}: {r.verdict} "
                        f"({r.difference:+.1f}, Holm-adjusted p = {r.holm_p:.3f}, {r.seeds} vs {r.baseline_seeds} seeds)"
                        for r in resolved.itertuples())

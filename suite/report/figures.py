@@ -24,11 +24,17 @@ LINESTYLES = ("-", "--", ":", "-.")
 """Curves drawn on one axes that may coincide (the context figure's b2 and b3) differ in style, not only colour."""
 
 
-def palette(methods: list[str]) -> dict[str, str]:
-    """One colour per method for every figure of a report, in the report's order of methods: the same method is
-    the same colour in each figure (and no colour stands for two methods) wherever it appears."""
+def palette(methods: list[str], fixed: list[str] = ()) -> dict[str, str]:
+    """One colour per method for every figure of a report: the i-th of `fixed` (the registered algorithms, in
+    the registry's order) always takes the i-th colour, so that TD3 is the same colour in every report; every
+    other method takes, in order, the colours no method of this report holds. No colour stands for two methods."""
     colours = [plt.get_cmap("tab10")(i) for i in range(10)] + [plt.get_cmap("tab20")(2 * i + 1) for i in range(10)]
-    return {method: matplotlib.colors.to_hex(colours[i % len(colours)]) for i, method in enumerate(methods)}
+    chosen = {m: colours[i] for i, m in enumerate(fixed) if m in methods and i < len(colours)}
+    free = [c for i, c in enumerate(colours) if c not in chosen.values()]
+    for method in methods:
+        if method not in chosen:
+            chosen[method] = free.pop(0) if free else colours[len(chosen) % len(colours)]
+    return {method: matplotlib.colors.to_hex(chosen[method]) for method in methods}
 
 
 def _plural(count: int, word: str) -> str:
