@@ -76,3 +76,28 @@ def test_the_stratified_bootstrap_interval_is_a_95_percent_interval():
     half = 1.96 * values.std(ddof=1) / np.sqrt(len(values))
     assert low == pytest.approx(values.mean() - half, abs=0.02 * half + 0.003)
     assert high == pytest.approx(values.mean() + half, abs=0.02 * half + 0.003)
+
+
+def test_the_area_of_a_curve_that_starts_late_is_divided_by_its_own_span():
+    """Points at steps 10, 30, 40 with returns 0, 0, 30: trapezoids 0 + 150 over a span of 30 = 5 (the plain
+    mean of the returns would be 10; dividing by 40 + 10 would give 3)."""
+    assert area_under_curve([{"step": 10, "return_mean": 0.0}, {"step": 30, "return_mean": 0.0},
+                             {"step": 40, "return_mean": 30.0}], "step") == pytest.approx(5.0)
+
+
+def test_on_episodes_every_point_after_the_untrained_one_counts_even_the_first():
+    """A discrete task evaluated every episode: the point at episode 1 is trained and is the best."""
+    frame = pd.DataFrame({"seed": 0, "episode": [0, 1, 2], "step": [0, 20, 45], "return_mean": [500.0, 90.0, 10.0]})
+    cell = max_average_return(frame, "episode")
+    assert (cell.value, cell.at_step) == (90.0, 1)
+
+
+def test_mean_and_std_read_the_column_they_are_given():
+    frame = curves({0: [0, 1], 1: [0, 5]}).assign(smoothed=lambda f: f.return_mean * 10)
+    assert mean_and_std(frame, "step", "smoothed").loc[5000, "mean"] == 30.0
+
+
+def test_stored_curves_become_one_frame_with_a_seed_column_per_curve():
+    from suite.report.metrics import curves_frame
+    frame = curves_frame([[{"step": 0, "return_mean": 1.0}], [{"step": 0, "return_mean": 2.0}, {"step": 5, "return_mean": 3.0}]])
+    assert frame[["seed", "step", "return_mean"]].values.tolist() == [[0, 0, 1.0], [1, 0, 2.0], [1, 5, 3.0]]
