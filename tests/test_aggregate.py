@@ -188,6 +188,9 @@ def test_a_family_whose_seeds_can_never_reach_the_level_after_holm_is_recognised
     from suite.report.compare import family_can_resolve
     family = lambda m: pd.DataFrame({"seeds": [5] * m, "baseline_seeds": [5] * m, "mann_whitney_p": [0.5] * m})
     assert family_can_resolve(family(6)) and not family_can_resolve(family(7))
+    # 3 tests of 3 against 7 seeds: 3 × 2/C(10, 3) = 0.05 exactly, which is not under the level
+    edge = pd.DataFrame({"seeds": [3] * 3, "baseline_seeds": [7] * 3, "mann_whitney_p": [0.5] * 3})
+    assert not family_can_resolve(edge)
 
 
 def test_the_verdict_needs_the_whole_interval_on_one_side_of_zero_and_p_under_alpha():
