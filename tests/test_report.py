@@ -2,6 +2,7 @@
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -244,3 +245,16 @@ def test_the_index_states_the_planned_seeds_beside_the_stored_ones(synthetic, tm
                                "matrix": [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}]}, "seeds-test")
     build_report(synthetic, chosen, tmp_path / "r")
     assert "Seeds planned: 0, 1, 2, 3 (stored: 0, 1, 2)." in (tmp_path / "r" / "README.md").read_text()
+
+
+def test_a_flat_curve_is_not_magnified_into_apparent_learning():
+    """Returns of −92.7 ± 0.1 (BipedalWalker at the smoke budget): the axis spans at least 5% of 92.7."""
+    import matplotlib.pyplot as plt
+    from suite.report.figures import _keep_a_readable_span
+    fig, ax = plt.subplots()
+    values = np.array([-92.6, -92.8, -92.7])
+    ax.plot([0, 1, 2], values)
+    _keep_a_readable_span(ax, values)
+    low, high = ax.get_ylim()
+    assert high - low == pytest.approx(0.05 * 92.8) and low < -92.8 and high > -92.6
+    plt.close(fig)

@@ -63,7 +63,10 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours:
     if len(means) > 1 and all(m.shape == means[0].shape and np.allclose(m.to_numpy(), means[0].to_numpy())
                               for m in means[1:]):
         ax.text(0.5, 0.92, "all curves coincide (nothing learnt yet to tell them apart)", transform=ax.transAxes,
-                ha="center", fontsize=8, color="dimgrey")
+                ha="center", fontsize=8, color="dimgrey", zorder=5,
+                bbox={"facecolor": "white", "alpha": 0.9, "edgecolor": "none"})     # never crossed by a curve
+    if means:
+        _keep_a_readable_span(ax, np.concatenate([m.to_numpy() for m in means]))
     ax.set_title(title)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -73,6 +76,19 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours:
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=legend_columns, frameon=False)
     ax.grid(alpha=0.3)
     return missing
+
+
+MIN_SPAN = 0.05
+"""A y-axis spans at least this fraction of the largest |return| shown (and at least 1): a 0.2-wide range
+around −100 (BipedalWalker at the smoke budget) made float noise look like learning."""
+
+
+def _keep_a_readable_span(ax, values: np.ndarray) -> None:
+    low, high = ax.get_ylim()
+    least = max(1.0, MIN_SPAN * float(np.nanmax(np.abs(values)))) if values.size else 1.0
+    if high - low < least:
+        middle = (high + low) / 2
+        ax.set_ylim(middle - least / 2, middle + least / 2)
 
 
 def smoothed_training(episodes: pd.DataFrame) -> pd.DataFrame:
@@ -97,7 +113,8 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
             smoothed = {m: smoothed_training(f) if not f.empty else f for m, f in data[env].items()}
             missing[env] = _draw(ax, smoothed, display, colours, "episode", "smoothed", title, "episode",
                                  f"training return (smoothed over {SMOOTHING})", 1 if single else 2)
-    fig.suptitle(suptitle)
+    seeds = {int(f["seed"].nunique()) for env in data for f in data[env].values() if not f.empty}
+    fig.suptitle(suptitle + ("\n(one seed each: no spread to show)" if seeds == {1} else ""))
     fig.tight_layout()
     _save(fig, path)
     return missing
