@@ -193,6 +193,28 @@ def test_a_family_whose_seeds_can_never_reach_the_level_after_holm_is_recognised
     assert not family_can_resolve(edge)
 
 
+def test_a_family_keeps_its_tests_order_and_adjusts_only_over_the_measured_ones():
+    """Three tests, in order: far (x = y + 3.5, p = 0.0159), one whose baseline has no run, near (p ≥ 0.5). m is
+    2, not 3: far's Holm p is 2 × 0.0159, still `better`; the unmeasured row keeps its place with 0 seeds."""
+    from suite.report.compare import NOT_MEASURED, family
+    y = [0.0, 1.0, 2.0, 3.0, 4.0]
+    rows = lambda env, algo, scores: [{"env": env, "algo": algo, "seed": s, "score": v} for s, v in enumerate(scores)]
+    scores = pd.DataFrame(rows("far", "x", [v + 3.5 for v in y]) + rows("far", "y", y) + rows("lone", "x", y)
+                          + rows("near", "x", [1, 9, 5, 3, 7]) + rows("near", "y", [2, 8, 6, 4, 5]))
+    table = family(scores, [("far", "x", "y"), ("lone", "x", "y"), ("near", "x", "y")])
+    assert table["env"].tolist() == ["far", "lone", "near"]
+    assert table["holm_p"].iloc[0] == pytest.approx(2 * 0.015873, abs=1e-5) and table["verdict"].iloc[0] == "better"
+    assert (table["seeds"].iloc[1], table["verdict"].iloc[1]) == (0, NOT_MEASURED) and np.isnan(table["holm_p"].iloc[1])
+    assert table["verdict"].iloc[2] == "not resolved"
+    assert family(pd.DataFrame(columns=["env", "algo", "seed", "score"]), [("t", "x", "y")])["verdict"].tolist() == [NOT_MEASURED]
+
+
+def test_the_cannot_resolve_sentence_states_the_family_size_and_its_floor():
+    from suite.report.compare import cannot_resolve
+    table = pd.DataFrame({"seeds": [5] * 7 + [0], "baseline_seeds": [5] * 7 + [0], "mann_whitney_p": [0.5] * 7 + [np.nan]})
+    assert "with 7 effects and these seeds" in cannot_resolve(table, "effect") and "7 × 0.0079 = 0.056" in cannot_resolve(table, "effect")
+
+
 def test_the_verdict_needs_the_whole_interval_on_one_side_of_zero_and_p_under_alpha():
     """Hand-set intervals and p: each boundary (an interval touching zero, p equal to α) is no verdict."""
     from suite.report.compare import ALPHA, verdict

@@ -47,7 +47,7 @@ def test_the_reading_names_the_factor_whose_effects_are_resolved():
     reading = lines[-2]
     assert "changes by -1890.0" in reading and "explained by the stored factor" in reading
     four = "\n".join(factorial.section(DESIGN, scores(seeds=4), pd.DataFrame(), {}, "100,000 steps"))
-    assert "no effect can be resolved, whatever the runs did" in four and "7 × 0.0286 = 0.200" in four
+    assert "This family cannot resolve anything:** with 7 effects" in four and "7 × 0.0286 = 0.200" in four
     assert "interval excludes zero, without a verdict" in four and "stored all → random at one -2000.0 [" in four
     assert "target one → multi at all" not in four.split("without a verdict")[1]      # +10: its interval spans 0
     few = factorial.section(DESIGN, scores(seeds=2), pd.DataFrame(), {}, "100,000 steps")[-2]

@@ -8,6 +8,7 @@ profile is listed in a table of its own, so a run outside the experiment is neve
 from __future__ import annotations
 
 import datetime
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -45,10 +46,6 @@ def _x_of(envs) -> str:
     return "episode" if all(env_spec(env).kind == "discrete" for env in envs) else "step"
 
 
-def _planned_budgets(experiment: Experiment) -> dict[str, int]:
-    return {env: plan_env(env, experiment.profile).budget for env in experiment.envs()}
-
-
 KEY = ["profile", "env", "algo", "seed"]
 
 
@@ -71,10 +68,48 @@ def _load_runs(stores: list[Path]) -> pd.DataFrame:
     return runs
 
 
-def build_report(results: Path | list[Path], experiment: Experiment, out: Path) -> list[Path]:
-    """The report of `experiment` from one results store or several (read together as one: e.g. the stores
-    that each learning check wrote)."""
-    stores = [Path(results)] if isinstance(results, (str, Path)) else [Path(r) for r in results]
+@dataclass
+class Stored:
+    """What a report is written from, read from the stores once: every section reads it, none re-reads."""
+    experiment: Experiment
+    stores: list[Path]
+    runs: pd.DataFrame              # the profile's stored runs at the planned budgets
+    off_budget: pd.DataFrame        # the profile's runs at another budget: listed, never counted
+    done: pd.DataFrame              # the finished ones of `runs`
+    evaluations: pd.DataFrame       # of the finished runs
+    episodes: pd.DataFrame
+    scores: pd.DataFrame            # each finished run's final score (`aggregate.run_scores`)
+    budgets: dict[str, int]         # the planned budget per task
+    display: dict[str, str]         # method → its name in text and figures
+    cell: dict[str, str]            # ... as a Markdown table cell
+    env_names: dict[str, str]
+    colours: dict[str, str]         # method → its colour in every figure
+
+    def planned(self, frame: pd.DataFrame) -> pd.DataFrame:
+        """The rows of the (env, method) pairs the experiment's matrix plans: a finished run of the same
+        profile on another task (another experiment's, or a one-off run) must not enter its statistics."""
+        pairs = pd.DataFrame(_planned_pairs(self.experiment), columns=["env", "algo"])
+        return frame if frame.empty else frame.merge(pairs)
+
+
+@dataclass
+class Findings:
+    """What the report computed from `Stored`, for the index to state."""
+    cells_per_block: list[dict]                     # Table 1, one dict per matrix block
+    written: list[Path] = field(default_factory=list)
+    missing: dict[str, list[str]] = field(default_factory=dict)   # task → methods a figure has no run of
+    reached: list[str] = field(default_factory=list)              # the episodes-to-maximum tables' lines
+    aggregate: pd.DataFrame = field(default_factory=pd.DataFrame)
+    improvements: dict = field(default_factory=dict)              # (method, baseline) → P(method > baseline)
+    left_out: list[str] = field(default_factory=list)             # tasks without fixed normalisation points
+    comparisons: pd.DataFrame = field(default_factory=pd.DataFrame)
+    claims: pd.DataFrame = field(default_factory=pd.DataFrame)    # one row per claim, Holm over the claims
+    speed: pd.DataFrame = field(default_factory=pd.DataFrame)
+    factorial: list[str] = field(default_factory=list)
+    others: str | None = None
+
+
+def _read(stores: list[Path], experiment: Experiment) -> Stored:
     profile = experiment.profile.name
     runs = _load_runs(stores)
     if runs.empty or (runs.profile == profile).sum() == 0:
@@ -82,116 +117,126 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
         raise UsageError(f"no runs of profile {profile!r} under {', '.join(map(str, stores))}; profiles there: "
                          f"{', '.join(profiles) or 'none'}")
     runs = runs[runs.profile == profile]
-    budgets = _planned_budgets(experiment)
+    budgets = {env: plan_env(env, experiment.profile).budget for env in experiment.envs()}
     planned = runs.env.map(budgets)
     off_budget = runs[planned.notna() & (runs.budget != planned)]
     runs = runs.drop(off_budget.index)
     done = runs[runs.state == RunState.DONE]
-    evaluations = _read_stores(stores, store.load_evaluations)
-    episodes = _read_stores(stores, store.load_episodes)
     keep = lambda frame: frame if frame.empty else frame.merge(done[KEY])
-    evaluations, episodes = keep(evaluations), keep(episodes)
+    evaluations = keep(_read_stores(stores, store.load_evaluations))
+    episodes = keep(_read_stores(stores, store.load_episodes))
+    scores = aggregate.run_scores(evaluations) if not evaluations.empty else pd.DataFrame(
+        columns=["env", "algo", "seed", "score"])
     display = _display_names(experiment, runs)
-    cell = {name: markdown_cell(text) for name, text in display.items()}       # the names in Markdown tables
-    env_names = {env: env_spec(env).display for env in set(runs.env) | set(experiment.envs())}
-    written: list[Path] = []
-    out.mkdir(parents=True, exist_ok=True)
+    return Stored(experiment=experiment, stores=stores, runs=runs, off_budget=off_budget, done=done,
+                  evaluations=evaluations, episodes=episodes, scores=scores, budgets=budgets, display=display,
+                  cell={name: markdown_cell(text) for name, text in display.items()},
+                  env_names={env: env_spec(env).display for env in set(runs.env) | set(experiment.envs())},
+                  colours=figures.palette(experiment.method_names(), fixed=list(algorithms())))
 
-    cells_per_block = [tables.table1(evaluations, block.envs, block.methods, _x_of(block.envs))
-                       for block in experiment.matrix]
+
+def build_report(results: Path | list[Path], experiment: Experiment, out: Path) -> list[Path]:
+    """The report of `experiment` from one results store or several (read together as one: e.g. the stores
+    that each learning check wrote)."""
+    stores = [Path(results)] if isinstance(results, (str, Path)) else [Path(r) for r in results]
+    stored = _read(stores, experiment)
+    out.mkdir(parents=True, exist_ok=True)
+    found = Findings(cells_per_block=_tables(stored, out))
+    found.written += [out / name for name in ("table1.md", "table1.tex", "table1_published.md", "table1_published.tex",
+                                              "table1.csv", "table1_published.csv")]
+    _figures(stored, found, out)
+    _statistics(stored, found, out)
+    found.others = _other_runs(stored)
+    (out / "README.md").write_text(_index(stored, found, out))
+    found.written.append(out / "README.md")
+    return found.written
+
+
+def _tables(stored: Stored, out: Path) -> list[dict]:
+    """Table 1 measured (Markdown, LaTeX, CSV) and published, written to `out`; the measured cells per block."""
+    cells_per_block = [tables.table1(stored.evaluations, block.envs, block.methods, _x_of(block.envs))
+                       for block in stored.experiment.matrix]
     cells = {key: cell for block in cells_per_block for key, cell in block.items()}
-    for name, text in (("table1.md", "\n".join(tables.render(c, cell, env_names, "markdown")
+    for name, text in (("table1.md", "\n".join(tables.render(c, stored.cell, stored.env_names, "markdown")
                                                for c in cells_per_block)),
-                       ("table1.tex", "\n".join(tables.render(c, display, env_names, "latex")
+                       ("table1.tex", "\n".join(tables.render(c, stored.display, stored.env_names, "latex")
                                                 for c in cells_per_block)),
                        ("table1_published.md", tables.render_published("markdown")),
                        ("table1_published.tex", tables.render_published("latex"))):
         (out / name).write_text(text)
-        written.append(out / name)
-    tables.cells_frame(cells, display).to_csv(out / "table1.csv", index=False)
+    tables.cells_frame(cells, stored.display).to_csv(out / "table1.csv", index=False)
     tables.published().to_csv(out / "table1_published.csv", index=False)
-    written += [out / "table1.csv", out / "table1_published.csv"]
+    return cells_per_block
 
-    missing: dict[str, list[str]] = {}
-    reached: list[str] = []
-    colours = figures.palette(experiment.method_names(), fixed=list(algorithms()))      # figures draw these
-    for figure in experiment.figures:
+
+def _figures(stored: Stored, found: Findings, out: Path) -> None:
+    """The experiment's figures, in its order; which methods each panel lacks."""
+    display, colours, env_names = stored.display, stored.colours, stored.env_names
+
+    def lacks(absent: dict[str, list[str]]) -> None:
+        for env, names in absent.items():
+            found.missing[env] = sorted(set(found.missing.get(env, [])) | set(names))
+
+    for figure in stored.experiment.figures:
         path = out / figure.name
         if figure.kind == "final-scores":
-            scores = aggregate.run_scores(evaluations) if not evaluations.empty else pd.DataFrame(
-                columns=["env", "algo", "seed", "score"])
-            absent = figures.final_scores_figure(
-                [(env, env_names[env]) for env in figure.envs], scores, list(figure.methods), display, colours,
-                figure.title, {env: _budget_text(experiment, env) for env in figure.envs}, path)
-            for env, names in absent.items():
-                missing[env] = sorted(set(missing.get(env, [])) | set(names))
+            lacks(figures.final_scores_figure(
+                [(env, env_names[env]) for env in figure.envs], stored.scores, list(figure.methods), display, colours,
+                figure.title, {env: _budget_text(stored.experiment, env) for env in figure.envs}, path))
         elif figure.kind == "episodes-to-max":
             env = figure.envs[0]
-            to_max = done[done.env == env][["algo", "seed", "path"]].copy()
+            to_max = stored.done[stored.done.env == env][["algo", "seed", "path"]].copy()
             to_max["episodes_to_max_return"] = pd.to_numeric(pd.Series(
                 [store.read_status(Path(p)).get("episodes_to_max_return") for p in to_max.path], index=to_max.index,
                 dtype=object))
-            missing[env] = figures.cliffwalking_figure({m: _select(episodes, env, m) for m in figure.methods},
-                                                       to_max, display, colours, env_spec(env).max_return,
-                                                       env_names[env], path)
-            reached += _episodes_to_max_table(to_max, figure.methods, cell, env_names[env],
-                                              env_spec(env).max_return)
+            found.missing[env] = figures.cliffwalking_figure(
+                {m: _select(stored.episodes, env, m) for m in figure.methods}, to_max, display, colours,
+                env_spec(env).max_return, env_names[env], path)
+            found.reached += _episodes_to_max_table(to_max, figure.methods, stored.cell, env_names[env],
+                                                    env_spec(env).max_return)
         else:
             discrete = all(env_spec(env).kind == "discrete" for env in figure.envs)
-            source = episodes if discrete else evaluations
+            source = stored.episodes if discrete else stored.evaluations
             panels = [(env, env_names[env]) for env in figure.envs]
             data = {env: {m: _select(source, env, m) for m in figure.methods} for env in figure.envs}
-            for env, absent in figures.curves_figure(panels, data, display, colours,
-                                                     "discrete" if discrete else "continuous", figure.title,
-                                                     path).items():
-                missing[env] = sorted(set(missing.get(env, [])) | set(absent))
-        written += [path.with_suffix(".png"), path.with_suffix(".pdf")]
-    beyond = _beyond_the_paper(stores, experiment, evaluations, episodes, done, display, cell, colours, out)
-    written += beyond.pop("files")
-    others = _other_runs(experiment, done, evaluations, cell, env_names)
-    (out / "README.md").write_text(_index(experiment, runs, off_budget, budgets, cells_per_block, cell, env_names,
-                                          missing, written, out, beyond, others, reached))
-    written.append(out / "README.md")
-    return written
+            lacks(figures.curves_figure(panels, data, display, colours, "discrete" if discrete else "continuous",
+                                        figure.title, path))
+        found.written += [path.with_suffix(".png"), path.with_suffix(".pdf")]
 
 
-def _other_runs(experiment: Experiment, done, evaluations, display, env_names) -> str | None:
+def _other_runs(stored: Stored) -> str | None:
     """Table 1 cells of finished runs of the profile that the experiment does not plan."""
-    extra = sorted({(r.env, r.algo) for r in done.itertuples()} - set(_planned_pairs(experiment)))
-    if not extra or evaluations.empty:
+    extra = sorted({(r.env, r.algo) for r in stored.done.itertuples()} - set(_planned_pairs(stored.experiment)))
+    if not extra or stored.evaluations.empty:
         return None
-    cells = {(env, method): tables.max_average_return(_select(evaluations, env, method), _x_of([env]))
+    cells = {(env, method): tables.max_average_return(_select(stored.evaluations, env, method), _x_of([env]))
              for env, method in extra}
-    return tables.render(cells, display, env_names, "markdown")
+    return tables.render(cells, stored.cell, stored.env_names, "markdown")
 
 
 def _planned_pairs(experiment: Experiment) -> list[tuple[str, str]]:
     return list(dict.fromkeys((env, m) for block in experiment.matrix for env in block.envs for m in block.methods))
 
 
-def _planned_only(experiment: Experiment, frame: pd.DataFrame) -> pd.DataFrame:
-    """The rows of the (env, method) pairs the experiment's matrix plans: a finished run of the same profile on
-    another task (another experiment's, or a one-off run) must not enter this experiment's statistics."""
-    pairs = pd.DataFrame(_planned_pairs(experiment), columns=["env", "algo"])
-    return frame if frame.empty else frame.merge(pairs)
-
-
-def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, episodes, done, display, cell,
-                      colours, out: Path) -> dict:
-    evaluations, episodes, done = (_planned_only(experiment, frame) for frame in (evaluations, episodes, done))
-    groups, improvements, frames, left_out = {}, {}, [], []
+def _statistics(stored: Stored, found: Findings, out: Path) -> None:
+    """Beyond the paper, over the planned pairs only: the aggregate per kind of task (normalised scores, IQM,
+    performance profiles), the per-task comparisons and the claims (each table one Holm family), the context and
+    selection figures, speed, and the factorial."""
+    experiment = stored.experiment
+    evaluations, episodes, done, scores = (stored.planned(frame) for frame in
+                                           (stored.evaluations, stored.episodes, stored.done, stored.scores))
     by_kind: dict[str, list[str]] = {}
     for name in experiment.method_names():
         by_kind.setdefault(experiment.methods[name].kind, []).append(name)
     per_kind = {}
     for kind, methods in by_kind.items():
-        chosen = evaluations[evaluations.algo.isin(methods)] if not evaluations.empty else evaluations
-        scores = aggregate.run_scores(chosen) if not chosen.empty else pd.DataFrame()
-        normalised, without = aggregate.normalise(scores) if not scores.empty else (scores, [])
-        left_out += without
+        chosen = scores[scores.algo.isin(methods)] if not scores.empty else scores
+        normalised, without = aggregate.normalise(chosen) if not chosen.empty else (chosen, [])
+        found.left_out += without
         per_kind[kind] = (methods, normalised)
     top = max([1.0, *(n["normalised"].max() for _, n in per_kind.values() if not n.empty)])
     thresholds = np.linspace(0, top, 51)          # a score may pass the reference (1): the profile shows it
+    groups, frames = {}, []
     for kind, (methods, normalised) in per_kind.items():
         if normalised.empty:
             groups[kind] = (pd.DataFrame(columns=["algo", "iqm", "ci_low", "ci_high"]), {})
@@ -202,39 +247,37 @@ def _beyond_the_paper(stores: list[Path], experiment: Experiment, evaluations, e
         groups[kind] = (summary, aggregate.performance_profile(normalised, thresholds))
         for better, baseline in experiment.compare:
             if better in methods and baseline in methods:
-                improvements[better, baseline] = aggregate.probability_of_improvement(normalised, better, baseline)
-    table = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
-    table.to_csv(out / "aggregate.csv", index=False)
-    scores = aggregate.run_scores(evaluations) if not evaluations.empty else pd.DataFrame()
-    raw_comparisons = pd.concat([compare.per_task(scores, better, baseline)
-                                 for better, baseline in experiment.compare],
-                                ignore_index=True) if not scores.empty and experiment.compare else pd.DataFrame()
-    comparisons = compare.adjusted(raw_comparisons)     # the table's rows are one family
-    comparisons.to_csv(out / "comparisons.csv", index=False)
+                found.improvements[better, baseline] = aggregate.probability_of_improvement(normalised, better,
+                                                                                            baseline)
+    found.aggregate = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    found.aggregate.to_csv(out / "aggregate.csv", index=False)
+    raw = pd.concat([compare.per_task(scores, better, baseline) for better, baseline in experiment.compare],
+                    ignore_index=True) if not scores.empty and experiment.compare else pd.DataFrame()
+    found.comparisons = compare.adjusted(raw)     # the table's rows are one family
+    found.comparisons.to_csv(out / "comparisons.csv", index=False)
+    found.claims = compare.family(scores, [(c.env, c.method, c.baseline) for c in experiment.claims])
     scores.to_csv(out / "final_scores.csv", index=False)
-    figures.aggregate_figure(groups, display, colours, thresholds, out / "fig_aggregate")
-    files = [out / "aggregate.csv", out / "comparisons.csv", out / "final_scores.csv", out / "fig_aggregate.png",
-             out / "fig_aggregate.pdf"]
+    figures.aggregate_figure(groups, stored.display, stored.colours, thresholds, out / "fig_aggregate")
+    found.written += [out / "aggregate.csv", out / "comparisons.csv", out / "final_scores.csv",
+                      out / "fig_aggregate.png", out / "fig_aggregate.pdf"]
     context = _first_logging(experiment, episodes, figures.CONTEXT_COLUMNS)
     env_names = {env: env_spec(env).display for env in experiment.envs()}
-    if context and figures.context_figure(episodes[episodes.algo == context], display[context], out / "fig_context",
-                                          env_names):
-        files += [out / "fig_context.png", out / "fig_context.pdf"]
-    selection = _selection_trace(stores, done, experiment)
+    if context and figures.context_figure(episodes[episodes.algo == context], stored.display[context],
+                                          out / "fig_context", env_names):
+        found.written += [out / "fig_context.png", out / "fig_context.pdf"]
+    selection = _selection_trace(stored.stores, done, experiment)
     if selection is not None:
         trace, row = selection
-        figures.selection_figure(trace, f"{display[row.algo]}: selection in episode {row.episode} of "
+        figures.selection_figure(trace, f"{stored.display[row.algo]}: selection in episode {row.episode} of "
                                  f"{row.env}, seed {row.seed}", out / "fig_selection")
-        files += [out / "fig_selection.png", out / "fig_selection.pdf"]
-    speed = done.groupby("algo")["steps_per_second"].median().rename("median env steps/s").reset_index()
-    speed.to_csv(out / "steps_per_second.csv", index=False)
-    files.append(out / "steps_per_second.csv")
+        found.written += [out / "fig_selection.png", out / "fig_selection.pdf"]
+    found.speed = done.groupby("algo")["steps_per_second"].median().rename("median env steps/s").reset_index()
+    found.speed.to_csv(out / "steps_per_second.csv", index=False)
+    found.written.append(out / "steps_per_second.csv")
     design = experiment.factorial
-    factorial_lines = [] if design is None else factorial.section(
-        design, scores, episodes, cell,
-        f"{plan_env(design.env, experiment.profile).budget:,} {env_spec(design.env).budget_unit}")
-    return {"files": files, "aggregate": table, "improvements": improvements, "speed": speed, "left_out": left_out,
-            "comparisons": comparisons, "raw_comparisons": raw_comparisons, "scores": scores, "factorial": factorial_lines}
+    if design is not None:
+        found.factorial = factorial.section(design, scores, episodes, stored.cell,
+                                            _budget_text(experiment, design.env))
 
 
 def _first_logging(experiment: Experiment, episodes: pd.DataFrame, pattern) -> str | None:
@@ -272,24 +315,14 @@ def _budget_text(experiment: Experiment, env: str) -> str:
     return f"{plan_env(env, experiment.profile).budget:,} {env_spec(env).budget_unit}"
 
 
-def _claim_rows(experiment: Experiment, comparisons: pd.DataFrame) -> pd.DataFrame:
-    """The per-task rows of the experiment's claims, in their order, as one family (Holm over the claims)."""
-    rows = []
-    for claim in experiment.claims:
-        row = comparisons[(comparisons.env == claim.env) & (comparisons.method == claim.method)
-                          & (comparisons.baseline == claim.baseline)] if not comparisons.empty else comparisons
-        if not row.empty:
-            rows.append(row.iloc[0])
-    return compare.adjusted(pd.DataFrame(rows)) if rows else pd.DataFrame()
-
-
-def _claims_section(experiment: Experiment, beyond: dict, display, env_names) -> list[str]:
+def _claims_section(stored: Stored, found: Findings) -> list[str]:
     """Claim by claim: what the paper published, what was measured, and whether this budget supports it;
     then the verdicts counted and the aggregate of each compared pair, for a reader who wants the answer.
     Every verdict names what it compared: the statistic, the budget and the seeds."""
+    experiment, display, env_names = stored.experiment, stored.cell, stored.env_names
     if not experiment.claims:
         return []
-    family = _claim_rows(experiment, beyond["raw_comparisons"])
+    family = found.claims
     verdicts: list[str] = []
     published = tables.published()
     lines = ["## The paper's claims, one by one", "",
@@ -305,49 +338,37 @@ def _claims_section(experiment: Experiment, beyond: dict, display, env_names) ->
              f"{compare.MIN_SEEDS} seeds (the smallest two-sided p that {compare.MIN_SEEDS} against {compare.MIN_SEEDS} "
              f"seeds can give is {compare.smallest_p(compare.MIN_SEEDS, compare.MIN_SEEDS):.2f}, a little less with "
              "tied scores).", ""]
-    if not family.empty and not compare.family_can_resolve(family):
-        lines += [_cannot_resolve(family), ""]
+    if not compare.family_can_resolve(family):
+        lines += [compare.cannot_resolve(family, "test"), ""]
     lines += ["| claim (paper) | published | measured (final score, mean ± sample std) | difference [95% CI] | "
               "P(method > baseline) | Mann-Whitney p (Holm) | verdict |", "|---|---|---|---|---|---|---|"]
-    for claim in experiment.claims:
+    for claim, r in zip(experiment.claims, family.itertuples()):
         name = env_names.get(claim.env, claim.env)
         method, baseline = display[claim.method], display[claim.baseline]
         rows = published[published.env == name].set_index("method")
         text = lambda m: (f"{rows.loc[m, 'max_average_return']:g}" + ("" if pd.isna(rows.loc[m, 'std'])
                           else f" ± {rows.loc[m, 'std']:g}")) if m in rows.index else "—"
         said = f"{method} {'beats' if claim.paper == 'gain' else 'loses to'} {baseline} on {name}"
-        row = family[(family.env == claim.env) & (family.method == claim.method)
-                     & (family.baseline == claim.baseline)] if not family.empty else family
-        if row.empty:
-            lines.append(f"| {said} | {text(method)} vs {text(baseline)} | no finished runs of both yet | | | | "
-                         "not measured yet |")
+        if not r.seeds or not r.baseline_seeds:
+            lines.append(f"| {said} | {text(method)} vs {text(baseline)} | {r.verdict} | | | | not measured yet |")
             verdicts.append("not measured yet")
             continue
-        r = row.iloc[0]
         claimed_better = claim.paper == "gain"
         verdict = {"better": "supported" if claimed_better else "contradicted",
                    "worse": "contradicted" if claimed_better else "supported"}.get(r.verdict, r.verdict)
         p_value = "—" if pd.isna(r.mann_whitney_p) else f"{r.mann_whitney_p:.3f} ({r.holm_p:.3f})"
         scope = f"final score at {_budget_text(experiment, claim.env)}, {r.seeds} vs {r.baseline_seeds} seeds"
-        lines.append(f"| {said} | {text(method)} vs {text(baseline)} | {r['mean']:.1f} ± {r['std']:.1f} vs "
+        lines.append(f"| {said} | {text(method)} vs {text(baseline)} | {r.mean:.1f} ± {r.std:.1f} vs "
                      f"{r.baseline_mean:.1f} ± {r.baseline_std:.1f} ({r.seeds} vs {_plural(r.baseline_seeds, 'seed')}) | "
                      f"{r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | {r.p_improvement:.2f} | "
                      f"{p_value} | **{verdict}** ({scope}) |")
         verdicts.append("not resolved" if verdict == compare.TOO_FEW_SEEDS else verdict)
-    return lines + [""] + _in_short(experiment, verdicts, family, beyond, display)
-
-
-def _cannot_resolve(family: pd.DataFrame) -> str:
-    best = min(compare.smallest_p(r.seeds, r.baseline_seeds) for r in family.itertuples())
-    return (f"**This family cannot resolve anything:** with {_plural(len(family), 'test')} and these seeds, the "
-            f"smallest Holm-adjusted p any row could reach (every seed of one method above every seed of the other) "
-            f"is {len(family)} × {best:.4f} = {len(family) * best:.3f}, not under {compare.ALPHA:g}; every verdict "
-            "below is *not resolved* whatever the runs did. Read the intervals and P(method > baseline), or run "
-            "more seeds.")
+    return lines + [""] + _in_short(stored, found, verdicts)
 
 
 def _scope(experiment: Experiment, family: pd.DataFrame) -> str:
     """What the claims' verdicts compared, in one phrase: the statistic, the budgets and the seeds."""
+    family = family[family.seeds.gt(0) & family.baseline_seeds.gt(0)] if not family.empty else family
     budgets = sorted({_budget_text(experiment, env) for env in family.env}) if not family.empty else []
     seeds = sorted({f"{r.seeds} vs {r.baseline_seeds}" for r in family.itertuples()}) if not family.empty else []
     return (f"the final score at {' / '.join(budgets) or 'the experiment budget'}, {' / '.join(seeds) or 'no'} seeds, "
@@ -355,20 +376,21 @@ def _scope(experiment: Experiment, family: pd.DataFrame) -> str:
             "claims are about the Max Average Return at its own budget")
 
 
-def _in_short(experiment: Experiment, verdicts: list[str], family: pd.DataFrame, beyond: dict, display) -> list[str]:
+def _in_short(stored: Stored, found: Findings, verdicts: list[str]) -> list[str]:
     """The verdicts counted with what they compared, and per pair of the claims the IQM of each method and
     P(method > baseline)."""
+    experiment, display, family = stored.experiment, stored.cell, found.claims
     counts = {v: verdicts.count(v) for v in dict.fromkeys(verdicts)}
     lines = [f"**In short:** of the paper's {_plural(len(verdicts), 'claim')} tested here ({_scope(experiment, family)}), "
              + ", ".join(f"{n} {v}" for v, n in counts.items()) + "."]
-    aggregate_rows = beyond["aggregate"].set_index("algo") if not beyond["aggregate"].empty else None
+    aggregate_rows = found.aggregate.set_index("algo") if not found.aggregate.empty else None
     for method, baseline in dict.fromkeys((c.method, c.baseline) for c in experiment.claims):
         if aggregate_rows is None or method not in aggregate_rows.index or baseline not in aggregate_rows.index:
             continue
         iqm = lambda m: (f"{display[m]} {aggregate_rows.loc[m, 'iqm']:.3f} [{aggregate_rows.loc[m, 'ci_low']:.3f}, "
                          f"{aggregate_rows.loc[m, 'ci_high']:.3f}] ({_iqm_name(aggregate_rows.loc[m, 'runs'])} of "
                          f"{aggregate_rows.loc[m, 'runs']} runs)")
-        p = beyond["improvements"].get((method, baseline))
+        p = found.improvements.get((method, baseline))
         lines.append(f"Over all their runs (final scores normalised per task between fixed points, 0 = a random policy "
                      f"and 1 = a fixed reference, listed in the aggregate section; 95% stratified-bootstrap intervals): "
                      f"{iqm(method)} against "
@@ -436,14 +458,15 @@ def _plural(count: int, word: str) -> str:
     return f"{count} {word}" + ("" if count == 1 else "s")
 
 
-def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_names, missing, written, out,
-           beyond, others, reached) -> str:
+def _index(stored: Stored, found: Findings, out: Path) -> str:
+    """The report's README: what was measured and how, then every section in the order a reader needs it."""
+    experiment, runs, display, env_names = stored.experiment, stored.runs, stored.cell, stored.env_names
     profile = experiment.profile
     commits = sorted(set(runs["commit"]))
     seeds = sorted(set(runs.seed))
     planned = planned_runs(experiment)
     planned_seeds = sorted({seed for _, _, seed in planned})
-    done = runs[runs.state == RunState.DONE]
+    done = stored.done
     planned_done = set(zip(done.env, done.algo, done.seed)) & set(planned)
     lines = [f"# Report: experiment `{experiment.name}`, profile `{profile.name}`", "",
              experiment.description.strip(), "",
@@ -455,16 +478,16 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
              "", f"Seeds planned: {', '.join(map(str, planned_seeds))}"
              + ("" if seeds == planned_seeds else f" (stored: {', '.join(map(str, seeds)) or 'none'})") + ". Budgets: "
              + "; ".join(f"{env_names.get(env, env)} {budget:,} {env_spec(env).budget_unit}"
-                         for env, budget in budgets.items()) + ".", "",
+                         for env, budget in stored.budgets.items()) + ".", "",
              "Every number in `table1.*` and every curve is **measured** by this suite. The block "
              "`table1_published.*` is the paper's Table 1 **as published** (\"over 5 trials\", 10⁶ steps, Reacher 10⁵, "
              "BipedalWalker 3.5·10⁵; on the MuJoCo tasks its DDPG and TD3 rows repeat the TD3 paper's numbers, which "
              "are over 10 trials; `suite/data/published_results.csv` in this repository), shown for comparison and never mixed with the measured "
              "numbers. A measured cell names its number of seeds and its budget where they differ from the paper's.",
              ""]
-    lines += _claims_section(experiment, beyond, display, env_names)
-    lines += beyond["factorial"]
-    lines += ["## Max Average Return (measured)", "", "\n".join(tables.render(c, display, env_names, "markdown") for c in cells_per_block),
+    lines += _claims_section(stored, found)
+    lines += found.factorial
+    lines += ["## Max Average Return (measured)", "", "\n".join(tables.render(c, display, env_names, "markdown") for c in found.cells_per_block),
               "## Max Average Return (published, the paper's Table 1)", "", tables.render_published("markdown"),
               "## Figures", "", "Each curve is the mean over seeds at every point all of its seeds reached, shaded ± "
               "one sample standard deviation across seeds (ddof 1, as in the tables; none with one seed), of the evaluation return on "
@@ -472,29 +495,29 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
               "method's number of seeds.", ""]
     for figure in experiment.figures:
         lines += [f"### {figure.title}", "", f"![{figure.name}]({figure.name}.png) ([PDF]({figure.name}.pdf))", ""]
-    lines += reached
+    lines += found.reached
     lines += ["## Beyond the paper: aggregate scores", "", aggregate.__doc__.strip().replace("\n", " "), "",
               "![aggregate](fig_aggregate.png) ([PDF](fig_aggregate.pdf))", ""]
     lines += _anchors_table(experiment, env_names)
-    if not beyond["aggregate"].empty:
+    if not found.aggregate.empty:
         lines += ["| group | method | runs (n) | tasks | IQM (the mean where n < 4) | 95% CI |", "|---|---|---|---|---|---|"]
         lines += [f"| {r.group} | {display[r.algo]} | {r.runs} | {r.tasks} | {r.iqm:.3f}"
                   f"{'' if r.runs >= 4 else ' (mean)'} | [{r.ci_low:.3f}, {r.ci_high:.3f}] |"
-                  for r in beyond["aggregate"].itertuples()]
+                  for r in found.aggregate.itertuples()]
         lines.append("")
-        if beyond["aggregate"].groupby("group")["tasks"].nunique().gt(1).any():
+        if found.aggregate.groupby("group")["tasks"].nunique().gt(1).any():
             lines += ["The methods of a group were not all run on the same tasks: compare IQMs only between methods "
                       "with the same tasks (the per-task comparisons below set methods side by side on one task).", ""]
-    if beyond["left_out"]:
+    if found.left_out:
         lines += [f"Left out of the aggregate (no fixed 0 and 1 points for it in suite/data/score_references.csv): "
-                  f"{', '.join(env_names.get(e, e) for e in beyond['left_out'])}.", ""]
+                  f"{', '.join(env_names.get(e, e) for e in found.left_out)}.", ""]
     lines += [f"- P({display[better]} > {display[baseline]}): {'n/a (missing runs)' if p is None else f'{p:.3f}'}"
-              for (better, baseline), p in beyond["improvements"].items()]
-    if not beyond["comparisons"].empty:
+              for (better, baseline), p in found.improvements.items()]
+    if not found.comparisons.empty:
         lines += ["", "### Per task: the difference of final scores", "", compare.__doc__.strip().replace("\n", " "),
-                  f"The family here is this table's {_plural(len(beyond['comparisons']), 'row')}.", ""]
-        if not compare.family_can_resolve(beyond["comparisons"]):
-            lines += [_cannot_resolve(beyond["comparisons"]), ""]
+                  f"The family here is this table's {_plural(len(found.comparisons), 'row')}.", ""]
+        if not compare.family_can_resolve(found.comparisons):
+            lines += [compare.cannot_resolve(found.comparisons, "test"), ""]
         lines += ["| task | method | baseline | seeds | mean ± sample std | baseline mean ± sample std | difference [95% CI] | "
                   "P(method > baseline) | Mann-Whitney p | Holm-adjusted p | verdict |",
                   "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -503,41 +526,43 @@ def _index(experiment, runs, off_budget, budgets, cells_per_block, display, env_
                   f"{r.baseline_std:.1f} | {r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | "
                   f"{r.p_improvement:.2f} | {'—' if pd.isna(r.mann_whitney_p) else f'{r.mann_whitney_p:.3f}'} | "
                   f"{'—' if pd.isna(r.holm_p) else f'{r.holm_p:.3f}'} | {r.verdict} |"
-                  for r in beyond["comparisons"].itertuples()]
-    lines += _final_scores_table(experiment, beyond["scores"], display, env_names)
-    if out / "fig_context.png" in written:
+                  for r in found.comparisons.itertuples()]
+    lines += _final_scores_table(experiment, stored.planned(stored.scores), display, env_names)
+    if out / "fig_context.png" in found.written:
         lines += ["", "### The context switches of Active Multi-step TD", "",
                   "![context](fig_context.png) ([PDF](fig_context.pdf))"]
-    if out / "fig_selection.png" in written:
+    if out / "fig_selection.png" in found.written:
         lines += ["", "### The selection pattern of one Active Multi-step TD episode", "",
                   "![selection](fig_selection.png) ([PDF](fig_selection.pdf))"]
-    if not beyond["speed"].empty:
+    if not found.speed.empty:
         lines += ["", "### Speed", "", "The median over each method's finished runs of the environment steps per second "
                   "of wall time that each run recorded (a run that shared its machine with others, as a study's runs "
                   "do, records less than it would alone; `benchmarks/` measures speed).", "",
                   "| method | median env steps/s |", "|---|---|"]
-        lines += [f"| {display.get(r.algo, r.algo)} | {r[2]:.1f} |" for r in beyond["speed"].itertuples()]
+        lines += [f"| {display.get(r.algo, r.algo)} | {r[2]:.1f} |" for r in found.speed.itertuples()]
     lines.append("")
-    if others:
-        lines += ["## Other finished runs of this profile (not in the experiment)", "", others]
-    lines += identity.section(_planned_only(experiment, done), experiment.method_names(), experiment.envs(), display,
+    if found.others:
+        lines += ["## Other finished runs of this profile (not in the experiment)", "",
+                  "Max Average Return, as in Table 1: a cell names its seeds, and its budget where it differs from "
+                  "the paper's.", "", found.others]
+    lines += identity.section(stored.planned(done), experiment.method_names(), experiment.envs(), display,
                               env_names)
-    not_done = _planned_only(experiment, runs[runs.state != RunState.DONE])   # not another experiment's runs
+    not_done = stored.planned(runs[runs.state != RunState.DONE])   # not another experiment's runs
     lines += ["## Missing, failed and excluded runs", ""]
-    absent = [f"{env_names.get(env, env)}: {', '.join(methods)}" for env, methods in missing.items() if methods]
-    for cells in cells_per_block:
+    absent = [f"{env_names.get(env, env)}: {', '.join(methods)}" for env, methods in found.missing.items() if methods]
+    for cells in found.cells_per_block:
         absent += [f"{env_names.get(env, env)} (Table 1): {display[m]}" for (env, m), c in cells.items()
-                   if c is None and display[m] not in missing.get(env, [])]
+                   if c is None and display[m] not in found.missing.get(env, [])]
     lines += [f"- no finished run: {entry}" for entry in absent] or ["- every panel has all its methods"]
     lines += [f"- {r.env}/{r.algo}/seed-{r.seed}: {r.state}" + (f" ({r.reason})" if r.reason else "")
               for r in not_done.itertuples()]
-    every_stored = pd.concat([runs, off_budget])
-    stored = set(zip(every_stored.env, every_stored.algo, every_stored.seed))
+    every_stored = pd.concat([runs, stored.off_budget])
+    started = set(zip(every_stored.env, every_stored.algo, every_stored.seed))
     not_started = [f"{env}/{method}/seed-{seed}" for env, method, seed in planned
-                   if (env, method, seed) not in stored]
+                   if (env, method, seed) not in started]
     if not_started:
         lines.append(f"- not started ({len(not_started)}): {', '.join(not_started)}")
     lines += [f"- excluded: {r.env}/{r.algo}/seed-{r.seed} has a budget of {r.budget:,} {r.unit}, not the "
-              f"profile's {budgets[r.env]:,}" for r in off_budget.itertuples()]
-    lines += ["", "## Files", ""] + [f"- `{p.relative_to(out)}`" for p in written]
+              f"profile's {stored.budgets[r.env]:,}" for r in stored.off_budget.itertuples()]
+    lines += ["", "## Files", ""] + [f"- `{p.relative_to(out)}`" for p in found.written]
     return "\n".join(lines) + "\n"

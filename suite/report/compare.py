@@ -86,16 +86,38 @@ def adjusted(table: pd.DataFrame) -> pd.DataFrame:
     return table
 
 
-def family_can_resolve(table: pd.DataFrame) -> bool:
-    """Whether any row of the family could reach ALPHA after Holm's adjustment, were every seed of one method
-    above every seed of the other: m × the smallest p that its seeds allow."""
+def _floor(table: pd.DataFrame) -> tuple[int, float]:
+    """The family's tests m and the smallest p any of them could give, were every seed of one method above
+    every seed of the other (1 with no test)."""
     tested = table[table["mann_whitney_p"].notna()]
-    return any(len(tested) * smallest_p(r.seeds, r.baseline_seeds) < ALPHA for r in tested.itertuples())
+    return len(tested), min((smallest_p(r.seeds, r.baseline_seeds) for r in tested.itertuples()), default=1.0)
+
+
+def family_can_resolve(table: pd.DataFrame) -> bool:
+    """Whether any row of the family could reach ALPHA after Holm's adjustment: m × the smallest p that its
+    seeds allow."""
+    tests, best = _floor(table)
+    return tests * best < ALPHA
+
+
+def cannot_resolve(table: pd.DataFrame, unit: str) -> str:
+    """The sentence a report prints above a family that `family_can_resolve` says can resolve nothing."""
+    tests, best = _floor(table)
+    return (f"**This family cannot resolve anything:** with {tests} {unit}{'' if tests == 1 else 's'} and these "
+            f"seeds, the smallest Holm-adjusted p any of them could reach (every seed of one method above every seed "
+            f"of the other) is {tests} × {best:.4f} = {tests * best:.3f}, not under {ALPHA:g}; every verdict below "
+            "is *not resolved* whatever the runs did. Read the sizes, their intervals and P(method > baseline), or "
+            "run more seeds.")
 
 
 def spread(values: np.ndarray) -> float:
     """The sample standard deviation (NaN for one value)."""
     return float(values.std(ddof=SPREAD_DDOF)) if len(values) > 1 else float("nan")
+
+
+COLUMNS = ["env", "method", "baseline", "seeds", "baseline_seeds", "mean", "std", "baseline_mean", "baseline_std",
+           "difference", "ci_low", "ci_high", "p_improvement", "mann_whitney_p", "verdict"]
+"""A `per_task` row's fields."""
 
 
 def per_task(scores: pd.DataFrame, better: str, baseline: str) -> pd.DataFrame:
@@ -116,4 +138,25 @@ def per_task(scores: pd.DataFrame, better: str, baseline: str) -> pd.DataFrame:
                      "ci_high": high,
                      "p_improvement": float((x[:, None] > y[None, :]).mean() + 0.5 * (x[:, None] == y[None, :]).mean()),
                      "mann_whitney_p": p_value, "verdict": verdict(low, high, len(x), len(y), p_value)})
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=COLUMNS)
+
+
+NOT_MEASURED = "no finished runs of both yet"
+
+
+def family(scores: pd.DataFrame, tests: list[tuple[str, str, str]]) -> pd.DataFrame:
+    """One `per_task` row per (task, method, baseline) of `tests`, in their order, taken as one family: Holm
+    over the rows where both methods have runs and the verdicts on it; a row without runs of both has 0 seeds
+    and the verdict NOT_MEASURED (a report's claims table, a factorial's effects)."""
+    rows = []
+    for env, method, baseline in tests:
+        task = scores[scores.env == env] if not scores.empty else scores
+        result = per_task(task, method, baseline) if not task.empty else pd.DataFrame()
+        rows.append(result.iloc[0].to_dict() if not result.empty else
+                    {"env": env, "method": method, "baseline": baseline, "seeds": 0, "baseline_seeds": 0,
+                     "verdict": NOT_MEASURED})
+    frame = pd.DataFrame(rows, columns=[*COLUMNS, "holm_p"])
+    measured = frame["seeds"].gt(0) & frame["baseline_seeds"].gt(0)
+    if measured.any():
+        frame.loc[measured, ["holm_p", "verdict"]] = adjusted(frame[measured])[["holm_p", "verdict"]]
+    return frame

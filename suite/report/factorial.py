@@ -50,18 +50,10 @@ def effects(scores: pd.DataFrame, design: Factorial) -> pd.DataFrame:
         for j in range(len(design.columns.levels) - 1):
             pairs.append((design.columns.name, design.columns.levels[j], design.columns.levels[j + 1], held,
                           design.cells[i][j], design.cells[i][j + 1]))
-    task = scores[scores.env == design.env] if not scores.empty else scores
-    rows = []
-    for factor, low, high, held, baseline, method in pairs:
-        row = {"factor": factor, "from_level": low, "to_level": high, "held_at": held, "method": method, "baseline": baseline}
-        result = compare.per_task(task, method, baseline) if not task.empty else pd.DataFrame()
-        rows.append({**row, **(result.iloc[0].drop(["env", "method", "baseline"]).to_dict() if not result.empty
-                               else {"seeds": 0, "baseline_seeds": 0, "verdict": "no runs of both yet"})})
-    frame = pd.DataFrame(rows)
-    measured = frame["seeds"].gt(0) & frame["baseline_seeds"].gt(0)
-    if measured.any():                    # the table's effects are one family: Holm over them, verdicts on it
-        frame.loc[measured, ["holm_p", "verdict"]] = compare.adjusted(frame[measured])[["holm_p", "verdict"]]
-    return frame
+    found = compare.family(scores, [(design.env, method, baseline) for *_, baseline, method in pairs])
+    named = pd.DataFrame([{"factor": factor, "from_level": low, "to_level": high, "held_at": held}
+                          for factor, low, high, held, *_ in pairs])
+    return pd.concat([named, found.drop(columns="env")], axis=1)
 
 
 def diagnostic(episodes: pd.DataFrame, design: Factorial) -> dict[str, float | None]:
@@ -101,12 +93,8 @@ def section(design: Factorial, scores: pd.DataFrame, episodes: pd.DataFrame, dis
     lines += ["", f"Each factor's effect between adjacent levels with the other held fixed (difference of final "
               f"scores, 95% bootstrap interval, Mann-Whitney p and its Holm adjustment over the table's "
               f"{len(found)} effects; the verdict rule of the comparisons below, on the adjusted p), at {budget}:", ""]
-    tested = found[found["seeds"].gt(0) & found["baseline_seeds"].gt(0)]
-    if not tested.empty and not compare.family_can_resolve(tested):
-        best = min(compare.smallest_p(r.seeds, r.baseline_seeds) for r in tested.itertuples())
-        lines += [f"With {len(tested)} effects and these seeds the smallest Holm-adjusted p any effect could reach is "
-                  f"{len(tested)} × {best:.4f} = {len(tested) * best:.3f}, not under {compare.ALPHA:g}: no effect "
-                  "can be resolved, whatever the runs did; the sizes below are what this budget can say.", ""]
+    if not compare.family_can_resolve(found):
+        lines += [compare.cannot_resolve(found, "effect"), ""]
     lines += ["| factor | from → to | at | seeds | difference [95% CI] | Mann-Whitney p (Holm) | verdict |",
               "|---|---|---|---|---|---|---|"]
     for e in found.itertuples():
