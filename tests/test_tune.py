@@ -187,3 +187,41 @@ def test_the_report_names_trials_that_repeated_an_earlier_setting():
         trial.suggest_int("K", params["K"], params["K"])
         study.tell(trial, 1.0 if state == TrialState.COMPLETE else None, state=state)
     assert repeated_settings(study) == [(3, 0), (4, 2)]
+
+
+def test_the_tune_plots_name_the_objective_and_count_trials_in_whole_numbers():
+    """Optuna labels every axis "Objective Value" and puts ticks at 0.5 trials: the report names the objective
+    and its budget, and ticks trials at integers."""
+    import matplotlib.pyplot as plt
+    from suite.tune.report import relabel
+    study = optuna.create_study(direction="maximize", sampler=optuna.samplers.RandomSampler(seed=0))
+    study.optimize(lambda t: t.suggest_int("K", 1, 16) + t.suggest_float("beta", 0.01, 100, log=True), n_trials=3)
+    ax = optuna.visualization.matplotlib.plot_optimization_history(study)
+    assert ax.get_ylabel() == "Objective Value" and any(not float(t).is_integer() for t in ax.get_xticks())
+    relabel(ax.figure, "AUC of the evaluation return, 200 episodes", "AUC of the evaluation return", True)
+    assert ax.get_ylabel() == "AUC of the evaluation return, 200 episodes"
+    assert "AUC of the evaluation return" in [t.get_text() for t in ax.get_legend().get_texts()]
+    assert all(float(t).is_integer() for t in ax.get_xticks())
+    plt.close(ax.figure)
+
+
+def test_the_tune_readme_shows_its_plots_inline_with_what_each_measures(tmp_path):
+    from suite.tune.report import write_outputs
+    from suite.tune.space import build_space
+    from suite.tune.study import TuneSpec
+    study = optuna.create_study(direction="maximize", sampler=optuna.samplers.RandomSampler(seed=0))
+    for value in (3.0, 5.0, 4.0):
+        trial = study.ask()
+        trial.suggest_int("K", 1, 16)
+        trial.suggest_float("beta", 0.01, 100, log=True)
+        trial.report(value / 2, step=5)
+        study.tell(trial, value)
+    spec = TuneSpec(algo="amtd", env="Hopper-v5", profile="smoke", steps=2000, episodes=None, seeds=(0,),
+                    dimensions=tuple(build_space(AMTDConfig, None, [])), fixed={},
+                    study="s", storage="journal:x", sampler="random", pruner="median", objective="auc", trials=3,
+                    results=tmp_path)
+    write_outputs(study, spec, tmp_path / "out")
+    readme = (tmp_path / "out" / "README.md").read_text()
+    for name in ("history", "intermediate", "importances", "contour_K_beta"):
+        assert f"![{name}]({name}.png)" in readme and (tmp_path / "out" / f"{name}.png").is_file()
+    assert "AUC of the evaluation return (its mean over training) at 2000 steps" in readme

@@ -13,9 +13,12 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import optuna  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 from optuna.trial import TrialState  # noqa: E402
 
+from suite.envs.registry import env_spec  # noqa: E402
 from suite.run.provenance import git_commit  # noqa: E402
+from suite.tune.space import OBJECTIVE_NAMES  # noqa: E402
 from suite.tune.study import TuneSpec  # noqa: E402
 
 
@@ -23,8 +26,26 @@ FEW_TRIALS = 20
 """Below this many complete trials the report says that its plots are a sketch."""
 
 
-def _save(axes, path: Path) -> Path:
+def relabel(figure, objective: str, short: str, integer_x: bool, xlabel: str | None = None) -> None:
+    """Optuna's figure with the objective named wherever it says "Objective Value" or "Intermediate Value"
+    (axis, colour bar, legend), whole-number ticks on the main axis where its x is trial numbers or an integer
+    parameter, and the main axis' x label where given."""
+    for ax in figure.axes:
+        if ax.get_ylabel() in ("Objective Value", "Intermediate Value"):
+            ax.set_ylabel(objective)
+        legend = ax.get_legend()
+        for text in legend.get_texts() if legend else []:
+            if text.get_text() == "Objective Value":
+                text.set_text(short)
+    if integer_x:
+        figure.axes[0].xaxis.set_major_locator(MaxNLocator(integer=True))
+    if xlabel:
+        figure.axes[0].set_xlabel(xlabel)
+
+
+def _save(axes, path: Path, *labels) -> Path:
     figure = axes.figure if hasattr(axes, "figure") else axes.flat[0].figure
+    relabel(figure, *labels)
     figure.set_size_inches(7.5, 5.0)
     figure.tight_layout()
     figure.savefig(path, dpi=120)
@@ -73,29 +94,39 @@ def write_outputs(study: optuna.Study, spec: TuneSpec, out: Path) -> list[Path]:
             f"set = {{ {sets} }}\n")
         written += [out / "best.json", out / "best_command.txt", out / "best_variant.toml"]
     names = [d.name for d in spec.dimensions]
-    plots = [("history.png", lambda: optuna.visualization.matplotlib.plot_optimization_history(study), 1),
-             ("intermediate.png", lambda: optuna.visualization.matplotlib.plot_intermediate_values(study), 1),
-             ("importances.png", lambda: optuna.visualization.matplotlib.plot_param_importances(study), 2)]
+    budget = (f"{spec.steps} steps" if spec.steps else f"{spec.episodes} episodes" if spec.episodes
+              else f"the {spec.profile} profile's budget")
+    short = OBJECTIVE_NAMES[spec.objective].split(" (")[0]
+    objective = f"{short}, {budget}"
+    unit = "steps" if spec.steps else "episodes" if spec.episodes else env_spec(spec.env).budget_unit
+    plots = [("history.png", lambda: optuna.visualization.matplotlib.plot_optimization_history(study), True, None, 1),
+             ("intermediate.png", lambda: optuna.visualization.matplotlib.plot_intermediate_values(study), False,
+              f"training {unit} (the trial's seeds one after another)", 1),
+             ("importances.png", lambda: optuna.visualization.matplotlib.plot_param_importances(
+                 study, evaluator=optuna.importance.PedAnovaImportanceEvaluator()), False, None, 2)]
     if {"K", "beta"} <= set(names):
-        plots.append(("contour_K_beta.png",
-                      lambda: optuna.visualization.matplotlib.plot_contour(study, params=["K", "beta"]), 2))
+        plots.append(("contour_K_beta.png", lambda: optuna.visualization.matplotlib.plot_contour(
+            study, params=["K", "beta"]), True, None, 2))
+    drawn: list[Path] = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        for name, plot, needed in plots:
+        for name, plot, integer_x, xlabel, needed in plots:
             if len(complete) < needed:
                 notes.append(f"`{name}`: not drawn, it needs {needed} complete trials ({len(complete)} so far)")
                 continue
             try:
-                written.append(_save(plot(), out / name))
+                drawn.append(_save(plot(), out / name, objective, short, integer_x, xlabel))
             except (ValueError, RuntimeError) as error:
                 notes.append(f"`{name}`: not drawn ({error})")
+    written += drawn
     lines = [f"# Study `{spec.study}`", "",
              f"Written {datetime.datetime.now().isoformat(timespec='seconds')} at commit {git_commit()} from "
              f"storage `{spec.storage}`.", "",
              f"- method: `{spec.algo}` on `{spec.env}`, profile `{spec.profile}`"
              + (f", budget {spec.steps} steps" if spec.steps else f", budget {spec.episodes} episodes"
                 if spec.episodes else ", the profile's budget") + f", seeds {', '.join(map(str, spec.seeds))}",
-             f"- objective: {spec.objective} (maximised), sampler {spec.sampler}, pruner {spec.pruner}",
+             f"- objective: `{spec.objective}`, the {OBJECTIVE_NAMES[spec.objective]} at {budget} (maximised), sampler {spec.sampler}, pruner "
+             f"{spec.pruner}",
              "- space: " + ", ".join(f"{d.name} ~ {d.distribution}{tuple(d.arguments)}" for d in spec.dimensions),
              f"- trials: {', '.join(f'{n} {k}' for k, n in counts.items())} (asked for {spec.trials})"]
     repeats = repeated_settings(study)
@@ -115,6 +146,14 @@ def write_outputs(study: optuna.Study, spec: TuneSpec, out: Path) -> list[Path]:
                       ""]
     else:
         lines += ["No trial has completed yet.", ""]
+    captions = {"history.png": f"Each trial's {short} (the mean over its seeds) and the best so far.",
+                "intermediate.png": f"The {short} of each trial's curve so far, at every evaluation: what the pruner "
+                                    "compares. A trial's seeds run one after another along the x axis.",
+                "importances.png": f"The share of the {short}'s variation over the trials that each parameter "
+                                   "explains (Optuna's PED-ANOVA evaluator).",
+                "contour_K_beta.png": f"The {short} over K and β, interpolated between the trials (the dots)."}
+    for path in drawn:
+        lines += [f"### {path.stem}", "", captions[path.name], "", f"![{path.stem}]({path.name})", ""]
     lines += ["Every trial's runs are stored under " f"`{spec.trial_root}/trial-<n>/`; open the study in "
               f"optuna-dashboard with `optuna-dashboard {spec.storage.removeprefix('journal:')}`.", "", "## Files", ""]
     lines += [f"- [`{p.name}`]({p.name})" for p in written] + [f"- {note}" for note in notes]

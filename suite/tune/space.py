@@ -18,7 +18,10 @@ from suite.core.errors import UsageError
 DISTRIBUTIONS = ("uniform", "loguniform", "int", "logint", "choice")
 SAMPLERS = ("tpe", "random", "grid")
 PRUNERS = ("median", "halving", "none")
-OBJECTIVES = ("auc", "max-average-return")
+OBJECTIVE_NAMES = {"auc": "AUC of the evaluation return (its mean over training)",
+                   "max-average-return": "Max Average Return (the best evaluation of the seed-mean curve)"}
+"""What each objective measures, in the words the tune report's axes use."""
+OBJECTIVES = tuple(OBJECTIVE_NAMES)
 DEFAULT_SPACE = {"K": "int(1,16)", "beta": "loguniform(1e-2,1e2)"}
 """The paper's two knobs: the interval length K and the weight β of the policy term, β on the normalised
 score (method.md §5): 0.01 is nearly the TD error alone, 100 nearly the policy term alone."""
