@@ -73,24 +73,27 @@ def normalised_term(values: torch.Tensor, norm: ScoreNorm) -> torch.Tensor:
     return rank.to(values.dtype) / (distinct.numel() - 1)
 
 
-def score_parts(td_term: torch.Tensor, policy_term: torch.Tensor, beta: float, norm: ScoreNorm = "none",
-                terms: ScoreTerms = "both") -> tuple[torch.Tensor, torch.Tensor]:
-    """The two summands of L(t): N(δ_t²) and β·N(P_t), with the one that `terms` leaves out at zero."""
-    td, policy = normalised_term(td_term, norm), normalised_term(policy_term, norm)
-    if terms == "td":
-        return td, torch.zeros_like(policy)
-    if terms == "policy":
-        return torch.zeros_like(td), policy
-    return td, beta * policy
+class Score(NamedTuple):
+    """L(t) per step and its two summands, kept apart for the selection trace."""
+
+    td: torch.Tensor        # N(δ_t²)
+    policy: torch.Tensor    # β · N(P_t)
+    total: torch.Tensor     # L(t)
 
 
 def selection_score(td_term: torch.Tensor, policy_term: torch.Tensor, beta: float, norm: ScoreNorm = "none",
-                    terms: ScoreTerms = "both") -> torch.Tensor:
+                    terms: ScoreTerms = "both") -> Score:
     """L(t) = N(δ_t²) + β · N(P_t) (`eq:selection`, `eq:selection2`), N the normalisation `norm`, P the policy
     term (discrete: H(π(·|s_t)); continuous: ‖∇_θ log π_θ(a_t|s_t)‖²). `terms` keeps one end point alone:
     `td` is N(δ²) (the same choice as β = 0), `policy` is N(P)."""
-    td, policy = score_parts(td_term, policy_term, beta, norm, terms)
-    return td + policy
+    td, policy = normalised_term(td_term, norm), normalised_term(policy_term, norm)
+    if terms == "td":
+        policy = torch.zeros_like(policy)
+    elif terms == "policy":
+        td = torch.zeros_like(td)
+    else:
+        policy = beta * policy
+    return Score(td, policy, td + policy)
 
 
 def agreement(term: torch.Tensor, selected: torch.Tensor, interval: int) -> float | None:
@@ -223,11 +226,10 @@ class ActiveSelection:
 
         def scores() -> torch.Tensor:
             td_term, policy_term = terms()
-            td_score, policy_score = score_parts(td_term, policy_term, config.beta, config.score_norm,
-                                                 config.score_terms)
-            scored.update(td_term=td_term, policy_term=policy_term, td_score=td_score, policy_score=policy_score,
-                          score=td_score + policy_score)
-            return scored["score"]
+            score = selection_score(td_term, policy_term, config.beta, config.score_norm, config.score_terms)
+            scored.update(td_term=td_term, policy_term=policy_term, td_score=score.td, policy_score=score.policy,
+                          score=score.total)
+            return score.total
 
         return scores
 

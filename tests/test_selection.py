@@ -25,30 +25,33 @@ def test_schedule_cycles_through_the_interval_list():
 
 
 def test_the_raw_score_is_squared_td_error_plus_beta_policy_term():
-    scores = selection_score(torch.tensor([4.0, 1.0]), torch.tensor([0.5, 1.0]), beta=0.1, norm="none")
-    torch.testing.assert_close(scores, torch.tensor([4.05, 1.1]))
+    score = selection_score(torch.tensor([4.0, 1.0]), torch.tensor([0.5, 1.0]), beta=0.1, norm="none")
+    torch.testing.assert_close(score.total, torch.tensor([4.05, 1.1]))
+    torch.testing.assert_close(score.td, torch.tensor([4.0, 1.0]))
+    torch.testing.assert_close(score.policy, torch.tensor([0.05, 0.1]))
 
 
 def test_mean_normalisation_puts_both_terms_on_one_scale():
     td, policy = torch.tensor([1.0, 3.0, 0.0, 4.0]), torch.tensor([2000.0, 0.0, 6000.0, 0.0])
     # ⟨δ²⟩ = 2, ⟨P⟩ = 2000: N(δ²) = [.5, 1.5, 0, 2], N(P) = [1, 0, 3, 0]
-    torch.testing.assert_close(selection_score(td, policy, beta=1.0, norm="mean"), torch.tensor([1.5, 1.5, 3.0, 2.0]))
-    torch.testing.assert_close(selection_score(td, policy, beta=0.5, norm="mean"), torch.tensor([1.0, 1.5, 1.5, 2.0]))
+    torch.testing.assert_close(selection_score(td, policy, beta=1.0, norm="mean").total, torch.tensor([1.5, 1.5, 3.0, 2.0]))
+    torch.testing.assert_close(selection_score(td, policy, beta=0.5, norm="mean").total, torch.tensor([1.0, 1.5, 1.5, 2.0]))
 
 
 def test_rank_normalisation_is_the_dense_rank_in_zero_one_with_ties_shared():
     torch.testing.assert_close(normalised_term(torch.tensor([5.0, 1e-3, 5.0, 70.0]), "rank"),
                                torch.tensor([0.5, 0.0, 0.5, 1.0]))
     td, policy = torch.tensor([1.0, 3.0, 2.0]), torch.tensor([300.0, 100.0, 200.0])
-    torch.testing.assert_close(selection_score(td, policy, beta=1.0, norm="rank"), torch.tensor([1.0, 1.0, 1.0]))
-    torch.testing.assert_close(selection_score(td, policy, beta=2.0, norm="rank"), torch.tensor([2.0, 1.0, 1.5]))
+    torch.testing.assert_close(selection_score(td, policy, beta=1.0, norm="rank").total, torch.tensor([1.0, 1.0, 1.0]))
+    torch.testing.assert_close(selection_score(td, policy, beta=2.0, norm="rank").total, torch.tensor([2.0, 1.0, 1.5]))
 
 
 def test_the_end_points_keep_one_term_alone():
     td, policy = torch.tensor([1.0, 3.0, 2.0]), torch.tensor([300.0, 100.0, 200.0])
     for norm in ("rank", "mean", "none"):
-        torch.testing.assert_close(selection_score(td, policy, 7.0, norm, "td"), selection_score(td, policy, 0.0, norm))
-        torch.testing.assert_close(selection_score(td, policy, 7.0, norm, "policy"), normalised_term(policy, norm))
+        torch.testing.assert_close(selection_score(td, policy, 7.0, norm, "td").total,
+                                   selection_score(td, policy, 0.0, norm).total)
+        torch.testing.assert_close(selection_score(td, policy, 7.0, norm, "policy").total, normalised_term(policy, norm))
 
 
 def test_degenerate_terms_normalise_to_zero_instead_of_dividing_by_nothing():
@@ -58,7 +61,7 @@ def test_degenerate_terms_normalise_to_zero_instead_of_dividing_by_nothing():
         assert torch.isfinite(normalised_term(torch.tensor([3.0]), norm)).all()          # a one-step episode
     assert normalised_term(torch.full((3,), 2.0), "rank").tolist() == [0.0] * 3          # a constant term
     # the TD error alone decides where the policy term is zero over the episode
-    assert argmax_in_intervals(selection_score(torch.tensor([1.0, 5.0, 2.0, 0.5]), torch.zeros(4), 1.0, "mean"),
+    assert argmax_in_intervals(selection_score(torch.tensor([1.0, 5.0, 2.0, 0.5]), torch.zeros(4), 1.0, "mean").total,
                                4).tolist() == [1]
 
 
@@ -86,3 +89,17 @@ def test_agreement_counts_only_intervals_where_the_term_is_not_zero():
     assert agreement(term, torch.tensor([0, 3, 5]), 2) == 1.0
     assert agreement(term, torch.tensor([0, 3, 4]), 2) == 0.0
     assert agreement(torch.zeros(6), torch.tensor([0, 2, 4]), 2) is None
+
+
+def test_an_agents_selection_keeps_the_argmax_of_its_score_per_interval_and_traces_its_parts():
+    """ActiveSelection.choose as amtd and active-ac call it: K = 2 over 5 steps, mean-normalised, β = 0.5.
+    ⟨δ²⟩ = 2, ⟨P⟩ = 4: N(δ²) = [.5, 2, 0, 1.5, 1], β·N(P) = [.5, 0, 1, .125, .875], L = [1, 2, 1, 1.625, 1.875]:
+    kept 1 of [0, 1], 3 of [2, 3] and 4 (alone), gaps to the next kept step (or the end) 2, 1, 1."""
+    from algorithms.selection import ActiveSelection, SelectionConfig
+    selection = ActiveSelection(SelectionConfig(intervals=(2,), beta=0.5, score_norm="mean"), seed=0)
+    td, policy = torch.tensor([1.0, 4.0, 0.0, 3.0, 2.0]), torch.tensor([4.0, 0.0, 8.0, 1.0, 7.0])
+    chosen = selection.choose(5, lambda: (td, policy))
+    assert chosen.selected.tolist() == [1, 3, 4] and chosen.interval == 2
+    torch.testing.assert_close(chosen.trace.score, torch.tensor([1.0, 2.0, 1.0, 1.625, 1.875]))
+    torch.testing.assert_close(chosen.trace.policy_score, torch.tensor([0.5, 0.0, 1.0, 0.125, 0.875]))
+    assert chosen.diagnostics["selection/kept"] == 3.0 and chosen.diagnostics["selection/mean_gap"] == 4 / 3
