@@ -5,7 +5,9 @@ dropped call) in the modules of `[tool.mutmut] only_mutate` in pyproject.toml an
 listed there that reach the mutated function; a mutant that no test fails on "survived". This script runs
 it in a scratch copy of the repository's tracked files (so the work tree gets no `mutants/` and a study
 running from it is not disturbed), optionally narrowed to some of the modules, and prints the score and
-every survivor, the lines that docs/mutation.md records.
+every survivor, the lines that docs/mutation.md records. Tests that run the CLI in a subprocess are skipped
+(SUITE_IN_PROCESS_TESTS_ONLY): mutmut maps a test to the functions it reaches in its own process only, so
+they would run in its clean and stats passes and never for a mutant.
 
     python scripts/mutation_score.py --children 2                       # every scoped module
     python scripts/mutation_score.py --only "suite/report/*" --children 1
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -61,7 +64,7 @@ def main() -> int:
         scope = tomllib.loads(config)["tool"]["mutmut"]["only_mutate"]
         started = time.monotonic()
         run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(args.children)], cwd=work,
-                             capture_output=True, text=True)
+                             capture_output=True, text=True, env={**os.environ, "SUITE_IN_PROCESS_TESTS_ONLY": "1"})
         results = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=work,
                                  capture_output=True, text=True)
         if run.returncode != 0 and not results.stdout.strip():

@@ -8,10 +8,15 @@ import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL_NETS = ["actor_hidden=[32,32]", "critic_hidden=[32,32]"]
+IN_PROCESS_ONLY = os.environ.get("SUITE_IN_PROCESS_TESTS_ONLY") == "1"
+"""Set by scripts/mutation_score.py: mutmut attributes a test to the functions it calls in its own process,
+so a test that runs the CLI in a subprocess is never chosen for a mutant and only costs its clean runs."""
 
 
 def suite_cli(*args: str, cwd: Path | None = None, check: bool = False) -> subprocess.CompletedProcess:
     """Run the installed CLI as a user would, in a subprocess."""
+    if IN_PROCESS_ONLY:
+        pytest.skip("runs the CLI in a subprocess (SUITE_IN_PROCESS_TESTS_ONLY)")
     env = {**os.environ, "COLUMNS": "200"}
     result = subprocess.run([sys.executable, "-m", "suite", *args], capture_output=True, text=True,
                             cwd=cwd or ROOT, env=env, timeout=900)

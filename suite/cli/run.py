@@ -154,10 +154,10 @@ def held(run_dir: Path):
 
 
 def _last_eval(run_dir: Path) -> str:
-    path = run_dir / "eval.csv"
-    if not path.exists():
-        return "n/a"
-    import pandas as pd
-    frame = pd.read_csv(path)
-    return f"{frame['return_mean'].iloc[-1]:.2f}" if len(frame) else "n/a"
+    from suite.run.store import UnreadableFile, read_table
+    try:
+        frame = read_table(run_dir, "eval.csv")
+    except UnreadableFile as error:
+        return f"unreadable ({error})"
+    return f"{frame['return_mean'].iloc[-1]:.2f}" if frame is not None and len(frame) else "n/a"
 

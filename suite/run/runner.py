@@ -15,7 +15,7 @@ import torch
 
 from suite.core import config as cfg
 from suite.core.errors import UsageError
-from suite.envs.registry import Profile, plan_env, profile, with_env_kwargs
+from suite.envs.registry import Profile, env_spec, plan_env, profile, with_env_kwargs
 from suite.methods.registry import algorithm, check_compatible
 from suite.methods.variant import Method, registered_method
 from suite.run import checkpoint
@@ -56,19 +56,13 @@ def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile 
         raise UsageError(f"threads must be >= 1, got {threads}")
     if not math.isfinite(checkpoint_every_s) or checkpoint_every_s < 0:
         raise UsageError(f"--checkpoint-every must be a finite number of seconds >= 0, got {checkpoint_every_s}")
-    plan = plan_env(env, prof)
-    check_compatible(entry, env, plan.spec.kind)
-    budget = None
-    if steps is not None:
-        if plan.spec.kind == "discrete":
-            raise UsageError(f"{env} is discrete and budgets in episodes: use --episodes, not --steps")
-        budget = steps
-    if episodes is not None:
-        if plan.spec.kind == "continuous":
-            raise UsageError(f"{env} is continuous and budgets in steps: use --steps, not --episodes")
-        budget = episodes
-    if budget is not None:
-        plan = plan_env(env, prof, budget)
+    kind = env_spec(env).kind
+    check_compatible(entry, env, kind)
+    if steps is not None and kind == "discrete":
+        raise UsageError(f"{env} is discrete and budgets in episodes: use --episodes, not --steps")
+    if episodes is not None and kind == "continuous":
+        raise UsageError(f"{env} is continuous and budgets in steps: use --steps, not --episodes")
+    plan = plan_env(env, prof, steps if steps is not None else episodes)
     if env_kwargs:
         plan = dataclasses.replace(plan, spec=with_env_kwargs(plan.spec, env_kwargs))
     agent_class = entry.agent_class()
@@ -125,8 +119,9 @@ def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None
             on_evaluation: Callable[[list[dict]], None] | None = None, retry: bool = False) -> RunState:
     """Run (or resume) `spec` into `results`; returns the final state. Finished runs are not redone; a
     corrupt run is left alone unless `retry`."""
-    check_stored_config(spec, results)
     state = stored_state(spec, results)
+    if state == RunState.CONFLICT:
+        check_stored_config(spec, results)                  # refused, naming the fields that differ
     if state in FINISHED:
         return state
     if state == RunState.CORRUPT:

@@ -23,7 +23,6 @@ from typing import Callable
 
 import numpy as np
 import optuna
-import pandas as pd
 from optuna.trial import TrialState
 
 from suite.core.errors import UsageError
@@ -380,6 +379,9 @@ def _run_trial(spec: TuneSpec, trial: optuna.Trial, on_progress, stop_requested)
             return TrialState.FAIL, None, f"run {run.key} failed: {(store.read_status(run_dir) or {}).get('reason')}"
         if state == RunState.STOPPED:
             return TrialState.FAIL, None, "interrupted by the user (its runs resume when the trial is retried)"
-        curves.append(pd.read_csv(run_dir / "eval.csv").to_dict("records"))
+        evaluations = store.read_table(run_dir, "eval.csv")
+        if evaluations is None:
+            return TrialState.FAIL, None, f"run {run.key} finished without an evaluation table"
+        curves.append(evaluations.to_dict("records"))
     return TrialState.COMPLETE, trial_value(spec.objective, curves, x), ""
 
