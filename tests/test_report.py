@@ -258,3 +258,10 @@ def test_a_flat_curve_is_not_magnified_into_apparent_learning():
     low, high = ax.get_ylim()
     assert high - low == pytest.approx(0.05 * 92.8) and low < -92.8 and high > -92.6
     plt.close(fig)
+
+
+def test_a_curves_figure_says_what_its_bands_are_from_the_seeds_it_has():
+    from suite.report.figures import spread_note
+    assert spread_note({1}) == "\n(one seed each: no spread to show)"
+    assert spread_note({3, 5}) == "\n(shaded: ± 1 sample std over seeds)"
+    assert "where a method has more than one" in spread_note({1, 3}) and spread_note(set()) == ""

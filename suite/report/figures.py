@@ -97,6 +97,18 @@ def smoothed_training(episodes: pd.DataFrame) -> pd.DataFrame:
     return frame
 
 
+def spread_note(seed_counts: set[int]) -> str:
+    """The line under a curves figure's title that says what its bands are, from each curve's number of seeds
+    (an experiment's title cannot know: the same figure is drawn from one seed or from five)."""
+    if not seed_counts:
+        return ""
+    if seed_counts == {1}:
+        return "\n(one seed each: no spread to show)"
+    if min(seed_counts) > 1:
+        return "\n(shaded: ± 1 sample std over seeds)"
+    return "\n(shaded: ± 1 sample std over seeds, where a method has more than one)"
+
+
 def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.DataFrame]], display: dict[str, str],
                   colours: dict[str, str], kind: str, suptitle: str, path: Path) -> dict[str, list[str]]:
     """One row of panels (a), (b), (c): evaluation curves (continuous) or smoothed training returns (discrete)."""
@@ -114,7 +126,7 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
             missing[env] = _draw(ax, smoothed, display, colours, "episode", "smoothed", title, "episode",
                                  f"training return (smoothed over {SMOOTHING})", 1 if single else 2)
     seeds = {int(f["seed"].nunique()) for env in data for f in data[env].values() if not f.empty}
-    fig.suptitle(suptitle + ("\n(one seed each: no spread to show)" if seeds == {1} else ""))
+    fig.suptitle(suptitle + spread_note(seeds))
     fig.tight_layout()
     _save(fig, path)
     return missing
