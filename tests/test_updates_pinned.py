@@ -100,6 +100,70 @@ def test_the_smoothed_target_action_is_the_target_actor_plus_clipped_scaled_nois
     assert (smoothed - mu).abs().max() > 0.3                       # the noise is there, on the action's scale
 
 
+def test_a_saturated_target_actor_plus_noise_is_clamped_to_each_bound(tmp_path):
+    """Catches: the clamp to the low or the high bound dropped (an actor at its bounds plus noise leaves them)."""
+    agent = agent_of("td3", tmp_path)
+    with torch.no_grad():
+        last = agent.actor_target.body[-1]
+        last.weight.zero_()
+        last.bias.copy_(torch.tensor([20.0, -20.0]))          # μ'(s') = (2, −2): the high and the low bound
+    torch.manual_seed(0)
+    smoothed = agent.target_action(torch.rand(256, OBS))
+    assert smoothed[:, 0].max() == 2.0 and smoothed[:, 1].min() == -2.0
+    assert (smoothed[:, 0] < 2.0).any() and (smoothed[:, 1] > -2.0).any()   # noise inward is kept
+
+
+def test_the_actor_step_raises_the_first_critics_value_of_its_action(tmp_path):
+    """Catches: the actor loss's sign flipped (the actor would descend Q), or the actor following the second
+    critic. A small learning rate, so that one Adam step moves the value the way its gradient says."""
+    agent = agent_of("td3", tmp_path, actor_lr=1e-4, policy_delay=1)
+    for transition in transitions(12):
+        agent.observe(transition)
+    obs = torch.rand(64, OBS) * 2 - 1
+    batch = Batch(obs=obs, action=torch.rand(64, ACT), reward=torch.zeros(64), next_obs=obs,
+                  terminated=torch.zeros(64))
+    critic = copy.deepcopy(agent.critic)
+    before = critic.q1(obs, agent.actor(obs)).mean().item()
+    agent.critic.load_state_dict(critic.state_dict())
+    agent.critic_optimizer = torch.optim.SGD(agent.critic.parameters(), lr=0.0)   # the critic held still
+    metrics = agent.update(batch)
+    after = critic.q1(obs, agent.actor(obs)).mean().item()
+    assert after > before and metrics["losses/actor"].item() == pytest.approx(-before, abs=1e-5)
+
+
+@pytest.mark.parametrize("delay, actor_updates", [(2, [2, 4, 6]), (3, [3, 6])])
+def test_the_actor_is_updated_on_every_policy_delay_th_critic_update(delay, actor_updates, tmp_path):
+    """Catches: a delay counted from the wrong update ((u − 1) % d is (u + 1) % d for d = 2, not for 3)."""
+    agent = agent_of("td3", tmp_path, policy_delay=delay)
+    for transition in transitions(12):
+        agent.observe(transition)
+    agent.updates = 0
+    changed = []
+    for update in range(1, 7):
+        before = parameters(agent.actor)
+        agent.train(1)
+        if not same(parameters(agent.actor), before):
+            changed.append(update)
+    assert changed == actor_updates
+
+
+def test_the_td3_update_reports_its_loss_value_and_td_error_by_hand(tmp_path):
+    """Catches: a metric under another name (episodes.csv's columns) or |target + Q| for the TD error."""
+    agent = agent_of("td3", tmp_path)
+    batch = Batch(obs=torch.rand(5, OBS), action=torch.rand(5, ACT), reward=torch.arange(5.0),
+                  next_obs=torch.rand(5, OBS), terminated=torch.zeros(5))
+    torch.manual_seed(1)
+    target = agent.critic_target_values(batch).values
+    with torch.no_grad():
+        q1, q2 = agent.critic(batch.obs, batch.action)
+    torch.manual_seed(1)
+    metrics = agent.update(batch)
+    assert set(metrics) == {"losses/critic", "values/q1", "td/abs_error"}          # update 1 of 2: no actor
+    torch.testing.assert_close(metrics["td/abs_error"], (target - q1).abs().mean())
+    torch.testing.assert_close(metrics["values/q1"], q1.mean())
+    torch.testing.assert_close(metrics["losses/critic"], ((q1 - target) ** 2).mean() + ((q2 - target) ** 2).mean())
+
+
 def test_the_td3_critic_target_is_r_plus_gamma_min_of_the_twin_targets_at_the_smoothed_action(tmp_path):
     """Catches: the max of the twins, the online critic in the target, or no bootstrap after a truncation."""
     agent = agent_of("td3", tmp_path)
