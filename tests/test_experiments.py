@@ -73,7 +73,9 @@ def test_experiment_files_name_the_bad_entry_and_the_valid_choices(tmp_path):
              ('colour = 1\n', "unknown key"),
              ('[[matrix]]\nenvs = ["Hopper-v5"]\nmethods = ["td3"]\ncompare = [["td3", "td3"]]\n',
               "must come before the first"), ('description = "no matrix"\n', "at least one [[matrix]]"),
-             ('[methods.x]\ndisplay = "no algo"\n[[matrix]]\nenvs = ["Hopper-v5"]\nmethods = ["x"]\n', "needs algo")]
+             ('[methods.x]\ndisplay = "no algo"\n[[matrix]]\nenvs = ["Hopper-v5"]\nmethods = ["x"]\n', "needs algo"),
+             ('[[matrix]]\nenvs = ["Hopper-v5"]\nmethods = ["td3", "ddpg"]\n[[claims]]\nenv = "Hopper-v5"\n'
+              'method = "td3"\nbaseline = "ddpg"\npaper = "gain"\nfamily = ""\n', "family is a one-line name")]
     for text, message in cases:
         path = tmp_path / "bad.toml"
         path.write_text(text)

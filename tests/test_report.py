@@ -265,3 +265,31 @@ def test_a_curves_figure_says_what_its_bands_are_from_the_seeds_it_has():
     assert spread_note({1}) == "\n(one seed each: no spread to show)"
     assert spread_note({3, 5}) == "\n(shaded: ± 1 sample std over seeds)"
     assert "where a method has more than one" in spread_note({1, 3}) and spread_note(set()) == ""
+
+
+def test_holm_is_taken_over_each_family_of_claims_and_each_family_is_its_own_table(synthetic, tmp_path):
+    """Hopper and Walker2d with the same 4 vs 4 seeds (raw p = 0.028 each, the paper's loss contradicted): in
+    one family Holm doubles both to 0.057 (not resolved); as two families each stands alone (0.028) and each
+    family is a table under its own heading."""
+    from suite.matrix import experiment
+    from suite.report.build import build_report
+    write_run(synthetic, "Hopper-v5", "amtd", 2, [0, 400, 500, 600])
+    write_run(synthetic, "Hopper-v5", "amtd", 3, [0, 400, 500, 600])
+    write_run(synthetic, "Hopper-v5", "td3", 3, [0, 100, 200, 300])
+    for algo, seed in [("amtd", 0), ("amtd", 1), ("amtd", 2), ("amtd", 3), ("td3", 0), ("td3", 1), ("td3", 2),
+                       ("td3", 3)]:
+        returns = CURVES.get((algo, seed)) or ([0, 400, 500, 600] if algo == "amtd" else [0, 100, 200, 300])
+        write_run(synthetic, "Walker2d-v5", algo, seed, returns)
+    claim = lambda env, family: {"env": env, "method": "amtd", "baseline": "td3", "paper": "loss", "family": family}
+    parse = lambda claims: experiment.parse({"profile": "quick", "seeds": [0, 1, 2, 3], "compare": [["amtd", "td3"]],
+                                             "matrix": [{"envs": ["Hopper-v5", "Walker2d-v5"], "methods": ["amtd", "td3"]}],
+                                             "claims": claims}, "families-test")
+    build_report(synthetic, parse([claim("Hopper-v5", "one"), claim("Walker2d-v5", "one")]), tmp_path / "one")
+    one = (tmp_path / "one" / "README.md").read_text()
+    assert one.count("| 0.028 (0.057) | **not resolved**") == 2 and "### one" not in one
+    build_report(synthetic, parse([claim("Hopper-v5", "Hopper's"), claim("Walker2d-v5", "Walker2d's")]),
+                 tmp_path / "two")
+    two = (tmp_path / "two" / "README.md").read_text()
+    assert two.count("| 0.028 (0.028) | **contradicted**") == 2
+    assert "### Hopper's (1 claim)" in two and "### Walker2d's (1 claim)" in two
+    assert "Holm-adjusted over each family of claims" in two

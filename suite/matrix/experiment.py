@@ -49,14 +49,20 @@ class Figure:
 CLAIM_DIRECTIONS = ("gain", "loss")
 
 
+DEFAULT_FAMILY = "the paper's claims"
+
+
 @dataclass(frozen=True)
 class Claim:
-    """A published claim the experiment tests: on `env`, `method` beats `baseline` (gain) or not (loss)."""
+    """A published claim the experiment tests: on `env`, `method` beats `baseline` (gain) or not (loss).
+    Claims of one `family` (e.g. the paper's Table 1 against one baseline) form one table of the report and
+    one family of tests: Holm's adjustment is taken over it."""
 
     env: str
     method: str
     baseline: str
     paper: str
+    family: str = DEFAULT_FAMILY
 
 
 @dataclass(frozen=True)
@@ -248,12 +254,16 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
         compare.append((pair[0], pair[1]))
     claims = []
     for row in data.get("claims", []):
-        _only(row, {"env", "method", "baseline", "paper"}, f"{where}: claim")
+        _only(row, {"env", "method", "baseline", "paper", "family"}, f"{where}: claim")
         if row.get("paper") not in CLAIM_DIRECTIONS or any(row.get(k) not in methods for k in ("method", "baseline")):
             raise UsageError(f"{where}: a claim needs env, method and baseline (methods of the experiment) and "
                              f"paper = one of {', '.join(CLAIM_DIRECTIONS)}; got {row!r}")
         env_spec(row["env"])
-        claims.append(Claim(row["env"], row["method"], row["baseline"], row["paper"]))
+        family = row.get("family", DEFAULT_FAMILY)
+        if not isinstance(family, str) or not family.strip() or "\n" in family:
+            raise UsageError(f"{where}: a claim's family is a one-line name (e.g. \"Table 1, against TD3\"); "
+                             f"got {family!r}")
+        claims.append(Claim(row["env"], row["method"], row["baseline"], row["paper"], family.strip()))
     factorial = _factorial(data["factorial"], f"{where}: [factorial]", blocks) if "factorial" in data else None
     return Experiment(name, data.get("description", ""), prof, methods, tuple(blocks), tuple(figures),
                       tuple(compare), tuple(claims), source, factorial)

@@ -103,7 +103,7 @@ class Findings:
     improvements: dict = field(default_factory=dict)              # (method, baseline) → P(method > baseline)
     left_out: list[str] = field(default_factory=list)             # tasks without fixed normalisation points
     comparisons: pd.DataFrame = field(default_factory=pd.DataFrame)
-    claims: pd.DataFrame = field(default_factory=pd.DataFrame)    # one row per claim, Holm over the claims
+    claims: dict[str, pd.DataFrame] = field(default_factory=dict)  # family → a row per claim, Holm over it
     speed: pd.DataFrame = field(default_factory=pd.DataFrame)
     factorial: list[str] = field(default_factory=list)
     others: str | None = None
@@ -255,7 +255,9 @@ def _statistics(stored: Stored, found: Findings, out: Path) -> None:
                     ignore_index=True) if not scores.empty and experiment.compare else pd.DataFrame()
     found.comparisons = compare.adjusted(raw)     # the table's rows are one family
     found.comparisons.to_csv(out / "comparisons.csv", index=False)
-    found.claims = compare.family(scores, [(c.env, c.method, c.baseline) for c in experiment.claims])
+    families = dict.fromkeys(c.family for c in experiment.claims)
+    found.claims = {family: compare.family(scores, [(c.env, c.method, c.baseline) for c in experiment.claims
+                                                    if c.family == family]) for family in families}
     scores.to_csv(out / "final_scores.csv", index=False)
     figures.aggregate_figure(groups, stored.display, stored.colours, thresholds, out / "fig_aggregate")
     found.written += [out / "aggregate.csv", out / "comparisons.csv", out / "final_scores.csv",
@@ -319,51 +321,62 @@ def _claims_section(stored: Stored, found: Findings) -> list[str]:
     """Claim by claim: what the paper published, what was measured, and whether this budget supports it;
     then the verdicts counted and the aggregate of each compared pair, for a reader who wants the answer.
     Every verdict names what it compared: the statistic, the budget and the seeds."""
-    experiment, display, env_names = stored.experiment, stored.cell, stored.env_names
+    experiment = stored.experiment
     if not experiment.claims:
         return []
-    family = found.claims
     verdicts: list[str] = []
     published = tables.published()
+    several = len(found.claims) > 1
     lines = ["## The paper's claims, one by one", "",
              "Published: the paper's Table 1 (Max Average Return at its budget; its TD3 row is the TD3 paper's, over "
-             "10 trials). Measured: the final score of each run (the mean of its last three evaluations after the "
-             "untrained one) at this experiment's budget, which is not the paper's statistic nor, in general, its "
-             "budget: a verdict is about the final score at the budget it names. It compares the two methods' final "
-             "scores (the difference of the means with a 95% bootstrap interval over seeds, and the Mann-Whitney rank "
-             f"test, its p adjusted by Holm's method over the {_plural(len(experiment.claims), 'claim')} of this table): "
-             "*supported* where the interval lies on the claimed side of zero and the adjusted p < "
+             "10 trials), or a figure's ordering where the paper states one and Table 1 has no number (—). Measured: "
+             "the final score of each run (the mean of its last three evaluations after the untrained one) at this "
+             "experiment's budget, which is not the paper's statistic nor, in general, its budget: a verdict is about "
+             "the final score at the budget it names. It compares the two methods' final scores (the difference of "
+             "the means with a 95% bootstrap interval over seeds, and the Mann-Whitney rank test, its p adjusted by "
+             "Holm's method over the claims of " + ("each table below, one family" if several else "this table")
+             + "): *supported* where the interval lies on the claimed side of zero and the adjusted p < "
              f"{compare.ALPHA:g}, *contradicted* where it lies on the other side and the adjusted p < "
              f"{compare.ALPHA:g}, *not resolved* otherwise or where either method has fewer than "
              f"{compare.MIN_SEEDS} seeds (the smallest two-sided p that {compare.MIN_SEEDS} against {compare.MIN_SEEDS} "
              f"seeds can give is {compare.smallest_p(compare.MIN_SEEDS, compare.MIN_SEEDS):.2f}, a little less with "
              "tied scores).", ""]
-    if not compare.family_can_resolve(family):
-        lines += [compare.cannot_resolve(family, "test"), ""]
-    lines += ["| claim (paper) | published | measured (final score, mean ± sample std) | difference [95% CI] | "
-              "P(method > baseline) | Mann-Whitney p (Holm) | verdict |", "|---|---|---|---|---|---|---|"]
-    for claim, r in zip(experiment.claims, family.itertuples()):
-        name = env_names.get(claim.env, claim.env)
-        method, baseline = display[claim.method], display[claim.baseline]
-        rows = published[published.env == name].set_index("method")
-        text = lambda m: (f"{rows.loc[m, 'max_average_return']:g}" + ("" if pd.isna(rows.loc[m, 'std'])
-                          else f" ± {rows.loc[m, 'std']:g}")) if m in rows.index else "—"
-        said = f"{method} {'beats' if claim.paper == 'gain' else 'loses to'} {baseline} on {name}"
-        if not r.seeds or not r.baseline_seeds:
-            lines.append(f"| {said} | {text(method)} vs {text(baseline)} | {r.verdict} | | | | not measured yet |")
-            verdicts.append("not measured yet")
-            continue
-        claimed_better = claim.paper == "gain"
-        verdict = {"better": "supported" if claimed_better else "contradicted",
-                   "worse": "contradicted" if claimed_better else "supported"}.get(r.verdict, r.verdict)
-        p_value = "—" if pd.isna(r.mann_whitney_p) else f"{r.mann_whitney_p:.3f} ({r.holm_p:.3f})"
-        scope = f"final score at {_budget_text(experiment, claim.env)}, {r.seeds} vs {r.baseline_seeds} seeds"
-        lines.append(f"| {said} | {text(method)} vs {text(baseline)} | {r.mean:.1f} ± {r.std:.1f} vs "
-                     f"{r.baseline_mean:.1f} ± {r.baseline_std:.1f} ({r.seeds} vs {_plural(r.baseline_seeds, 'seed')}) | "
-                     f"{r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | {r.p_improvement:.2f} | "
-                     f"{p_value} | **{verdict}** ({scope}) |")
-        verdicts.append("not resolved" if verdict == compare.TOO_FEW_SEEDS else verdict)
-    return lines + [""] + _in_short(stored, found, verdicts)
+    for name, family in found.claims.items():
+        claims = [c for c in experiment.claims if c.family == name]
+        if several:
+            lines += [f"### {name} ({_plural(len(claims), 'claim')})", ""]
+        if not compare.family_can_resolve(family):
+            lines += [compare.cannot_resolve(family, "test"), ""]
+        lines += ["| claim (paper) | published | measured (final score, mean ± sample std) | difference [95% CI] | "
+                  "P(method > baseline) | Mann-Whitney p (Holm) | verdict |", "|---|---|---|---|---|---|---|"]
+        for claim, r in zip(claims, family.itertuples()):
+            lines.append(_claim_row(stored, published, claim, r, verdicts))
+        lines.append("")
+    return lines + _in_short(stored, found, verdicts)
+
+
+def _claim_row(stored: Stored, published: pd.DataFrame, claim, r, verdicts: list[str]) -> str:
+    """One claim's row of its table; its verdict appended to `verdicts`."""
+    display, env_names = stored.cell, stored.env_names
+    name = env_names.get(claim.env, claim.env)
+    method, baseline = display[claim.method], display[claim.baseline]
+    rows = published[published.env == name].set_index("method")
+    text = lambda m: (f"{rows.loc[m, 'max_average_return']:g}" + ("" if pd.isna(rows.loc[m, 'std'])
+                      else f" ± {rows.loc[m, 'std']:g}")) if m in rows.index else "—"
+    said = f"{method} {'beats' if claim.paper == 'gain' else 'loses to'} {baseline} on {name}"
+    if not r.seeds or not r.baseline_seeds:
+        verdicts.append("not measured yet")
+        return f"| {said} | {text(method)} vs {text(baseline)} | {r.verdict} | | | | not measured yet |"
+    claimed_better = claim.paper == "gain"
+    verdict = {"better": "supported" if claimed_better else "contradicted",
+               "worse": "contradicted" if claimed_better else "supported"}.get(r.verdict, r.verdict)
+    p_value = "—" if pd.isna(r.mann_whitney_p) else f"{r.mann_whitney_p:.3f} ({r.holm_p:.3f})"
+    scope = f"final score at {_budget_text(stored.experiment, claim.env)}, {r.seeds} vs {r.baseline_seeds} seeds"
+    verdicts.append("not resolved" if verdict == compare.TOO_FEW_SEEDS else verdict)
+    return (f"| {said} | {text(method)} vs {text(baseline)} | {r.mean:.1f} ± {r.std:.1f} vs "
+            f"{r.baseline_mean:.1f} ± {r.baseline_std:.1f} ({r.seeds} vs {_plural(r.baseline_seeds, 'seed')}) | "
+            f"{r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | {r.p_improvement:.2f} | "
+            f"{p_value} | **{verdict}** ({scope}) |")
 
 
 def _scope(experiment: Experiment, family: pd.DataFrame) -> str:
@@ -372,14 +385,17 @@ def _scope(experiment: Experiment, family: pd.DataFrame) -> str:
     budgets = sorted({_budget_text(experiment, env) for env in family.env}) if not family.empty else []
     seeds = sorted({f"{r.seeds} vs {r.baseline_seeds}" for r in family.itertuples()}) if not family.empty else []
     return (f"the final score at {' / '.join(budgets) or 'the experiment budget'}, {' / '.join(seeds) or 'no'} seeds, "
-            f"the rank test's p Holm-adjusted over the {_plural(len(experiment.claims), 'claim')}; the paper's "
+            f"the rank test's p Holm-adjusted over "
+            + (f"the {_plural(len(experiment.claims), 'claim')}" if len({c.family for c in experiment.claims}) == 1
+               else "each family of claims") + "; the paper's "
             "claims are about the Max Average Return at its own budget")
 
 
 def _in_short(stored: Stored, found: Findings, verdicts: list[str]) -> list[str]:
     """The verdicts counted with what they compared, and per pair of the claims the IQM of each method and
     P(method > baseline)."""
-    experiment, display, family = stored.experiment, stored.cell, found.claims
+    experiment, display = stored.experiment, stored.cell
+    family = pd.concat(found.claims.values(), ignore_index=True) if found.claims else pd.DataFrame()
     counts = {v: verdicts.count(v) for v in dict.fromkeys(verdicts)}
     lines = [f"**In short:** of the paper's {_plural(len(verdicts), 'claim')} tested here ({_scope(experiment, family)}), "
              + ", ".join(f"{n} {v}" for v, n in counts.items()) + "."]
