@@ -132,7 +132,7 @@ def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path
     assert "| 0.028 (0.028) | **contradicted** (final score at 20,000 steps, 4 vs 4 seeds) |" in line
     assert "4 vs 4 seeds, the rank test's p Holm-adjusted over the 1 claim" in (tmp_path / "four" / "README.md").read_text()
     assert "), 1 contradicted." in (tmp_path / "four" / "README.md").read_text()
-    assert "P(Active Multi-step TD > TD3) = 1.00, averaged over tasks" in readme   # every amtd run above every td3 run
+    assert "P(Active Multi-step TD > TD3) = 1.00 averaged over tasks" in readme    # every amtd run above every td3 run
     assert "| Hopper | Active Multi-step TD | seed 0: 666.7, seed 1: 750.0, seed 2: 500.0 |" in readme
     assert "| Hopper | TD3 | seed 0: 200.0, seed 1: 233.3, seed 2: 266.7 |" in readme
     scores = pd.read_csv(tmp_path / "three" / "final_scores.csv")

@@ -371,10 +371,12 @@ def _claim_row(stored: Stored, published: pd.DataFrame, claim, r, verdicts: list
     verdict = {"better": "supported" if claimed_better else "contradicted",
                "worse": "contradicted" if claimed_better else "supported"}.get(r.verdict, r.verdict)
     p_value = "—" if pd.isna(r.mann_whitney_p) else f"{r.mann_whitney_p:.3f} ({r.holm_p:.3f})"
-    scope = f"final score at {_budget_text(stored.experiment, claim.env)}, {r.seeds} vs {r.baseline_seeds} seeds"
+    scope = (f"final score at {_budget_text(stored.experiment, claim.env)}, {r.seeds} vs "
+             f"{_plural(r.baseline_seeds, 'seed')}")
     verdicts.append("not resolved" if verdict == compare.TOO_FEW_SEEDS else verdict)
-    return (f"| {said} | {text(method)} vs {text(baseline)} | {r.mean:.1f} ± {r.std:.1f} vs "
-            f"{r.baseline_mean:.1f} ± {r.baseline_std:.1f} ({r.seeds} vs {_plural(r.baseline_seeds, 'seed')}) | "
+    spread = lambda mean, std: f"{mean:.1f}" + ("" if pd.isna(std) else f" ± {std:.1f}")
+    return (f"| {said} | {text(method)} vs {text(baseline)} | {spread(r.mean, r.std)} vs "
+            f"{spread(r.baseline_mean, r.baseline_std)} ({r.seeds} vs {_plural(r.baseline_seeds, 'seed')}) | "
             f"{r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | {r.p_improvement:.2f} | "
             f"{p_value} | **{verdict}** ({scope}) |")
 
@@ -400,6 +402,7 @@ def _in_short(stored: Stored, found: Findings, verdicts: list[str]) -> list[str]
     lines = [f"**In short:** of the paper's {_plural(len(verdicts), 'claim')} tested here ({_scope(experiment, family)}), "
              + ", ".join(f"{n} {v}" for v, n in counts.items()) + "."]
     aggregate_rows = found.aggregate.set_index("algo") if not found.aggregate.empty else None
+    pairs = []
     for method, baseline in dict.fromkeys((c.method, c.baseline) for c in experiment.claims):
         if aggregate_rows is None or method not in aggregate_rows.index or baseline not in aggregate_rows.index:
             continue
@@ -407,12 +410,13 @@ def _in_short(stored: Stored, found: Findings, verdicts: list[str]) -> list[str]
                          f"{aggregate_rows.loc[m, 'ci_high']:.3f}] ({_iqm_name(aggregate_rows.loc[m, 'runs'])} of "
                          f"{aggregate_rows.loc[m, 'runs']} runs)")
         p = found.improvements.get((method, baseline))
-        lines.append(f"Over all their runs (final scores normalised per task between fixed points, 0 = a random policy "
-                     f"and 1 = a fixed reference, listed in the aggregate section; 95% stratified-bootstrap intervals): "
-                     f"{iqm(method)} against "
-                     f"{iqm(baseline)}"
-                     + (f"; P({display[method]} > {display[baseline]}) = {p:.2f}, averaged over tasks (0.5 is a tie)."
-                        if p is not None else "."))
+        pairs.append(f"{iqm(method)} against {iqm(baseline)}"
+                     + (f", P({display[method]} > {display[baseline]}) = {p:.2f} averaged over tasks" if p is not None
+                        else ""))
+    if pairs:
+        lines.append("Over all their runs (final scores normalised per task between fixed points, 0 = a random policy "
+                     "and 1 = a fixed reference, listed in the aggregate section; 95% stratified-bootstrap intervals; "
+                     "0.5 is a tie for P): " + "; ".join(pairs) + ".")
     return [" ".join(lines), ""]
 
 
