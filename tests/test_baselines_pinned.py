@@ -66,3 +66,98 @@ def test_adam_takes_the_learning_rate_it_is_given():
     """Catches: the rate dropped (Adam's default 1e-3 is also the configs' default, so only another rate
     shows it)."""
     assert adam([torch.nn.Parameter(torch.zeros(1))], 0.02).param_groups[0]["lr"] == 0.02
+
+
+def test_ddpg_regresses_on_its_target_networks_one_step_value_and_steps_the_actor_up_its_critic(tmp_path):
+    """Catches: the online networks in DDPG's target, the actor loss's sign, targets not moved by τ, or a
+    metric under another name."""
+    import copy
+
+    from baselines.common.batch import Batch
+    from test_updates_pinned import OBS as OBS_C, agent_of as continuous_agent
+    agent = continuous_agent("ddpg", tmp_path, gamma=0.5, actor_lr=1e-4)
+    with torch.no_grad():                                          # online ≠ target networks
+        for p in [*agent.critic.parameters(), *agent.actor.parameters()]:
+            p.add_(0.2)
+    batch = Batch(obs=torch.rand(6, OBS_C), action=torch.rand(6, 2), reward=torch.arange(6.0),
+                  next_obs=torch.rand(6, OBS_C), terminated=torch.tensor([0.0, 1.0, 0.0, 0.0, 0.0, 0.0]))
+    critic_target, actor_target = copy.deepcopy(agent.critic_target), copy.deepcopy(agent.actor_target)
+    with torch.no_grad():
+        target = batch.reward + 0.5 * (1 - batch.terminated) * critic_target(batch.next_obs,
+                                                                              actor_target(batch.next_obs)).squeeze(-1)
+        q = agent.critic(batch.obs, batch.action).squeeze(-1)
+    metrics = agent.update(batch)
+    assert set(metrics) == {"losses/critic", "losses/actor", "values/q", "td/abs_error"}
+    torch.testing.assert_close(metrics["losses/critic"], F.mse_loss(q, target))
+    torch.testing.assert_close(metrics["td/abs_error"], (target - q).abs().mean())
+    torch.testing.assert_close(metrics["values/q"], q.mean())
+    with torch.no_grad():
+        after = agent.critic(batch.obs, agent.actor(batch.obs)).mean()
+    assert float(after) > -float(metrics["losses/actor"])           # the actor's step raised Q(s, μ(s))
+    for moved, before, online in ((agent.critic_target, critic_target, agent.critic),
+                                  (agent.actor_target, actor_target, agent.actor)):
+        for p, b, o in zip(moved.parameters(), before.parameters(), online.parameters()):
+            torch.testing.assert_close(p, (1 - agent.config.tau) * b + agent.config.tau * o)
+
+
+def reinforce_agent(tmp_path, **overrides):
+    from test_ac_step_schedule import agent_of as discrete_agent
+    return discrete_agent("reinforce", tmp_path, **overrides)
+
+
+def test_reinforce_steps_on_minus_log_pi_times_the_standardised_return_minus_its_baseline(tmp_path):
+    """Catches: returns-to-go discounted wrongly, the baseline not subtracted or not trained on the returns,
+    the standardisation dropped, or the entropy bonus's sign. Rewards 1, 0, 2 with γ = 0.5: G = 1.5, 1, 2."""
+    import copy
+    agent = reinforce_agent(tmp_path, gamma=0.5, entropy_coef=0.1)
+    policy, value = copy.deepcopy(agent.policy), copy.deepcopy(agent.value)
+    steps = [transition(t, terminated=t == 2) for t in range(3)]
+    rewards = [1.0, 0.0, 2.0]
+    for step, reward in zip(steps, rewards):
+        agent.observe(step.__class__(step.obs, step.action, reward, step.next_obs, step.terminated, step.truncated))
+    obs = torch.as_tensor(np.stack([s.obs for s in steps]))
+    actions = torch.tensor([s.action for s in steps])
+    returns = torch.tensor([1.5, 1.0, 2.0])
+    with torch.no_grad():
+        v = value(obs)
+        advantage = returns - v
+        advantage = (advantage - advantage.mean()) / (advantage.std() + 1e-8)
+        distribution = policy.distribution(obs)
+        expected_policy = -(distribution.log_prob(actions) * advantage).mean() - 0.1 * distribution.entropy().mean()
+    metrics = agent.end_episode()
+    assert metrics["losses/value"] == pytest.approx(float(F.mse_loss(v, returns)), rel=1e-5)
+    assert metrics["losses/policy"] == pytest.approx(float(expected_policy), rel=1e-5)
+    assert metrics["policy/entropy"] == pytest.approx(float(distribution.entropy().mean()), rel=1e-5)
+    assert len(agent.episode) == 0                                  # the next episode starts empty
+
+
+def test_reinforce_without_a_baseline_uses_the_returns_and_trains_no_value(tmp_path):
+    """Catches: the baseline switch ignored."""
+    import copy
+    agent = reinforce_agent(tmp_path, baseline=False, normalize_advantages=False)
+    value = copy.deepcopy(agent.value)
+    for t in range(3):
+        agent.observe(transition(t, terminated=t == 2))
+    metrics = agent.end_episode()
+    assert "losses/value" not in metrics
+    assert all(torch.equal(a, b) for a, b in zip(value.parameters(), agent.value.parameters()))
+
+
+def test_dqn_regresses_its_q_of_the_taken_action_on_the_target_networks_max(tmp_path):
+    """Catches: the online network in the target, the max replaced, the taken action's Q not the one
+    regressed, or a metric under another name."""
+    from baselines.common.batch import Batch
+    from test_ac_step_schedule import agent_of as discrete_agent
+    agent = discrete_agent("dqn", tmp_path, gamma=0.5)
+    with torch.no_grad():
+        for p in agent.q.parameters():
+            p.add_(0.3)                                            # online ≠ target
+    batch = Batch(obs=torch.rand(5, 4), action=torch.tensor([0, 1, 2, 1, 0]), reward=torch.arange(5.0),
+                  next_obs=torch.rand(5, 4), terminated=torch.tensor([0.0, 0.0, 1.0, 0.0, 0.0]))
+    with torch.no_grad():
+        target = batch.reward + 0.5 * (1 - batch.terminated) * agent.q_target(batch.next_obs).max(dim=1).values
+        q = agent.q(batch.obs)[torch.arange(5), batch.action]
+    metrics = agent.update(batch)
+    assert set(metrics) == {"losses/td", "values/q"}
+    torch.testing.assert_close(metrics["losses/td"], F.smooth_l1_loss(q, target))
+    torch.testing.assert_close(metrics["values/q"], q.mean())
