@@ -103,11 +103,18 @@ def test_context_switch_turns_a_backup_off(tmp_path):
 
 
 def test_bad_method_settings_are_refused(results):
+    """Each bad setting is refused before anything is written, naming the problem (in process; one through
+    the CLI for its exit code)."""
+    from suite.core import config as cfg
+    from suite.core.errors import UsageError
+    from suite.run.runner import build_spec
     for setting, message in [("intervals=[4,0]", "out of range"), ("beta=-1", "out of range"),
                              ("lookahead=0", "out of range"), ("selection=best", "valid choices"),
                              ("schedule=per-step", "per-episode")]:
-        result = suite_cli("run", "--algo", "amtd", "--env", "Hopper-v5", "--results", str(results), "--set", setting)
-        assert result.returncode == 2 and message in result.stderr, setting
+        with pytest.raises(UsageError, match=message):
+            build_spec("amtd", "Hopper-v5", 0, "quick", overrides=cfg.parse_assignments([setting]))
+    result = suite_cli("run", "--algo", "amtd", "--env", "Hopper-v5", "--results", str(results), "--set", "beta=-1")
+    assert result.returncode == 2 and "out of range" in result.stderr
     assert not results.exists()
 
 
