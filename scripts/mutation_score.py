@@ -16,6 +16,8 @@ they would run in its clean and stats passes and never for a mutant.
 from __future__ import annotations
 
 import argparse
+import ast
+import difflib
 import json
 import os
 import re
@@ -46,6 +48,30 @@ def narrowed(pyproject: str, only: list[str]) -> str:
     """pyproject.toml with `only_mutate` replaced by `only`."""
     listed = "[" + ", ".join(json.dumps(o) for o in only) + "]"
     return re.sub(r"only_mutate = \[[^\]]*\]", f"only_mutate = {listed}", pyproject, count=1)
+
+
+def mutant_changes(mutants: Path) -> dict[str, str]:
+    """Mutant name → its changed lines ("- old | + new"), read from the mutated copies mutmut writes (every
+    variant is a function `<name>__mutmut_<n>` beside `<name>__mutmut_orig`): one pass over the files
+    instead of one `mutmut show` process per survivor."""
+    changes: dict[str, str] = {}
+    for path in mutants.rglob("*.py"):
+        if "tests" in path.relative_to(mutants).parts:
+            continue
+        source = path.read_text()
+        module = ".".join(path.relative_to(mutants).with_suffix("").parts)
+        functions = {node.name: ast.get_source_segment(source, node).splitlines()[1:]
+                     for node in ast.walk(ast.parse(source))
+                     if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and "__mutmut_" in node.name}
+        for name, body in functions.items():
+            base, _, number = name.rpartition("__mutmut_")
+            original = functions.get(f"{base}__mutmut_orig")
+            if number == "orig" or original is None:
+                continue
+            diff = [line for line in difflib.unified_diff(original, body, lineterm="", n=0)
+                    if line[:1] in "+-" and not line.startswith(("+++", "---"))]
+            changes[f"{module}.{name}"] = " | ".join(f"{line[0]} {line[1:].strip()}" for line in diff)
+    return changes
 
 
 def main() -> int:
@@ -85,12 +111,10 @@ def main() -> int:
               f"{time.monotonic() - started:.0f} s")
         if tested:
             print(f"score: {killed} of {tested} killed ({100 * killed / tested:.1f}%)")
+        changes = mutant_changes(work / "mutants")
         for name, state in sorted(states.items()):
             if state == "survived":
-                diff = subprocess.run([sys.executable, "-m", "mutmut", "show", name], cwd=work, capture_output=True,
-                                      text=True).stdout
-                changed = [l for l in diff.splitlines() if l.startswith(("+", "-")) and not l.startswith(("+++", "---"))]
-                print(f"survived {name}: " + " | ".join(l.strip() for l in changed))
+                print(f"survived {name}: {changes.get(name, '(its source was not found)')}")
     return 0
 
 
