@@ -101,3 +101,64 @@ def test_the_interval_selectors_state_survives_a_checkpoint_with_its_random_stre
     for _ in range(4):
         a, b = straight.select(9, no_score), restored.select(9, no_score)
         assert a[0].tolist() == b[0].tolist() and a[1] == b[1]
+
+
+def test_the_selector_walks_its_schedule_one_episode_at_a_time_and_keeps_the_first_or_random_steps():
+    """Catches: the episode counter not advanced (or by two), the `first` ablation not taken, or a random
+    step drawn outside its interval (the short last one included)."""
+    first = IntervalSelector((8, 4), "first", seed=0)
+    picks = [first.select(10, lambda: None) for _ in range(3)]
+    assert [interval for _, interval in picks] == [8, 4, 8] and first.episodes_seen == 3
+    assert picks[0][0].tolist() == [0, 8] and picks[1][0].tolist() == [0, 4, 8]
+    random = IntervalSelector((4,), "random", seed=0)
+    draws = torch.stack([random.select(10, lambda: None)[0] for _ in range(300)])
+    for column, (low, high) in enumerate([(0, 3), (4, 7), (8, 9)]):
+        assert draws[:, column].min() == low and draws[:, column].max() == high
+
+
+def test_the_trace_of_an_episode_has_every_part_of_the_score_and_marks_the_kept_steps(tmp_path):
+    """Catches: a part of the score or the kept mask left out of, or swapped in, the stored trace."""
+    from algorithms.selection import ActiveSelection, SelectionConfig
+    selection = ActiveSelection(SelectionConfig(intervals=(2,), beta=0.5, score_norm="mean"), seed=0)
+    td, policy = torch.tensor([1.0, 4.0, 0.0, 3.0, 2.0]), torch.tensor([4.0, 0.0, 8.0, 1.0, 7.0])
+    trace = selection.choose(5, lambda: (td, policy)).trace
+    rows = trace.rows()
+    assert [r["t"] for r in rows] == [0, 1, 2, 3, 4] and {r["interval"] for r in rows} == {2}
+    assert [r["td_term"] for r in rows] == td.tolist() and [r["policy_term"] for r in rows] == policy.tolist()
+    assert [r["td_score"] for r in rows] == [0.5, 2.0, 0.0, 1.5, 1.0]
+    assert [r["policy_score"] for r in rows] == [0.5, 0.0, 1.0, 0.125, 0.875]
+    assert [r["score"] for r in rows] == [1.0, 2.0, 1.0, 1.625, 1.875]
+    assert [r["selected"] for r in rows] == [False, True, False, True, True]
+
+
+def test_a_sequence_never_reaches_a_row_past_the_stored_size(tmp_path):
+    """Catches: rows at or past `size` counted as stored. After a resume the rows a killed run wrote past its
+    checkpoint are still in the file, with the same episode id, until they are written again."""
+    agent = agent_of("amtd", tmp_path, lookahead=3)
+    for t in range(5):
+        agent.buffer.add(obs=np.zeros(OBS), action=np.zeros(ACT), reward=0.0, next_obs=np.zeros(OBS), terminated=0.0,
+                         accumulated=0.0, gap=1, episode=1, episode_terminated=0.0)
+    agent.buffer.size, agent.buffer.position = 3, 3                # as a resume from a checkpoint at 3 rows leaves it
+    valid = agent.buffer.sequences(torch.tensor([0, 1, 2]), 3).seq.valid
+    assert valid.tolist() == [[True, True, True], [True, True, False], [True, False, False]]
+
+
+def test_amtd_refuses_a_gaussian_policy_term_without_exploration_noise_and_only_that(tmp_path):
+    """Catches: the check inverted or tied to another noise level, or its message no longer saying what to do."""
+    from algorithms.amtd import AMTDConfig
+    from suite.core.errors import UsageError
+    with pytest.raises(UsageError, match=r"policy_term=gaussian needs exploration_noise > 0 .*use policy_term=dpg, "
+                                         r"or score_terms=td"):
+        AMTDConfig(exploration_noise=0.0).check()
+    AMTDConfig(exploration_noise=0.0, policy_term="dpg").check()
+    AMTDConfig(exploration_noise=1.0).check()
+    with pytest.raises(UsageError, match="amtd selects its samples at each episode end, so schedule must be per-episode"):
+        AMTDConfig(schedule="per-step").check()
+
+
+@pytest.mark.parametrize("updates, expected", [("selected", 2), ("steps", 5)])
+def test_active_acs_episode_schedule_takes_its_updates_from_the_kept_or_all_steps(updates, expected, tmp_path):
+    """Catches: the two settings swapped, or the batches counted with the wrong division."""
+    from test_ac_step_schedule import agent_of as discrete_agent
+    agent = discrete_agent("active-ac", tmp_path, schedule="episode", updates=updates, batch_size=2, epochs=1)
+    assert agent.gradient_steps(episode_length=10, kept=4) == expected
