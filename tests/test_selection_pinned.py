@@ -79,6 +79,7 @@ def test_amtd_stores_the_argmax_of_its_score_in_each_interval_with_the_intervals
     kept = argmax_in_intervals(score, 3).tolist()
     diagnostics = agent.end_episode()
     assert agent.buffer.size == 3 and diagnostics["selection/kept"] == 3.0
+    assert agent.episode_trace().kept.nonzero().flatten().tolist() == kept     # what the harness stores
     stored = agent.buffer.sequences(torch.arange(3), 2).seq           # each tuple and the next
     torch.testing.assert_close(stored.obs[:, 0], episode.obs[kept])
     ends = kept[1:] + [7]
