@@ -1,5 +1,6 @@
 """Interval selection and thinned trajectories with hand-computed numbers."""
 
+import pytest
 import torch
 
 from algorithms.selection import (argmax_in_intervals, first_in_intervals, interval_for_episode, normalised_term,
@@ -103,3 +104,12 @@ def test_an_agents_selection_keeps_the_argmax_of_its_score_per_interval_and_trac
     torch.testing.assert_close(chosen.trace.score, torch.tensor([1.0, 2.0, 1.0, 1.625, 1.875]))
     torch.testing.assert_close(chosen.trace.policy_score, torch.tensor([0.5, 0.0, 1.0, 0.125, 0.875]))
     assert chosen.diagnostics["selection/kept"] == 3.0 and chosen.diagnostics["selection/mean_gap"] == 4 / 3
+    # δ²'s argmax per interval is 1, 3, 4 (every kept step); the policy term's is 0, 2, 4 (one of three)
+    assert chosen.diagnostics == pytest.approx({"selection/interval": 2.0, "selection/kept": 3.0,
+                                                "selection/mean_gap": 4 / 3, "selection/td_term": 2.0,
+                                                "selection/policy_term": 4.0, "selection/agree_td": 1.0,
+                                                "selection/agree_policy": 1 / 3})
+    for config, kept in ((SelectionConfig(intervals=(2,), score_terms="policy"), [0, 2, 4]),
+                         (SelectionConfig(intervals=(2,), selection="first"), [0, 2, 4]),
+                         (SelectionConfig(intervals=(2,), beta=0.0), [1, 3, 4])):
+        assert ActiveSelection(config, seed=0).choose(5, lambda: (td, policy)).selected.tolist() == kept, config
