@@ -85,6 +85,10 @@ class Stored:
     env_names: dict[str, str]
     colours: dict[str, str]         # method → its colour in every figure
 
+    def budget_text(self, env: str) -> str:
+        """A task's planned budget with its unit, as every verdict and caption names it."""
+        return f"{self.budgets[env]:,} {env_spec(env).budget_unit}"
+
     def planned(self, frame: pd.DataFrame) -> pd.DataFrame:
         """The rows of the (env, method) pairs the experiment's matrix plans: a finished run of the same
         profile on another task (another experiment's, or a one-off run) must not enter its statistics."""
@@ -182,7 +186,7 @@ def _figures(stored: Stored, found: Findings, out: Path) -> None:
         if figure.kind == "final-scores":
             lacks(figures.final_scores_figure(
                 [(env, env_names[env]) for env in figure.envs], stored.scores, list(figure.methods), display, colours,
-                figure.title, {env: _budget_text(stored.experiment, env) for env in figure.envs}, path))
+                figure.title, {env: stored.budget_text(env) for env in figure.envs}, path))
         elif figure.kind == "episodes-to-max":
             env = figure.envs[0]
             to_max = stored.done[stored.done.env == env][["algo", "seed", "path"]].copy()
@@ -279,7 +283,7 @@ def _statistics(stored: Stored, found: Findings, out: Path) -> None:
     design = experiment.factorial
     if design is not None:
         found.factorial = factorial.section(design, scores, episodes, stored.cell,
-                                            _budget_text(experiment, design.env))
+                                            stored.budget_text(design.env))
 
 
 def _first_logging(experiment: Experiment, episodes: pd.DataFrame, pattern) -> str | None:
@@ -311,10 +315,6 @@ def _selection_trace(stores: list[Path], done: pd.DataFrame, experiment: Experim
     row = traces.sort_values(["method_rank", "rank", "env", "seed", "episode"],
                              ascending=[True, True, True, True, False]).iloc[0]
     return pd.read_csv(row.path), row
-
-
-def _budget_text(experiment: Experiment, env: str) -> str:
-    return f"{plan_env(env, experiment.profile).budget:,} {env_spec(env).budget_unit}"
 
 
 def _claims_section(stored: Stored, found: Findings) -> list[str]:
@@ -371,7 +371,7 @@ def _claim_row(stored: Stored, published: pd.DataFrame, claim, r, verdicts: list
     verdict = {"better": "supported" if claimed_better else "contradicted",
                "worse": "contradicted" if claimed_better else "supported"}.get(r.verdict, r.verdict)
     p_value = "—" if pd.isna(r.mann_whitney_p) else f"{r.mann_whitney_p:.3f} ({r.holm_p:.3f})"
-    scope = (f"final score at {_budget_text(stored.experiment, claim.env)}, {r.seeds} vs "
+    scope = (f"final score at {stored.budget_text(claim.env)}, {r.seeds} vs "
              f"{_plural(r.baseline_seeds, 'seed')}")
     verdicts.append("not resolved" if verdict == compare.TOO_FEW_SEEDS else verdict)
     spread = lambda mean, std: f"{mean:.1f}" + ("" if pd.isna(std) else f" ± {std:.1f}")
@@ -381,14 +381,15 @@ def _claim_row(stored: Stored, published: pd.DataFrame, claim, r, verdicts: list
             f"{p_value} | **{verdict}** ({scope}) |")
 
 
-def _scope(experiment: Experiment, family: pd.DataFrame) -> str:
+def _scope(stored: Stored, family: pd.DataFrame) -> str:
     """What the claims' verdicts compared, in one phrase: the statistic, the budgets and the seeds."""
+    claims = stored.experiment.claims
     family = family[family.seeds.gt(0) & family.baseline_seeds.gt(0)] if not family.empty else family
-    budgets = sorted({_budget_text(experiment, env) for env in family.env}) if not family.empty else []
+    budgets = sorted({stored.budget_text(env) for env in family.env}) if not family.empty else []
     seeds = sorted({f"{r.seeds} vs {r.baseline_seeds}" for r in family.itertuples()}) if not family.empty else []
     return (f"the final score at {' / '.join(budgets) or 'the experiment budget'}, {' / '.join(seeds) or 'no'} seeds, "
             f"the rank test's p Holm-adjusted over "
-            + (f"the {_plural(len(experiment.claims), 'claim')}" if len({c.family for c in experiment.claims}) == 1
+            + (f"the {_plural(len(claims), 'claim')}" if len({c.family for c in claims}) == 1
                else "each family of claims") + "; the paper's "
             "claims are about the Max Average Return at its own budget")
 
@@ -399,7 +400,7 @@ def _in_short(stored: Stored, found: Findings, verdicts: list[str]) -> list[str]
     experiment, display = stored.experiment, stored.cell
     family = pd.concat(found.claims.values(), ignore_index=True) if found.claims else pd.DataFrame()
     counts = {v: verdicts.count(v) for v in dict.fromkeys(verdicts)}
-    lines = [f"**In short:** of the paper's {_plural(len(verdicts), 'claim')} tested here ({_scope(experiment, family)}), "
+    lines = [f"**In short:** of the paper's {_plural(len(verdicts), 'claim')} tested here ({_scope(stored, family)}), "
              + ", ".join(f"{n} {v}" for v, n in counts.items()) + "."]
     aggregate_rows = found.aggregate.set_index("algo") if not found.aggregate.empty else None
     pairs = []

@@ -122,11 +122,10 @@ def write_outputs(study: optuna.Study, spec: TuneSpec, out: Path) -> list[Path]:
     lines = [f"# Study `{spec.study}`", "",
              f"Written {datetime.datetime.now().isoformat(timespec='seconds')} at commit {git_commit()} from "
              f"storage `{spec.storage}`.", "",
-             f"- method: `{spec.algo}` on `{spec.env}`, profile `{spec.profile}`"
-             + (f", budget {spec.steps} steps" if spec.steps else f", budget {spec.episodes} episodes"
-                if spec.episodes else ", the profile's budget") + f", seeds {', '.join(map(str, spec.seeds))}",
-             f"- objective: `{spec.objective}`, the {OBJECTIVE_NAMES[spec.objective]} at {budget} (maximised), sampler {spec.sampler}, pruner "
-             f"{spec.pruner}",
+             f"- method: `{spec.algo}` on `{spec.env}`, profile `{spec.profile}`, budget {budget}, seeds "
+             f"{', '.join(map(str, spec.seeds))}",
+             f"- objective: `{spec.objective}`, the {OBJECTIVE_NAMES[spec.objective]} at {budget} (maximised), "
+             f"sampler {spec.sampler}, pruner {spec.pruner}",
              "- space: " + ", ".join(f"{d.name} ~ {d.distribution}{tuple(d.arguments)}" for d in spec.dimensions),
              f"- trials: {', '.join(f'{n} {k}' for k, n in counts.items())} (asked for {spec.trials})"]
     repeats = repeated_settings(study)
