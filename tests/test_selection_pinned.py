@@ -148,13 +148,16 @@ def test_amtd_refuses_a_gaussian_policy_term_without_exploration_noise_and_only_
     """Catches: the check inverted or tied to another noise level, or its message no longer saying what to do."""
     from algorithms.amtd import AMTDConfig
     from suite.core.errors import UsageError
-    with pytest.raises(UsageError, match=r"policy_term=gaussian needs exploration_noise > 0 .*use policy_term=dpg, "
-                                         r"or score_terms=td"):
+    with pytest.raises(UsageError) as refused:
         AMTDConfig(exploration_noise=0.0).check()
+    assert str(refused.value) == ("policy_term=gaussian needs exploration_noise > 0 (log π of a Gaussian of zero "
+                                  "width is undefined); use policy_term=dpg, or score_terms=td")
     AMTDConfig(exploration_noise=0.0, policy_term="dpg").check()
     AMTDConfig(exploration_noise=1.0).check()
-    with pytest.raises(UsageError, match="amtd selects its samples at each episode end, so schedule must be per-episode"):
+    with pytest.raises(UsageError) as refused:
         AMTDConfig(schedule="per-step").check()
+    assert str(refused.value) == ("amtd selects its samples at each episode end, so schedule must be per-episode "
+                                  "(got schedule='per-step')")
 
 
 @pytest.mark.parametrize("updates, expected", [("selected", 2), ("steps", 5)])
