@@ -140,3 +140,81 @@ def test_retry_with_no_good_checkpoint_restarts_from_zero_and_forgets_the_progre
     (run_dir.path / "eval.csv").write_text("step,return_mean\n0,1.0\n")
     assert checkpoint.recover_corrupt(run_dir) == "zero (no good checkpoint is left)"
     assert not (run_dir.path / "eval.csv").exists() and checkpoint.latest(run_dir.checkpoint) is None
+
+
+def test_every_refusal_says_whole_what_is_wrong(tmp_path):
+    """Catches: a refusal's text cut, upper-cased or naming the wrong type (a user reads it to know what to fix)."""
+    with pytest.raises(TypeError) as refused:
+        checkpoint.check_plain({"a": np.zeros(2)})
+    assert str(refused.value) == ("checkpoint value state['a'] is a ndarray: a checkpoint holds only tensors, "
+                                  "numbers, strings and containers of them (it must load with weights_only=True)")
+    with pytest.raises(TypeError) as refused:
+        checkpoint.check_plain({(1, 2): 0})
+    assert str(refused.value) == "checkpoint key state[(1, 2)] is a tuple, not a str or int"
+    (tmp_path / "empty.pt").write_bytes(b"")
+    with pytest.raises(CorruptCheckpoint) as refused:
+        checkpoint.load_plain(tmp_path / "empty.pt")
+    assert str(refused.value) == f"{tmp_path / 'empty.pt'} does not load as a checkpoint with weights_only=True (EOFError: )"
+
+
+class RunsCode:
+    """A pickled object that, loaded without weights_only, would run a command."""
+
+    def __init__(self, marker):
+        self.marker = str(marker)
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def test_a_checkpoint_holding_a_pickled_object_is_corrupt_and_runs_nothing(tmp_path):
+    """Catches: a checkpoint loaded without weights_only=True (the object's code would run), or the refusal
+    not naming torch's reason (its first line, not a later one)."""
+    marker = tmp_path / "ran"
+    path = tmp_path / "crafted.pt"
+    torch.save({"progress": RunsCode(marker), "rng": 0, "agent": {}, "torch_rng": 0}, path)
+    with pytest.raises(Exception) as direct:
+        torch.load(path, weights_only=True)
+    with pytest.raises(CorruptCheckpoint) as refused:
+        checkpoint.load_plain(path)
+    assert str(refused.value) == (f"{path} does not load as a checkpoint with weights_only=True "
+                                  f"(UnpicklingError: {str(direct.value).splitlines()[0]})")
+    assert not marker.exists()
+
+
+def test_retry_refuses_a_latest_that_loads_but_that_the_manifest_does_not_vouch_for(tmp_path):
+    """Catches: a readable manifest ignored on retry (a checkpoint changed after it was written, yet loadable
+    as plain data, would be resumed)."""
+    run_dir = run_dir_with_two_checkpoints(tmp_path)
+    torch.save({"progress": {"env_steps": 999}, "rng": {}, "agent": {}, "torch_rng": torch.get_rng_state()},
+               run_dir.checkpoint / LATEST)
+    assert checkpoint.recover_corrupt(run_dir) == "the last good checkpoint (state.prev.pt, step 100)"
+    assert (run_dir.checkpoint / (LATEST + ".corrupt")).exists()
+
+
+def test_retry_after_a_save_cut_between_its_renames_resumes_from_the_previous_file(tmp_path):
+    """Catches: the search stopped at the missing latest file instead of going on to the previous one."""
+    run_dir = run_dir_with_two_checkpoints(tmp_path)
+    (run_dir.checkpoint / LATEST).unlink()
+    assert checkpoint.recover_corrupt(run_dir) == "the last good checkpoint (state.prev.pt, step 100)"
+
+
+def test_retry_without_a_manifest_says_which_manifest_and_what_it_did_instead(tmp_path):
+    """Catches: the manifest's problem or the rest of the explanation dropped from what retry prints."""
+    run_dir = run_dir_with_two_checkpoints(tmp_path)
+    (run_dir.checkpoint / checksum.MANIFEST).unlink()
+    assert checkpoint.recover_corrupt(run_dir) == (
+        f"the newest checkpoint that loads with weights_only=True (state.pt, step 200): the manifest "
+        f"{run_dir.checkpoint / checksum.MANIFEST} is missing, so it was checked by torch's own archive checks "
+        "instead, and a new manifest records it")
+
+
+def test_a_save_that_fails_before_writing_anything_raises_its_own_error(tmp_path, monkeypatch):
+    """Catches: the clean-up of the temporary file raising FileNotFoundError over the real error when the
+    save failed before the file existed."""
+    def refused(state, path):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(torch, "save", refused)
+    with pytest.raises(OSError, match="No space left on device"):
+        save_at(tmp_path, 100, np.random.default_rng(0))

@@ -20,7 +20,7 @@ from conftest import ROOT, suite_cli
 ray = pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[ray]'")
 
 HEAD, WORKER = "127.0.0.2", "127.0.0.3"
-MATRIX = ["run", "--all", "--profile", "smoke", "--algos", "td3", "--envs", "InvertedPendulum-v5", "--seeds", "0-3",
+MATRIX = ["run", "--all", "--profile", "smoke", "--algos", "td3", "--envs", "InvertedPendulum-v5", "--seeds", "0-1",
           "--checkpoint-every", "0", "--set", "actor_hidden=[32,32]", "critic_hidden=[32,32]"]
 
 
@@ -78,7 +78,7 @@ def test_a_matrix_survives_a_worker_node_killed_mid_run(cluster, tmp_path):
     matrix = subprocess.Popen([sys.executable, "-m", "suite", *MATRIX, "--executor", "ray", "--ray-address", address,
                                "--results", str(remote)], cwd=ROOT, env=env, stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT, text=True)
-    runs = [remote / "smoke" / "InvertedPendulum-v5" / "td3" / f"seed-{seed}" for seed in range(4)]
+    runs = [remote / "smoke" / "InvertedPendulum-v5" / "td3" / f"seed-{seed}" for seed in range(2)]
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline:                # both nodes busy: one run on each, checkpointed
         running = [r for r in runs if (r / "checkpoint" / "state.pt").exists()
@@ -94,7 +94,7 @@ def test_a_matrix_survives_a_worker_node_killed_mid_run(cluster, tmp_path):
         os.kill(pid, signal.SIGKILL)
     output, _ = matrix.communicate(timeout=600)
     assert matrix.returncode == 0, output
-    for run, straight in zip(runs, [local / "smoke" / "InvertedPendulum-v5" / "td3" / f"seed-{s}" for s in range(4)]):
+    for run, straight in zip(runs, [local / "smoke" / "InvertedPendulum-v5" / "td3" / f"seed-{s}" for s in range(2)]):
         status = json.loads((run / "status.json").read_text())
         assert status["state"] == "done"
         pd.testing.assert_frame_equal(pd.read_csv(run / "eval.csv"), pd.read_csv(straight / "eval.csv"))

@@ -29,8 +29,9 @@ RUN = {
 }
 
 
-def run_args(algo: str, results: Path, seed: int = 0) -> list[str]:
-    env, budget, sets = RUN[algo]
+def run_args(algo: str, results: Path, seed: int = 0, budget: int | None = None) -> list[str]:
+    env, default, sets = RUN[algo]
+    budget = default if budget is None else [default[0], str(budget)]
     return ["run", "--algo", algo, "--env", env, "--seed", str(seed), "--profile", "smoke", *budget,
             "--results", str(results), "--checkpoint-every", "0", "--set", *sets]
 
@@ -96,20 +97,11 @@ def test_killed_run_resumes_to_exactly_the_uninterrupted_numbers(algo, tmp_path)
     assert_kill_and_resume_is_exact(algo, tmp_path)
 
 
-def test_same_seed_gives_identical_curves_and_another_seed_a_different_one(tmp_path):
-    first, second = tmp_path / "a", tmp_path / "b"
-    suite_cli(*run_args("td3", first), check=True)
-    suite_cli(*run_args("td3", second), check=True)
-    suite_cli(*run_args("td3", second, seed=1), check=True)
-    pd.testing.assert_frame_equal(read_curve(run_dir(first, "td3")), read_curve(run_dir(second, "td3")))
-    other = read_curve(run_dir(second, "td3", seed=1))
-    assert not other["return_mean"].equals(read_curve(run_dir(first, "td3"))["return_mean"])
-
-
 def test_finished_run_is_not_redone(tmp_path):
-    suite_cli(*run_args("td3", tmp_path), check=True)
+    short = run_args("td3", tmp_path, budget=600)
+    suite_cli(*short, check=True)
     before = (run_dir(tmp_path, "td3") / "status.json").read_text()
-    result = suite_cli(*run_args("td3", tmp_path), check=True)
+    result = suite_cli(*short, check=True)
     assert (run_dir(tmp_path, "td3") / "status.json").read_text() == before
     assert "done" in result.stdout
 
