@@ -98,3 +98,62 @@ def test_sampling_draws_only_filled_rows_and_gathers_every_field_of_them(tmp_pat
                                                                       (10**6, None, 10**6), (10**8, None, 10**7)])
 def test_the_capacity_is_the_smallest_of_the_setting_the_run_and_the_cap(buffer_size, max_transitions, expected):
     assert replay_capacity(buffer_size, max_transitions) == expected
+
+
+def undo_files(directory) -> list[str]:
+    return sorted(p.name for p in directory.glob("undo-*.bin"))
+
+
+def test_a_row_is_logged_once_per_checkpoint_and_old_logs_are_removed(tmp_path):
+    """Catches: a row logged again at every replacement (the log grows with the training, not the buffer),
+    undo logs never removed, or one removed that the previous checkpoint still needs."""
+    buffer = ReplayBuffer(tmp_path, 2, FIELDS)
+    fill(buffer, range(2))
+    record = 8 + 2 * 4 + 4                                         # index, obs (2 × float32), reward
+    fill(buffer, range(2, 8))                                      # each row replaced three times
+    assert (tmp_path / "undo-0.bin").stat().st_size == 2 * record
+    for generation in range(1, 6):
+        buffer.state_dict()
+        fill(buffer, range(2))
+        # kept: the generation being written and the two before it (a resume from the previous checkpoint
+        # replays the logs since that one)
+        assert undo_files(tmp_path) == [f"undo-{g}.bin" for g in range(max(0, generation - 2), generation + 1)]
+
+
+def test_a_resume_removes_the_logs_written_after_its_checkpoint(tmp_path):
+    """Catches: a later generation's log kept after a resume from an earlier checkpoint (it would be replayed
+    again, over rows written since)."""
+    buffer = ReplayBuffer(tmp_path, 2, FIELDS)
+    fill(buffer, range(3))
+    first = buffer.state_dict()
+    fill(buffer, range(3, 5))
+    buffer.state_dict()
+    fill(buffer, range(5, 7))
+    assert undo_files(tmp_path) == ["undo-0.bin", "undo-1.bin", "undo-2.bin"]
+    resumed = ReplayBuffer(tmp_path, 2, FIELDS)
+    resumed.load_state_dict(first)                                 # generation 1: its log and the later one go
+    assert undo_files(tmp_path) == ["undo-0.bin"]
+
+
+def test_a_full_buffer_that_wrapped_to_row_0_resumes_at_row_0(tmp_path):
+    """Catches: the grown-buffer repair (position = size) applied to a buffer of the same capacity that just
+    wrapped, whose next row must replace row 0."""
+    buffer = ReplayBuffer(tmp_path, 3, FIELDS)
+    fill(buffer, range(6))
+    state = buffer.state_dict()
+    assert (state["size"], state["position"]) == (3, 0)
+    resumed = ReplayBuffer(tmp_path, 3, FIELDS)
+    resumed.load_state_dict(state)
+    resumed.add(**row(6))
+    assert (resumed.position, contents(resumed)) == (1, [60.0, 40.0, 50.0])
+
+
+def test_a_state_from_before_the_undo_log_resumes_its_cursor(tmp_path):
+    """Catches: a checkpoint written before the undo log existed (no generation, no capacity) refused or
+    misread: its cursor is taken as it is and the next checkpoint starts generation 1."""
+    buffer = ReplayBuffer(tmp_path, 4, FIELDS)
+    fill(buffer, range(3))
+    resumed = ReplayBuffer(tmp_path, 4, FIELDS)
+    resumed.load_state_dict({"size": 3, "position": 3})
+    assert (resumed.size, resumed.position, contents(resumed)) == (3, 3, [0.0, 10.0, 20.0])
+    assert resumed.state_dict()["generation"] == 1

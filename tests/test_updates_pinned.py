@@ -261,3 +261,41 @@ def test_dqn_copies_its_target_network_every_target_update_every_steps_and_only_
         if same(parameters(agent.q_target), parameters(agent.q)):
             copied_at.append(step)
     assert copied_at == [5, 10, 15]
+
+
+def play(agent, count: int, seed: int = 0) -> dict[str, float]:
+    """`count` steps of one episode (its last terminal), then the episode's end; returns its metrics."""
+    for transition in transitions(count, terminate_last=True, seed=seed):
+        agent.observe(transition)
+    return agent.end_episode()
+
+
+def test_the_per_episode_schedule_trains_once_a_batch_is_stored_and_reports_its_updates(tmp_path):
+    """Catches: the first update deferred until the buffer holds more than a batch, an episode's metrics
+    dropped, or the update count logged under another name. Batches of 4: 3 steps train nothing, the
+    4th stored row makes the next episode end take as many updates as its steps."""
+    agent = agent_of("td3", tmp_path)
+    first = play(agent, 3)
+    assert first == {"updates": 0.0} and agent.updates == 0
+    second = play(agent, 1, seed=1)                                # the buffer now holds exactly one batch
+    assert agent.updates == 1 and second["updates"] == 1.0
+    assert {"losses/critic", "values/q1", "td/abs_error"} <= second.keys()
+    third = play(agent, 5, seed=2)
+    assert agent.updates == third["updates"] == 6.0
+
+
+def test_the_per_step_schedule_takes_no_extra_updates_at_an_episode_end(tmp_path):
+    """Catches: the episode-end burst of the per-episode schedule also taken under per-step (twice the updates)."""
+    agent = agent_of("td3", tmp_path, schedule="per-step")
+    play(agent, 10)
+    assert agent.updates == 10 - 4 + 1                             # one per step from the 4th stored row on
+
+
+def test_the_checkpoint_names_of_an_off_policy_agent_are_the_ones_stored_runs_hold(tmp_path):
+    """Catches: a renamed module or counter: it round-trips in a fresh run, but every checkpoint already on
+    disk (a study's, mid-run) could no longer be resumed."""
+    state = agent_of("td3", tmp_path).state_dict()
+    assert set(state["modules"]) == {"actor", "actor_target", "critic", "critic_target", "actor_optimizer",
+                                     "critic_optimizer"}
+    assert set(state["counters"]) == {"env_steps", "episode_steps", "updates"}
+    assert set(state) == {"modules", "rng", "buffer", "counters"}
