@@ -129,6 +129,11 @@ def test_the_warm_up_acts_with_the_harness_rng_and_each_episode_starts_from_its_
     second_obs, _ = env.reset(seed=derive_seed(0, "train-episode", 1))
     np.testing.assert_array_equal(run.agent.buffer.tensors["obs"].numpy()[episodes["length"].iloc[0]],
                                   second_obs.astype(np.float32))
+    # after the warm-up the agent explores: the last, cut episode (no update since it began) is stored as
+    # the actor's greedy action plus noise, never the greedy action itself
+    cut = range(int(episodes["step"].iloc[-1]), 120)
+    assert len(cut) and all(not np.array_equal(run.agent.act(run.agent.buffer.tensors["obs"][t].numpy(), explore=False),
+                                               actions[t]) for t in cut)
     # each episode that ended by falling is stored as terminated at its last step, and only there
     ends = episodes["step"][episodes["terminated"]].to_numpy() - 1
     stored = run.agent.buffer.tensors["terminated"].numpy()[:120]
@@ -221,6 +226,7 @@ def test_a_checkpoint_is_saved_between_episodes_when_its_period_is_up_and_not_be
 
 def test_a_stop_request_checkpoints_and_the_run_resumes_to_the_uninterrupted_numbers(tmp_path, capsys):
     spec = continuous_spec()
+    started = time.monotonic()
     assert execute(spec, tmp_path / "straight") == "done"
     spent = {"steps": 0}
     stopped = execute(spec, tmp_path / "stopped", on_progress=lambda done, total: spent.update(steps=done),
@@ -228,6 +234,7 @@ def test_a_stop_request_checkpoints_and_the_run_resumes_to_the_uninterrupted_num
     assert stopped == "stopped"
     evaluations, episodes, status = tables(spec, tmp_path / "stopped")
     assert status["state"] == "stopped" and 150 <= status["env_steps"] < 250
+    assert 0 < status["wall_time_s"] < time.monotonic() - started
     assert episodes["step"].iloc[-1] == status["env_steps"] and evaluations["step"].tolist() == [0, 100]
     capsys.readouterr()
     assert execute(spec, tmp_path / "stopped") == "done"
@@ -324,6 +331,7 @@ def test_the_viewer_records_what_the_run_computed_and_changes_none_of_it(tmp_pat
     from suite.viewer.rerun_log import ViewerOptions
     plain = continuous_spec("amtd")
     viewed = dataclasses.replace(plain, viewer=ViewerOptions(mode="save"))
+    started = time.monotonic()
     assert execute(plain, tmp_path / "plain") == "done"
     spent = {"steps": 0}
     assert execute(viewed, tmp_path / "viewed", on_progress=lambda done, total: spent.update(steps=done),
@@ -340,4 +348,24 @@ def test_the_viewer_records_what_the_run_computed_and_changes_none_of_it(tmp_pat
     # the speed of the episodes this process ran (the stored history has no speeds to replay)
     assert [step for step, _ in series["/curves/speed/steps_per_second"]] == \
         episodes["step"][episodes["step"] > stopped_at].tolist()
-    assert all(speed > 0 for _, speed in series["/curves/speed/steps_per_second"])
+    elapsed = time.monotonic() - started
+    assert all(speed >= step / elapsed for step, speed in series["/curves/speed/steps_per_second"])
+    import rerun.chunk
+    entities = {chunk.entity_path for chunk in rerun.chunk.RrdReader(str(viewed.key.directory(tmp_path / "viewed")
+                                                                          / "run.rrd")).stream()}
+    assert {"/trace/score", "/trace/kept"} <= entities                  # amtd explains its episodes
+
+
+def test_with_a_refresh_due_after_every_episode_the_status_says_running_and_where_the_run_is(tmp_path, monkeypatch):
+    """The status shown by `suite status` while a run trains (refreshed every STATUS_EVERY_S): set to 0, it
+    is rewritten after every episode, before the next one's progress callback."""
+    from suite.run import loop
+    monkeypatch.setattr(loop, "STATUS_EVERY_S", 0.0)
+    spec = continuous_spec()
+    directory = spec.key.directory(tmp_path)
+    seen = []
+    assert execute(spec, tmp_path, on_progress=lambda spent, budget: seen.append(
+        (lambda status: (status["state"], status["env_steps"]))(json.loads((directory / "status.json").read_text())))) \
+        == "done"
+    steps = tables(spec, tmp_path)[1]["step"].tolist()
+    assert seen[1:len(steps)] == [("running", step) for step in steps[:-1]]
