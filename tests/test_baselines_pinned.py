@@ -62,10 +62,12 @@ def test_the_deterministic_actor_maps_its_pre_activation_onto_asymmetric_bounds(
     torch.testing.assert_close(actor.squash(pre), expected)
 
 
-def test_adam_takes_the_learning_rate_it_is_given():
+def test_adam_takes_the_learning_rate_it_is_given_and_its_fused_kernel():
     """Catches: the rate dropped (Adam's default 1e-3 is also the configs' default, so only another rate
-    shows it)."""
-    assert adam([torch.nn.Parameter(torch.zeros(1))], 0.02).param_groups[0]["lr"] == 0.02
+    shows it), or the fused kernel dropped: the same update in another order of operations, so a run (and a
+    study resumed across the change) would no longer compute the numbers it computed before."""
+    group = adam([torch.nn.Parameter(torch.zeros(1))], 0.02).param_groups[0]
+    assert group["lr"] == 0.02 and group["fused"] is True
 
 
 def test_ddpg_regresses_on_its_target_networks_one_step_value_and_steps_the_actor_up_its_critic(tmp_path):
