@@ -188,10 +188,14 @@ def test_evaluate_averages_exploration_free_episodes_from_seeds_of_its_own(tmp_p
          "return_max": returns.max(), "length_mean": np.mean(lengths)})
     chosen = evaluate(run.agent, env, 2, seed=3, index=2, seeds=[derive_seed(3, "eval", 20_001)] * 2)
     assert chosen["return_mean"] == pytest.approx(returns[1]) and chosen["return_std"] == 0.0
-    steps, frames = [], []
-    evaluate(run.agent, env, 2, seed=3, index=2, on_step=steps.append, on_frame=frames.append)
-    assert steps == [*range(lengths[0] + 1), *range(lengths[1] + 1)]
-    assert frames == list(range(1, lengths[0] + 1, FRAME_EVERY))      # the first episode only
+    log = []
+    evaluate(run.agent, env, 2, seed=3, index=2, on_step=lambda t: log.append(("step", t)),
+             on_frame=lambda t: log.append(("frame", t)))
+    assert [t for kind, t in log if kind == "step"] == [*range(lengths[0] + 1), *range(lengths[1] + 1)]
+    second_reset = [i for i, entry in enumerate(log) if entry == ("step", 0)][1]
+    # frames every FRAME_EVERY steps from the first, of the first episode only
+    assert [t for kind, t in log[:second_reset] if kind == "frame"] == list(range(1, lengths[0] + 1, FRAME_EVERY))
+    assert not [t for kind, t in log[second_reset:] if kind == "frame"]
 
 
 def test_episodes_to_max_return_is_the_first_episode_that_reaches_it(tmp_path):
