@@ -163,3 +163,80 @@ def test_dqn_regresses_its_q_of_the_taken_action_on_the_target_networks_max(tmp_
     assert set(metrics) == {"losses/td", "values/q"}
     torch.testing.assert_close(metrics["losses/td"], F.smooth_l1_loss(q, target))
     torch.testing.assert_close(metrics["values/q"], q.mean())
+
+
+def discrete(algo, tmp_path, **overrides):
+    from test_ac_step_schedule import agent_of as discrete_agent
+    return discrete_agent(algo, tmp_path, **overrides)
+
+
+@pytest.mark.parametrize("algo, module", [("ac", "actor"), ("reinforce", "policy"), ("dqn", "q")])
+def test_a_policy_file_names_its_module_as_the_stored_runs_do(algo, module, tmp_path):
+    """Catches: a renamed policy module: its own policy.pt would load, the committed runs' would not."""
+    from suite.run.policy import policy_state
+    keys = policy_state(discrete(algo, tmp_path)).keys()
+    assert keys and all(key.startswith(f"{module}.") for key in keys)
+
+
+@pytest.mark.parametrize("algo", ["ac", "reinforce"])
+def test_a_softmax_agent_samples_when_exploring_and_takes_its_mode_otherwise(algo, tmp_path):
+    """Catches: the explore flag dropped (training on the greedy action: no exploration at all)."""
+    agent = discrete(algo, tmp_path)
+    obs = np.eye(4, dtype=np.float32)[0]
+    assert len({agent.act(obs, explore=True) for _ in range(200)}) > 1
+    assert len({agent.act(obs, explore=False) for _ in range(20)}) == 1
+
+
+def test_dqn_explores_from_its_own_seed_only_when_asked_and_logs_its_epsilon(tmp_path):
+    """Catches: an unseeded exploration RNG, ε-greedy acting during evaluation, a step counted twice, the
+    logged ε under another name, or an update before learning_starts or off the train_every beat."""
+    from baselines.dqn import epsilon_at
+    twins = [discrete("dqn", tmp_path / name, learning_starts=6, train_every=4, batch_size=2) for name in "ab"]
+    obs = np.eye(4, dtype=np.float32)[1]
+    draws = [[agent.act(obs, explore=True) for _ in range(30)] for agent in twins]
+    assert draws[0] == draws[1] and len(set(draws[0])) > 1            # ε = 1 at step 0, the same seed
+    greedy = int(twins[0].q(torch.as_tensor(obs)).argmax())
+    assert {twins[0].act(obs, explore=False) for _ in range(30)} == {greedy}
+    agent = twins[0]
+    trained = []
+    for t in range(13):
+        agent.observe(transition(t))
+        trained.append(bool(agent.pending))
+        agent.pending.clear()
+    assert agent.env_steps == 13
+    assert [t + 1 for t, did in enumerate(trained) if did] == [8, 12]   # ≥ 6 and every 4th step
+    metrics = agent.end_episode()
+    assert metrics["explore/epsilon"] == epsilon_at(13, agent.config)
+
+
+def test_off_policy_metrics_are_the_mean_of_the_updates_that_report_them(tmp_path):
+    """Catches: a metric summed, subtracted or counted wrongly over an episode's updates."""
+    from test_updates_pinned import agent_of as continuous_agent
+    agent = continuous_agent("td3", tmp_path)
+    values = iter([{"a": torch.tensor(1.0), "b": torch.tensor(4.0)}, {"a": torch.tensor(2.0)},
+                   {"a": torch.tensor(6.0), "b": torch.tensor(8.0)}])
+    agent.sample_batch = lambda: None
+    agent.update = lambda batch: next(values)
+    averaged = agent.train(3)
+    assert {name: float(value) for name, value in averaged.items()} == {"a": 3.0, "b": 6.0}
+    assert agent.updates == 3
+
+
+def test_reinforce_standardises_advantages_only_when_asked_and_only_over_two_or_more_steps(tmp_path):
+    """Catches: the standardisation applied when switched off, or to a one-step episode (the std of one
+    value is NaN) or skipped for a two-step one."""
+    import copy
+    for normalize, steps in ((False, 3), (True, 1), (True, 2)):
+        agent = reinforce_agent(tmp_path / f"{normalize}-{steps}", gamma=1.0, baseline=False,
+                                normalize_advantages=normalize)
+        policy = copy.deepcopy(agent.policy)
+        episode = [transition(t, terminated=t == steps - 1) for t in range(steps)]
+        for step in episode:
+            agent.observe(step)
+        obs = torch.as_tensor(np.stack([s.obs for s in episode]))
+        returns = torch.tensor([0.5 * (steps - t) for t in range(steps)])
+        advantage = (returns - returns.mean()) / (returns.std() + 1e-8) if normalize and steps > 1 else returns
+        with torch.no_grad():
+            expected = -(policy.distribution(obs).log_prob(torch.tensor([s.action for s in episode]))
+                         * advantage).mean()
+        assert agent.end_episode()["losses/policy"] == pytest.approx(float(expected), rel=1e-5)

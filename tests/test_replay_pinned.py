@@ -5,6 +5,7 @@ subprocess)."""
 
 import numpy as np
 import pytest
+import torch
 
 from baselines.common.replay import ReplayBuffer, replay_capacity
 
@@ -95,7 +96,8 @@ def test_sampling_draws_only_filled_rows_and_gathers_every_field_of_them(tmp_pat
 
 
 @pytest.mark.parametrize("buffer_size, max_transitions, expected", [(10**6, 1000, 1000), (500, 1000, 500),
-                                                                      (10**6, None, 10**6), (10**8, None, 10**7)])
+                                                                      (10**6, None, 10**6), (10**8, None, 10**7),
+                                                                      (10**8, 10**8, 10**7)])
 def test_the_capacity_is_the_smallest_of_the_setting_the_run_and_the_cap(buffer_size, max_transitions, expected):
     assert replay_capacity(buffer_size, max_transitions) == expected
 
@@ -157,3 +159,38 @@ def test_a_state_from_before_the_undo_log_resumes_its_cursor(tmp_path):
     resumed.load_state_dict({"size": 3, "position": 3})
     assert (resumed.size, resumed.position, contents(resumed)) == (3, 3, [0.0, 10.0, 20.0])
     assert resumed.state_dict()["generation"] == 1
+
+
+def test_a_buffer_of_one_row_wraps_and_resumes(tmp_path):
+    """Catches: a row's size read from a second row (a buffer of capacity 1 has none)."""
+    buffer = ReplayBuffer(tmp_path, 1, FIELDS)
+    fill(buffer, range(2))
+    state = buffer.state_dict()
+    fill(buffer, range(2, 4))
+    resumed = ReplayBuffer(tmp_path, 1, FIELDS)
+    resumed.load_state_dict(state)
+    assert contents(resumed) == [10.0]
+
+
+def test_a_stored_field_of_another_dtype_is_made_anew_not_reused(tmp_path):
+    """Catches: a file reused when only its shape matches (float64 rows read as float32 are garbage)."""
+    np.lib.format.open_memmap(tmp_path / "reward.npy", mode="w+", dtype=np.float64, shape=(4,))[:] = 7.0
+    buffer = ReplayBuffer(tmp_path, 4, FIELDS)
+    assert buffer.tensors["reward"].dtype == torch.float32 and np.load(tmp_path / "reward.npy").dtype == np.float32
+
+
+def test_a_buffer_that_cannot_be_allocated_says_how_large_and_what_to_do_and_leaves_no_file(tmp_path, monkeypatch):
+    """Catches: the refusal's text or errno lost, or the sparse file left behind (it would be reused later,
+    unallocated)."""
+    import os
+
+    def no_space(fd, offset, length):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(os, "posix_fallocate", no_space)
+    with pytest.raises(OSError) as refused:
+        ReplayBuffer(tmp_path, 1000, FIELDS)
+    assert refused.value.errno == 28
+    assert str(refused.value) == (f"[Errno 28] cannot allocate the replay buffer {tmp_path / 'obs.npy'} "
+                                  "(8,000 bytes): No space left on device; free disk space or lower buffer_size")
+    assert not (tmp_path / "obs.npy").exists()
