@@ -2,7 +2,6 @@
 actor-critic's loss and its episode schedule's batches, the metric averaging, the deterministic actor's map
 to the action bounds and the optimisers' settings. Each test names the bug it would catch."""
 
-import gymnasium as gym
 import numpy as np
 import pytest
 import torch
