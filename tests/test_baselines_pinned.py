@@ -83,6 +83,7 @@ def test_ddpg_regresses_on_its_target_networks_one_step_value_and_steps_the_acto
     batch = Batch(obs=torch.rand(6, OBS_C), action=torch.rand(6, 2), reward=torch.arange(6.0),
                   next_obs=torch.rand(6, OBS_C), terminated=torch.tensor([0.0, 1.0, 0.0, 0.0, 0.0, 0.0]))
     critic_target, actor_target = copy.deepcopy(agent.critic_target), copy.deepcopy(agent.actor_target)
+    actor_before = copy.deepcopy(agent.actor)
     with torch.no_grad():
         target = batch.reward + 0.5 * (1 - batch.terminated) * critic_target(batch.next_obs,
                                                                               actor_target(batch.next_obs)).squeeze(-1)
@@ -92,9 +93,11 @@ def test_ddpg_regresses_on_its_target_networks_one_step_value_and_steps_the_acto
     torch.testing.assert_close(metrics["losses/critic"], F.mse_loss(q, target))
     torch.testing.assert_close(metrics["td/abs_error"], (target - q).abs().mean())
     torch.testing.assert_close(metrics["values/q"], q.mean())
-    with torch.no_grad():
+    with torch.no_grad():                                          # the critic's step comes first
+        before = agent.critic(batch.obs, actor_before(batch.obs)).mean()
         after = agent.critic(batch.obs, agent.actor(batch.obs)).mean()
-    assert float(after) > -float(metrics["losses/actor"])           # the actor's step raised Q(s, μ(s))
+    torch.testing.assert_close(metrics["losses/actor"], -before)      # −Q(s, μ(s)), whatever Q's sign
+    assert float(after) > float(before)                              # the actor's step raised Q(s, μ(s))
     for moved, before, online in ((agent.critic_target, critic_target, agent.critic),
                                   (agent.actor_target, actor_target, agent.actor)):
         for p, b, o in zip(moved.parameters(), before.parameters(), online.parameters()):
@@ -200,12 +203,12 @@ def test_dqn_explores_from_its_own_seed_only_when_asked_and_logs_its_epsilon(tmp
     trained = []
     for t in range(13):
         agent.observe(transition(t))
-        trained.append(bool(agent.pending))
-        agent.pending.clear()
+        trained.append(len(agent.pending))
     assert agent.env_steps == 13
-    assert [t + 1 for t, did in enumerate(trained) if did] == [8, 12]   # ≥ 6 and every 4th step
+    assert [t + 1 for t, (was, now) in enumerate(zip([0, *trained], trained)) if now > was] == [8, 12]  # ≥ 6, every 4th
     metrics = agent.end_episode()
     assert metrics["explore/epsilon"] == epsilon_at(13, agent.config)
+    assert {"losses/td", "values/q"} <= metrics.keys()                 # the episode's updates, averaged
 
 
 def test_off_policy_metrics_are_the_mean_of_the_updates_that_report_them(tmp_path):

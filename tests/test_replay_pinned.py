@@ -194,3 +194,14 @@ def test_a_buffer_that_cannot_be_allocated_says_how_large_and_what_to_do_and_lea
     assert str(refused.value) == (f"[Errno 28] cannot allocate the replay buffer {tmp_path / 'obs.npy'} "
                                   "(8,000 bytes): No space left on device; free disk space or lower buffer_size")
     assert not (tmp_path / "obs.npy").exists()
+
+
+def test_a_buffer_whose_file_cannot_even_be_created_reports_that_not_a_missing_file(tmp_path, monkeypatch):
+    """Catches: the clean-up of a file that was never made raising FileNotFoundError over the real error."""
+    def no_space(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(np.lib.format, "open_memmap", no_space)
+    with pytest.raises(OSError) as refused:
+        ReplayBuffer(tmp_path, 1000, FIELDS)
+    assert refused.value.errno == 28 and "cannot allocate the replay buffer" in str(refused.value)
