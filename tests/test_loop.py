@@ -373,3 +373,13 @@ def test_with_a_refresh_due_after_every_episode_the_status_says_running_and_wher
         == "done"
     steps = tables(spec, tmp_path)[1]["step"].tolist()
     assert seen[1:len(steps)] == [("running", step) for step in steps[:-1]]
+
+
+def test_the_viewer_shows_an_agent_that_does_not_explain_its_episodes(tmp_path):
+    """Catches: the trace asked of every agent (td3 has none to give: the run would fail)."""
+    from suite.viewer.rerun_log import ViewerOptions
+    spec = dataclasses.replace(continuous_spec(budget=150), viewer=ViewerOptions(mode="save"))
+    assert execute(spec, tmp_path) == "done"
+    episodes = tables(spec, tmp_path)[1]
+    series = recorded(spec.key.directory(tmp_path) / "run.rrd")
+    assert series["/curves/train/return"] == list(zip(episodes["step"], episodes["return"]))
