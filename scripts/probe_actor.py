@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 from pathlib import Path
 
@@ -24,6 +23,7 @@ import torch
 
 from suite.envs.registry import make_env
 from suite.run.loop import Run
+from suite.run.policy import stored_run
 from suite.run.runner import build_spec
 
 PROBE_STATES = 64
@@ -32,13 +32,13 @@ PROBE_STATES = 64
 
 def replay_spec(run_dir: Path, steps: int):
     """The stored run's specification with its budget replaced by `steps` (writes nothing)."""
-    stored = json.loads((run_dir / "config.json").read_text())["run"]
+    stored, env = stored_run(run_dir)                     # the environment as the run had it (wrappers, limits)
     if stored["unit"] != "steps":
         raise SystemExit(f"{run_dir} is a discrete run; the probe reads a deterministic actor's tanh")
     spec = build_spec(stored["algo"], stored["env"], stored["seed"], "paper", steps=steps,
                       overrides=stored["algo_config"], checkpoint_every_s=1e9)
-    plan = dataclasses.replace(spec.plan, eval_every=stored["eval_every"], eval_episodes=stored["eval_episodes"],
-                               random_steps=stored["random_steps"])
+    plan = dataclasses.replace(spec.plan, spec=env, eval_every=stored["eval_every"],
+                               eval_episodes=stored["eval_episodes"], random_steps=stored["random_steps"])
     return dataclasses.replace(spec, plan=plan)
 
 
