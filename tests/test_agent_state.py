@@ -6,7 +6,6 @@ state_dict, or loaded into the wrong place, fails here, where mutation testing c
 import io
 import shutil
 
-import gymnasium as gym
 import numpy as np
 import pytest
 import torch

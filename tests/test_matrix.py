@@ -109,16 +109,17 @@ def test_the_estimate_takes_rates_from_the_same_profile_then_a_stand_in_never_fr
     from suite.run import store
     from suite.matrix.plan import DEFAULT_RATES, estimate, plan
 
-    def finished(profile: str, steps: int, seconds: float) -> None:
-        directory = tmp_path / profile / "Hopper-v5" / "td3" / "seed-0"
-        store.write_json(directory / "config.json", {"run": {"budget": steps, "unit": "steps"},
+    def finished(profile: str, steps: int, seconds: float, method: str = "td3", algo: str = "td3",
+                 env: str = "Hopper-v5") -> None:
+        directory = tmp_path / profile / env / method / "seed-0"
+        store.write_json(directory / "config.json", {"run": {"budget": steps, "unit": "steps", "algo": algo},
                                                      "provenance": {"commit": "abc"}})
         store.write_json(directory / "status.json", {"state": "done", "env_steps": steps, "episodes": 1,
                                                      "wall_time_s": seconds})
 
-    def rate(profile: str) -> tuple[float, str]:
-        row = estimate(plan(experiment.load("paper").with_profile(profile), tmp_path, ["td3"], ["Hopper-v5"], [0]),
-                       tmp_path).iloc[0]
+    def rate(profile: str, chosen=None, method: str = "td3", env: str = "Hopper-v5") -> tuple[float, str]:
+        chosen = chosen or experiment.load("paper").with_profile(profile)
+        row = estimate(plan(chosen, tmp_path, [method], [env], [0]), tmp_path).iloc[0]
         return row.rate, row.rate_source
 
     finished("smoke", 1000, 1.0)                        # 1000 steps/s: mostly random steps
@@ -126,3 +127,21 @@ def test_the_estimate_takes_rates_from_the_same_profile_then_a_stand_in_never_fr
     finished("quick", 20000, 400.0)                     # 50 steps/s
     assert rate("quick") == (50.0, "measured") and rate("paper") == (50.0, "measured on quick")
     assert rate("smoke") == (1000.0, "measured")
+    finished("claims", 30000, 300.0)                    # an experiment's own profile stands in: 100 steps/s
+    assert rate("paper") == (75.0, "measured on claims, quick")            # the median of the two
+
+    # A named variant without runs of its own takes its algorithm's rate (amtd-random is amtd): the median
+    # over the runs of every method of it, on its profile and on those that stand in.
+    def variant() -> tuple[float, str]:
+        return rate("claims", experiment.load("why-halfcheetah"), "amtd-random", "HalfCheetah-v5")
+
+    def amtd_run(profile: str, seconds: float, method: str = "amtd") -> None:
+        finished(profile, 10000, seconds, method, "amtd", "HalfCheetah-v5")
+
+    assert variant() == (DEFAULT_RATES["continuous"], "default")
+    amtd_run("quick", 500.0)                                                # 20 steps/s
+    assert variant() == (20.0, "measured on quick (amtd)")
+    amtd_run("claims", 250.0, "amtd-every-step")                            # 40 steps/s
+    assert variant() == (30.0, "measured on claims, quick (amtd, amtd-every-step)")
+    amtd_run("claims", 1000.0, "amtd-random")                               # its own: 10 steps/s
+    assert variant() == (10.0, "measured")

@@ -13,7 +13,7 @@ from suite.cli.progress import progress_bar
 from suite.cli.view import viewer_options
 from suite.core import config as cfg
 from suite.core.errors import UsageError
-from suite.envs.registry import env_kwargs
+from suite.envs.registry import env_kwargs, profiles
 from suite.matrix import experiment
 from suite.matrix.executors import LocalExecutor, RayExecutor
 from suite.matrix.plan import DEFAULT_RATES, estimate, plan
@@ -72,9 +72,11 @@ def print_plan(table, chosen, args, console: Console) -> None:
                      f"{row.rate:.1f} ({row.rate_source})", f"{row.core_seconds / 3600:.2f}")
     console.print(view)
     core_hours = table.core_seconds.sum() / 3600
+    excluded = "".join(f" but {name}" for name, row in profiles().items() if not row.rates_stand_in)
     console.print(f"experiment {chosen.name}, profile {chosen.profile.name}: {len(table)} runs; estimated compute left: {core_hours:.1f} core-hours "
                   f"(about {core_hours / args.workers:.1f} h on {args.workers} workers). Rates are measured "
-                  f"from finished runs in {args.results} where they exist, else the defaults "
+                  f"from finished runs in {args.results} where they exist (the same method, else the same "
+                  f"algorithm; the same profile, else any other{excluded}), else the defaults "
                   f"{DEFAULT_RATES['continuous']:.0f} env steps/s (continuous) and "
                   f"{DEFAULT_RATES['discrete']:.0f} episodes/s (discrete) per core. Nothing was written.")
 

@@ -28,6 +28,9 @@ class Profile:
     eval_every_episodes: int | None = None
     eval_episodes: int | None = None
     random_steps: int | None = None
+    rates_stand_in: bool = True
+    """Whether this profile's measured run rates may size another profile's runs in a dry-run (not smoke's:
+    its runs are mostly random steps and untrained, short episodes, many times faster than training)."""
     budgets: dict = field(default_factory=dict, hash=False, compare=False)
     """Per-environment budgets of this profile, ahead of the registry's (an experiment's own profile)."""
     extends: str | None = None

@@ -17,6 +17,7 @@ import pandas as pd
 
 from suite.core.config import describe
 from suite.core.errors import UsageError, unknown
+from suite.envs.registry import profiles
 from suite.matrix.experiment import Experiment
 from suite.methods.registry import algorithm
 from suite.run import store
@@ -30,11 +31,6 @@ on Hopper-v5 and episodes/s of the discrete baselines on CartPole, on the projec
 MAX_PLANNED_RUNS = 10_000
 """The most runs one plan may hold: a matrix beyond it is refused before any run is built (a typo in
 --seeds must not take minutes and gigabytes to report)."""
-RATE_STAND_INS = ("paper", "quick")
-"""Profiles whose measured rates stand in for another profile's. Never smoke: its runs are mostly random
-steps and untrained (short) episodes, many times faster than training."""
-
-
 @dataclass(frozen=True)
 class PlannedRun:
     spec: RunSpec
@@ -115,32 +111,46 @@ def _check_overrides_apply(overrides: dict, methods) -> None:
             raise unknown("config key for the selected methods", key, known)
 
 
-def measured_rates(results: Path) -> dict[tuple[str, str, str], float]:
-    """Budget units per second of finished runs, per (profile, env, algo)."""
+def measured_rates(results: Path) -> pd.DataFrame:
+    """Budget units per second of every finished run: profile, env, algo (the method), algorithm, rate."""
     runs = store.load_runs(results)
+    columns = ["profile", "env", "algo", "algorithm", "rate"]
     if runs.empty:
-        return {}
+        return pd.DataFrame(columns=columns)
     done = runs[(runs.state == RunState.DONE) & (runs.wall_time_s > 0)].copy()
     if done.empty:
-        return {}
-    done["units"] = done.apply(lambda r: r.episodes if r.unit == "episodes" else r.env_steps, axis=1)
-    done["rate"] = done["units"] / done["wall_time_s"]
-    return done.groupby(["profile", "env", "algo"])["rate"].median().to_dict()
+        return pd.DataFrame(columns=columns)
+    units = done.apply(lambda r: r.episodes if r.unit == "episodes" else r.env_steps, axis=1)
+    done["rate"] = units / done["wall_time_s"]
+    return done[columns]
 
 
-def _rate(rates: dict, spec) -> tuple[float, str]:
-    """The rate of the same profile's finished runs, else of a stand-in profile's, else the default."""
+def _stands_in(profile_name: str) -> bool:
+    """An experiment's own profile (not in the registry) stands in; a registry profile where it says so."""
+    return profile_name not in profiles() or profiles()[profile_name].rates_stand_in
+
+
+def _rate(rates: pd.DataFrame, spec) -> tuple[float, str]:
+    """The median rate of the finished runs of this method on this environment under the same profile; else
+    under the profiles that may stand in for it too; else of any method of the same algorithm there (a named
+    variant of it); else the default."""
     key = spec.key
-    if (key.profile, key.env, key.algo) in rates:
-        return rates[(key.profile, key.env, key.algo)], "measured"
-    for other in RATE_STAND_INS:
-        if (other, key.env, key.algo) in rates:
-            return rates[(other, key.env, key.algo)], f"measured on {other}"
+    usable = rates[(rates.env == key.env) & ((rates.profile == key.profile) | rates.profile.map(_stands_in))]
+    same = usable[(usable.profile == key.profile) & (usable.algo == key.algo)]
+    if not same.empty:
+        return float(same.rate.median()), "measured"
+    for chosen in (usable[usable.algo == key.algo], usable[usable.algorithm == spec.method.algo]):
+        if chosen.empty:
+            continue
+        methods = sorted(set(chosen.algo) - {key.algo})
+        return float(chosen.rate.median()), (f"measured on {', '.join(sorted(set(chosen.profile)))}"
+                                             + (f" ({', '.join(methods)})" if methods else ""))
     return DEFAULT_RATES[spec.plan.spec.kind], "default"
 
 
 def estimate(runs: list[PlannedRun], results: Path) -> pd.DataFrame:
-    """Remaining compute per run in core-seconds: measured rates where they exist, else DEFAULT_RATES."""
+    """Remaining compute per run in core-seconds: measured rates where they exist (`_rate`), else
+    DEFAULT_RATES."""
     rates = measured_rates(results)
     rows = []
     for run in runs:

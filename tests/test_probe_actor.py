@@ -1,0 +1,90 @@
+"""scripts/probe_actor.py replays the start of a stored run and probes its actor after every episode: the
+replay must compute what the stored run computed, and the probe must read the actor the run trained (its
+last row equals the same measurement on the replay's own final checkpoint)."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+
+from conftest import SMALL_NETS, suite_cli
+from suite.envs.registry import make_env
+from suite.run import checkpoint
+from suite.run.policy import load_agent, stored_run
+
+SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "probe_actor.py"
+
+
+def probe(run_dir: Path, out: Path, *budget: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(SCRIPT), str(run_dir), *budget, "--out", str(out)],
+                          capture_output=True, text=True)
+
+
+def replayed_agent(run_dir: Path, out: Path):
+    """The stored run's agent with the state of the replay's final checkpoint (the one run under --out), and
+    the scratch directory it needs."""
+    agent, *_, scratch = load_agent(run_dir)
+    (latest,) = out.glob(f"*/*/*/seed-*/checkpoint/{checkpoint.LATEST}")
+    agent.load_state_dict(checkpoint.read(latest)["agent"])
+    return agent, scratch
+
+
+def probe_states(run_dir: Path) -> torch.Tensor:
+    env = make_env(stored_run(run_dir)[1])
+    return torch.tensor(np.stack([env.reset(seed=s)[0] for s in range(64)]), dtype=torch.float32)
+
+
+def test_a_softmax_actor_is_probed_after_every_replayed_episode(results, tmp_path):
+    suite_cli("run", "--algo", "ac", "--env", "CartPole-v1", "--profile", "smoke", "--results", str(results),
+              "--set", "hidden=[16]", check=True)
+    run_dir = results / "smoke" / "CartPole-v1" / "ac" / "seed-0"
+    out = tmp_path / "probe"
+    done = probe(run_dir, out, "--episodes", "6")
+    assert done.returncode == 0, done.stderr
+    assert "replayed 6 episodes: identical to the stored run's first 6" in done.stdout
+    rows = pd.read_csv(out / "probe.csv")
+    assert rows["episode"].tolist() == [1, 2, 3, 4, 5, 6]
+    assert rows["entropy_mean"].between(0, np.log(2)).all() and rows["p_greedy_min"].between(0.5, 1).all()
+    assert rows["entropy_mean"].nunique() == 6                    # read from the actor as it learns
+
+    agent, scratch = replayed_agent(run_dir, out)
+    with torch.no_grad():
+        distribution = agent.nets.actor.distribution(probe_states(run_dir))
+    greedy = distribution.probs.max(dim=1).values
+    last = rows.iloc[-1]
+    assert last["entropy_mean"] == float(distribution.entropy().mean())
+    assert last["p_greedy_mean"] == float(greedy.mean()) and last["p_greedy_min"] == float(greedy.min())
+    assert last["saturated"] == 0.0                               # six episodes cannot saturate a softmax
+    scratch.cleanup()
+
+
+def test_a_deterministic_actor_is_probed_through_its_tanh(results, tmp_path):
+    suite_cli("run", "--algo", "td3", "--env", "InvertedPendulum-v5", "--profile", "smoke", "--results",
+              str(results), "--set", *SMALL_NETS, check=True)
+    run_dir = results / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0"
+    out = tmp_path / "probe"
+    done = probe(run_dir, out, "--steps", "300")
+    assert done.returncode == 0, done.stderr
+    assert "identical to the stored run's first" in done.stdout
+    rows = pd.read_csv(out / "probe.csv")
+    agent, scratch = replayed_agent(run_dir, out)
+    with torch.no_grad():
+        z = agent.actor.body(probe_states(run_dir))
+    assert rows["step"].iloc[-1] == 300
+    assert rows["z_abs_max"].iloc[-1] == float(z.abs().max())
+    assert rows["tanh_grad_zero"].iloc[-1] == float((torch.tanh(z).abs() == 1.0).double().mean())
+    scratch.cleanup()
+
+
+def test_the_probe_refuses_what_it_cannot_read(results, tmp_path):
+    suite_cli("run", "--algo", "dqn", "--env", "CartPole-v1", "--profile", "smoke", "--results", str(results),
+              "--set", "hidden=[16]", check=True)
+    run_dir = results / "smoke" / "CartPole-v1" / "dqn" / "seed-0"
+    wrong_unit = probe(run_dir, tmp_path / "a", "--steps", "10")
+    assert wrong_unit.returncode != 0 and "budgets in episodes: give its budget with --episodes" in wrong_unit.stderr
+    no_softmax = probe(run_dir, tmp_path / "b", "--episodes", "2")
+    assert no_softmax.returncode != 0 and "dqn has no softmax policy to probe" in no_softmax.stderr
+    assert not (tmp_path / "b").exists()                          # nothing run, nothing written
