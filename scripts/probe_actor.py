@@ -96,6 +96,25 @@ def probe_tanh(agent, states: torch.Tensor) -> dict[str, float]:
             "tanh_grad_zero": float((torch.tanh(z).abs() == 1.0).double().mean())}
 
 
+def since(rows: pd.DataFrame, unit: str, mask: pd.Series) -> str:
+    """"from <unit> N", N the first row where `mask` holds, or "never"."""
+    return f"from {unit} {int(rows.loc[mask.idxmax(), unit])}" if mask.any() else "never"
+
+
+def summary(rows: pd.DataFrame) -> str:
+    """When the actor saturated, in one line (the answer the probe is for)."""
+    if "episode" in rows:
+        return (f"greedy probability >= 0.99 at every probed state: "
+                f"{since(rows, 'episode', rows.p_greedy_min >= 0.99)}; saturated (1 - p < {SATURATED:g}) at a probed state: {since(rows, 'episode', rows.saturated > 0)}, "
+                f"at every one: {since(rows, 'episode', rows.saturated >= 1)}; at the end: entropy "
+                f"{rows.entropy_mean.iloc[-1]:.2e}, median logit gap {rows.logit_gap_median.iloc[-1]:.1f}")
+    peak = rows.z_abs_max.idxmax()
+    return (f"|z| peaked at {rows.z_abs_max[peak]:.1f} (step {int(rows.step[peak])}); tanh's gradient exactly 0 at a "
+            f"probed state: {since(rows, 'step', rows.tanh_grad_zero > 0)}, at every one: "
+            f"{since(rows, 'step', rows.tanh_grad_zero >= 1)}; at the end: |z| >= {rows.z_abs_min.iloc[-1]:.1f} at "
+            f"every probed state, mean dQ/da {rows.dq_da_mean.iloc[-1]:+.3f}")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path, help="a stored run's directory (its config.json is read)")
@@ -120,12 +139,14 @@ def main() -> int:
         run.on_progress = lambda spent, _: rows.append({"episode": spent,
                                                         **probe_softmax(softmax_actor(run.agent), states)})
     print(run.execute())
-    pd.DataFrame(rows).to_csv(args.out / "probe.csv", index=False)
+    probed = pd.DataFrame(rows)
+    probed.to_csv(args.out / "probe.csv", index=False)
     replayed = pd.read_csv(spec.key.directory(args.out) / "episodes.csv")[["episode", "step", "return", "length"]]
     stored = pd.read_csv(args.run_dir / "episodes.csv")[["episode", "step", "return", "length"]].head(len(replayed))
     same = replayed.equals(stored)
     print(f"replayed {len(replayed)} episodes: {'identical to' if same else 'DIFFERENT from'} the stored run's first "
           f"{len(stored)}; probe after every episode in {args.out / 'probe.csv'}")
+    print(summary(probed))
     return 0 if same else 1
 
 

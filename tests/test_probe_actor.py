@@ -2,6 +2,7 @@
 replay must compute what the stored run computed, and the probe must read the actor the run trained (its
 last row equals the same measurement on the replay's own final checkpoint)."""
 
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -58,6 +59,7 @@ def test_a_softmax_actor_is_probed_after_every_replayed_episode(results, tmp_pat
     assert last["entropy_mean"] == float(distribution.entropy().mean())
     assert last["p_greedy_mean"] == float(greedy.mean()) and last["p_greedy_min"] == float(greedy.min())
     assert last["saturated"] == 0.0                               # six episodes cannot saturate a softmax
+    assert f"at every one: never; at the end: entropy {last['entropy_mean']:.2e}" in done.stdout
     scratch.cleanup()
 
 
@@ -76,6 +78,7 @@ def test_a_deterministic_actor_is_probed_through_its_tanh(results, tmp_path):
     assert rows["step"].iloc[-1] == 300
     assert rows["z_abs_max"].iloc[-1] == float(z.abs().max())
     assert rows["tanh_grad_zero"].iloc[-1] == float((torch.tanh(z).abs() == 1.0).double().mean())
+    assert f"|z| peaked at {rows['z_abs_max'].max():.1f}" in done.stdout
     scratch.cleanup()
 
 
@@ -88,3 +91,20 @@ def test_the_probe_refuses_what_it_cannot_read(results, tmp_path):
     no_softmax = probe(run_dir, tmp_path / "b", "--episodes", "2")
     assert no_softmax.returncode != 0 and "dqn has no softmax policy to probe" in no_softmax.stderr
     assert not (tmp_path / "b").exists()                          # nothing run, nothing written
+
+
+def test_the_summary_names_the_first_episode_of_each_threshold():
+    spec = importlib.util.spec_from_file_location("probe_actor", SCRIPT)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    rows = pd.DataFrame({"episode": [1, 2, 3, 4, 5], "p_greedy_min": [0.6, 0.98, 0.995, 0.9999995, 1.0],
+                         "saturated": [0.0, 0.0, 0.0, 0.5, 1.0], "entropy_mean": [0.6, 0.1, 0.03, 1e-5, 2e-7],
+                         "logit_gap_median": [0.5, 4.0, 6.0, 14.0, 16.25]})
+    assert script.summary(rows) == (
+        "greedy probability >= 0.99 at every probed state: from episode 3; saturated (1 - p < 1e-06) at a probed "
+        "state: from episode 4, at every one: from episode 5; at the end: entropy 2.00e-07, median logit gap 16.2")
+    rows = pd.DataFrame({"step": [100, 200, 300], "z_abs_max": [3.0, 12.5, 11.0], "z_abs_min": [0.1, 9.5, 9.2],
+                         "tanh_grad_zero": [0.0, 0.25, 1.0], "dq_da_mean": [0.5, 0.1, -0.06]})
+    assert script.summary(rows) == (
+        "|z| peaked at 12.5 (step 200); tanh's gradient exactly 0 at a probed state: from step 200, at every one: "
+        "from step 300; at the end: |z| >= 9.2 at every probed state, mean dQ/da -0.060")
