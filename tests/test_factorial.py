@@ -61,6 +61,11 @@ def test_the_diagnostic_is_the_late_episodes_mean_and_absent_where_not_recorded(
              for e in range(10)]
     late = factorial.diagnostic(pd.DataFrame(rows), DESIGN)
     assert late["amtd"] == 100.5 and late["td3"] is None and late["every"] is None
+    text = "\n".join(factorial.section(DESIGN, scores(), pd.DataFrame(rows), {"td3": "TD3"}, "100,000 steps"))
+    assert f"The diagnostic `{factorial.DIAGNOSTIC}`" in text and "): TD3 not recorded; every not recorded" in text and "; amtd +100.500 (" in text
+    # A design none of whose runs records it (no adaptive target: the discrete factorial) does not mention it.
+    bare = "\n".join(factorial.section(DESIGN, scores(), pd.DataFrame(rows[200:]), {}, "100,000 steps"))
+    assert "diagnostic" not in bare and "From td3 to amtd the final score changes by" in bare
 
 
 def test_the_target_diagnostic_is_logged_and_changes_nothing_a_run_computes(tmp_path, monkeypatch):

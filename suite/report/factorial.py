@@ -74,7 +74,8 @@ def diagnostic(episodes: pd.DataFrame, design: Factorial) -> dict[str, float | N
 
 def section(design: Factorial, scores: pd.DataFrame, episodes: pd.DataFrame, display: dict[str, str],
             budget: str) -> list[str]:
-    """The report's Markdown for the design: the grid, the effects, the diagnostic and one paragraph."""
+    """The report's Markdown for the design: the grid, the effects, the diagnostic (where a run of it recorded
+    one: not in a design without an adaptive target) and one paragraph."""
     cells, found, late = grid(scores, design), effects(scores, design), diagnostic(episodes, design)
     columns = design.columns.levels
     lines = [f"## The factorial: {design.rows.name} × {design.columns.name}", "",
@@ -105,13 +106,14 @@ def section(design: Factorial, scores: pd.DataFrame, episodes: pd.DataFrame, dis
         lines.append(f"| {e.factor} | {e.from_level} → {e.to_level} | {e.held_at} | {e.seeds} vs "
                      f"{e.baseline_seeds} | {e.difference:+.1f} [{e.ci_low:+.1f}, {e.ci_high:+.1f}] | {p_value} | "
                      f"{e.verdict} |")
-    lines += ["", f"The diagnostic `{DIAGNOSTIC}` (the batch mean of adaptive target − one-step target, over each "
-              f"run's last {LATE:.0%} of episodes, averaged over runs): "
-              + "; ".join(f"{display.get(m, m)} {'not recorded' if v is None else f'{v:+.3f}'}"
-                          for m, v in late.items())
-              + " (not recorded: a one-step target has no adaptive one, and runs made before the diagnostic "
-              "lack the column).", "", _reading(design, cells, found, budget, display), ""]
-    return lines
+    if any(v is not None for v in late.values()):              # a design of methods with an adaptive target
+        lines += ["", f"The diagnostic `{DIAGNOSTIC}` (the batch mean of adaptive target − one-step target, over "
+                  f"each run's last {LATE:.0%} of episodes, averaged over runs): "
+                  + "; ".join(f"{display.get(m, m)} {'not recorded' if v is None else f'{v:+.3f}'}"
+                              for m, v in late.items())
+                  + " (not recorded: a one-step target has no adaptive one, and runs made before the diagnostic "
+                  "lack the column)."]
+    return lines + ["", _reading(design, cells, found, budget, display), ""]
 
 
 def _reading(design: Factorial, cells: pd.DataFrame, found: pd.DataFrame, budget: str,
