@@ -293,3 +293,59 @@ def test_holm_is_taken_over_each_family_of_claims_and_each_family_is_its_own_tab
     assert two.count("| 0.028 (0.028) | **contradicted**") == 2
     assert "### Hopper's (1 claim)" in two and "### Walker2d's (1 claim)" in two
     assert "Holm-adjusted over each family of claims" in two
+
+
+def test_a_metric_figure_draws_the_smoothed_column_and_names_who_does_not_record_it(tmp_path, monkeypatch):
+    """Two seeds of entropies whose 10-episode running means are known; DQN logs no entropy (named in the
+    panel, not drawn as a missing run); a method without runs is the usual missing one."""
+    from suite.report import figures
+    drawn = {}
+    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.setdefault("fig", fig))
+    runs = pd.DataFrame([{"seed": seed, "episode": e, "return": 1.0, "policy/entropy": float(e + 10 * seed)}
+                         for seed in (0, 1) for e in range(1, 21)])
+    dqn = runs.drop(columns="policy/entropy").assign(**{"explore/epsilon": 0.1})
+    missing = figures.metric_figure([("Acrobot-v1", "Acrobot")],
+                                    {"Acrobot-v1": {"ac": runs, "dqn": dqn, "reinforce": runs.iloc[:0]}},
+                                    "policy/entropy", {"ac": "AC", "dqn": "DQN", "reinforce": "R"},
+                                    figures.palette(["ac", "dqn", "reinforce"]), "entropy", tmp_path / "fig")
+    assert missing == {"Acrobot-v1": ["R"]}
+    (ax,) = drawn["fig"].axes
+    (line,) = ax.get_lines()                                   # only AC is drawn
+    assert line.get_label() == "AC (2 seeds)"
+    # the running mean over min(e, 10) episodes of e (seed 0) and e + 10 (seed 1), averaged: their mean + 5
+    expected = [np.mean(range(max(1, e - 9), e + 1)) + 5 for e in range(1, 21)]
+    assert np.allclose(line.get_ydata(), expected) and list(line.get_xdata()) == list(range(1, 21))
+    assert ax.get_ylabel() == "policy/entropy (smoothed over 10)"
+    notes = [t.get_text().replace("\n", " ") for t in ax.texts]
+    assert "not recorded by: DQN" in notes and any("no finished run yet: R" in n for n in notes)
+
+
+def test_a_figure_metric_is_a_column_name_on_a_curves_figure():
+    from suite.core.errors import UsageError
+    from suite.matrix import experiment
+    base = {"profile": "quick", "matrix": [{"envs": ["Acrobot-v1"], "methods": ["ac"]}]}
+    figure = lambda **row: experiment.parse({**base, "figures": [{"name": "f", "envs": ["Acrobot-v1"], **row}]}, "m")
+    assert figure(metric="policy/entropy").figures[0].metric == "policy/entropy"
+    assert figure().figures[0].metric is None
+    for bad in ({"metric": ""}, {"metric": 3}, {"metric": "policy/entropy", "kind": "final-scores"}):
+        with pytest.raises(UsageError, match="metric must be the name of an episodes.csv column"):
+            figure(**bad)
+
+
+def test_a_report_draws_an_experiments_metric_figure_from_the_runs_episodes(synthetic, tmp_path, monkeypatch):
+    from suite.matrix import experiment
+    from suite.report import build, figures
+    for algo, seed in CURVES:
+        store.write_table(synthetic / "quick" / "Hopper-v5" / algo / f"seed-{seed}" / "episodes.csv",
+                          [{"episode": e, "step": 100 * e, "return": 1.0, "td/abs_error": 0.5 if algo == "amtd" else 2.0}
+                           for e in range(1, 11)])
+    asked = []
+    monkeypatch.setattr(figures, "metric_figure", lambda panels, data, metric, *rest: asked.append(
+        (metric, {m: float(f[metric].mean()) for m, f in data["Hopper-v5"].items()})) or {})
+    chosen = experiment.parse({"profile": "quick", "matrix": [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}],
+                               "figures": [{"name": "fig_td", "title": "TD errors", "envs": ["Hopper-v5"],
+                                            "metric": "td/abs_error"}]}, "metric-test")
+    build.build_report(synthetic, chosen, tmp_path / "r")
+    assert asked == [("td/abs_error", {"amtd": 0.5, "td3": 2.0})]
+    index = (tmp_path / "r" / "README.md").read_text()
+    assert "### TD errors\n\nNot the return: episodes.csv's `td/abs_error` per training episode" in index

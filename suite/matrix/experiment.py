@@ -44,6 +44,9 @@ class Figure:
     envs: tuple[str, ...]
     methods: tuple[str, ...]
     kind: str = "curves"
+    metric: str | None = None
+    """A curves figure of this per-episode column of episodes.csv (e.g. "policy/entropy"), smoothed, by
+    episode, instead of the return."""
 
 
 CLAIM_DIRECTIONS = ("gain", "loss")
@@ -234,10 +237,15 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
         raise UsageError(f"{where}: an experiment needs at least one [[matrix]] block")
     figures = []
     for row in data.get("figures", []):
-        _only(row, {"name", "title", "envs", "methods", "kind"}, f"{where}: figure {row.get('name')!r}")
+        _only(row, {"name", "title", "envs", "methods", "kind", "metric"}, f"{where}: figure {row.get('name')!r}")
         kind = row.get("kind", "curves")
         if kind not in FIGURE_KINDS:
             raise unknown(f"figure kind in {where}", kind, FIGURE_KINDS)
+        metric = row.get("metric")
+        if metric is not None and (kind != "curves" or not isinstance(metric, str) or not metric):
+            raise UsageError(f"{where}: figure {row.get('name')!r}: metric must be the name of an episodes.csv "
+                             f"column (e.g. \"policy/entropy\"), on a figure of kind \"curves\"; got metric = "
+                             f"{metric!r} on kind {kind!r}")
         envs = _strings(f"{where}: figure envs", row.get("envs"))
         names = (_strings(f"{where}: figure methods", row["methods"]) if "methods" in row
                  else tuple(dict.fromkeys(m for block in blocks if set(block.envs) & set(envs) for m in block.methods)))
@@ -245,7 +253,7 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
             if method_name not in methods:
                 raise unknown(f"method of figure {row.get('name')!r} in {where}", method_name, methods)
         figure_name = check_path_component(row.get("name", f"fig_{len(figures) + 1}"), f"{where}: figure name")
-        figures.append(Figure(figure_name, row.get("title", ""), envs, names, kind))
+        figures.append(Figure(figure_name, row.get("title", ""), envs, names, kind, metric))
     compare = []
     for pair in data.get("compare", []):
         if not isinstance(pair, list) or len(pair) != 2 or any(m not in methods for m in pair):

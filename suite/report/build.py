@@ -198,6 +198,10 @@ def _figures(stored: Stored, found: Findings, out: Path) -> None:
                 env_spec(env).max_return, env_names[env], path)
             found.reached += _episodes_to_max_table(to_max, figure.methods, stored.cell, env_names[env],
                                                     env_spec(env).max_return)
+        elif figure.metric is not None:
+            panels = [(env, env_names[env]) for env in figure.envs]
+            data = {env: {m: _select(stored.episodes, env, m) for m in figure.methods} for env in figure.envs}
+            lacks(figures.metric_figure(panels, data, figure.metric, display, colours, figure.title, path))
         else:
             discrete = all(env_spec(env).kind == "discrete" for env in figure.envs)
             source = stored.episodes if discrete else stored.evaluations
@@ -515,7 +519,12 @@ def _index(stored: Stored, found: Findings, out: Path) -> str:
               "continuous tasks and of the training return, smoothed, on discrete ones; the legend gives each "
               "method's number of seeds.", ""]
     for figure in experiment.figures:
-        lines += [f"### {figure.title}", "", f"![{figure.name}]({figure.name}.png) ([PDF]({figure.name}.pdf))", ""]
+        lines += [f"### {figure.title}", ""]
+        if figure.metric is not None:
+            lines += [f"Not the return: episodes.csv's `{figure.metric}` per training episode, smoothed over "
+                      f"{figures.SMOOTHING} episodes, by episode; a method whose runs do not log it is named in "
+                      "its panel.", ""]
+        lines += [f"![{figure.name}]({figure.name}.png) ([PDF]({figure.name}.pdf))", ""]
     lines += found.reached
     lines += ["## Beyond the paper: aggregate scores", "", aggregate.__doc__.strip().replace("\n", " "), "",
               "![aggregate](fig_aggregate.png) ([PDF](fig_aggregate.pdf))", ""]

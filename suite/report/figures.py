@@ -42,9 +42,10 @@ def _plural(count: int, word: str) -> str:
 
 
 def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours: dict[str, str], x: str, y: str,
-          title: str, xlabel: str, ylabel: str, legend_columns: int = 2) -> list[str]:
+          title: str, xlabel: str, ylabel: str, legend_columns: int = 2, returns: bool = True) -> list[str]:
     """Mean ± std over seeds per method; the legend below the axes (it never covers a curve); a note where
-    every curve coincides, since then only the top one shows."""
+    every curve coincides, since then only the top one shows. `returns`: the y axis is a return, kept to a
+    readable span (`_keep_a_readable_span`)."""
     missing, means = [], []
     for method, frame in curves.items():
         if frame.empty:
@@ -65,7 +66,7 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours:
         ax.text(0.5, 0.92, "all curves coincide (nothing learnt yet to tell them apart)", transform=ax.transAxes,
                 ha="center", fontsize=8, color="dimgrey", zorder=5,
                 bbox={"facecolor": "white", "alpha": 0.9, "edgecolor": "none"})     # never crossed by a curve
-    if means:
+    if means and returns:
         _keep_a_readable_span(ax, np.concatenate([m.to_numpy() for m in means]))
     ax.set_title(title)
     ax.set_xlabel(xlabel)
@@ -91,9 +92,10 @@ def _keep_a_readable_span(ax, values: np.ndarray) -> None:
         ax.set_ylim(middle - least / 2, middle + least / 2)
 
 
-def smoothed_training(episodes: pd.DataFrame) -> pd.DataFrame:
+def smoothed_training(episodes: pd.DataFrame, column: str = "return") -> pd.DataFrame:
+    """`column` of episodes.csv as `smoothed`: its running mean over SMOOTHING episodes, per seed."""
     frame = episodes.sort_values(["seed", "episode"]).copy()
-    frame["smoothed"] = frame.groupby("seed")["return"].transform(lambda r: r.rolling(SMOOTHING, min_periods=1).mean())
+    frame["smoothed"] = frame.groupby("seed")[column].transform(lambda r: r.rolling(SMOOTHING, min_periods=1).mean())
     return frame
 
 
@@ -126,6 +128,32 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
             missing[env] = _draw(ax, smoothed, display, colours, "episode", "smoothed", title, "episode",
                                  f"training return (smoothed over {SMOOTHING})", 1 if single else 2)
     seeds = {int(f["seed"].nunique()) for env in data for f in data[env].values() if not f.empty}
+    fig.suptitle(suptitle + spread_note(seeds))
+    fig.tight_layout()
+    _save(fig, path)
+    return missing
+
+
+def metric_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.DataFrame]], metric: str,
+                  display: dict[str, str], colours: dict[str, str], suptitle: str, path: Path) -> dict[str, list[str]]:
+    """One row of panels of a per-episode column of episodes.csv (`metric`), smoothed over SMOOTHING episodes;
+    a method whose runs do not record it is named in the panel, not drawn as missing runs."""
+    single = len(panels) == 1
+    fig, axes = plt.subplots(1, len(panels), figsize=(7.0, 6.0) if single else (5.2 * len(panels), 4.8))
+    missing, seeds = {}, set()
+    for letter, ax, (env, name) in zip(LETTERS, np.atleast_1d(axes), panels):
+        recorded = {m: f for m, f in data[env].items()
+                    if f.empty or (metric in f and f[metric].notna().any())}
+        unrecorded = [display[m] for m in data[env] if m not in recorded]
+        smoothed = {m: smoothed_training(f, metric) if not f.empty else f for m, f in recorded.items()}
+        seeds |= {int(f["seed"].nunique()) for f in recorded.values() if not f.empty}
+        missing[env] = _draw(ax, smoothed, display, colours, "episode", "smoothed",
+                             name if single else f"({letter}) {name}", "episode",
+                             f"{metric} (smoothed over {SMOOTHING})", 1 if single else 2, returns=False)
+        if unrecorded:
+            ax.text(0.98, 0.97, textwrap.fill(f"not recorded by: {'; '.join(unrecorded)}", width=48),
+                    transform=ax.transAxes, ha="right", va="top", color="dimgrey", fontsize=7,
+                    bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "dimgrey"})
     fig.suptitle(suptitle + spread_note(seeds))
     fig.tight_layout()
     _save(fig, path)
