@@ -19,6 +19,13 @@ from suite.run.policy import load_agent, stored_run
 SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "probe_actor.py"
 
 
+def smoke_run(results: Path, algo: str, env: str, *sets: str) -> Path:
+    """A finished smoke run's directory (the stored run a probe replays)."""
+    suite_cli("run", "--algo", algo, "--env", env, "--profile", "smoke", "--results", str(results), "--set", *sets,
+              check=True)
+    return results / "smoke" / env / algo / "seed-0"
+
+
 def probe(run_dir: Path, out: Path, *budget: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, str(SCRIPT), str(run_dir), *budget, "--out", str(out)],
                           capture_output=True, text=True)
@@ -39,9 +46,7 @@ def probe_states(run_dir: Path) -> torch.Tensor:
 
 
 def test_a_softmax_actor_is_probed_after_every_replayed_episode(results, tmp_path):
-    suite_cli("run", "--algo", "ac", "--env", "CartPole-v1", "--profile", "smoke", "--results", str(results),
-              "--set", "hidden=[16]", check=True)
-    run_dir = results / "smoke" / "CartPole-v1" / "ac" / "seed-0"
+    run_dir = smoke_run(results, "ac", "CartPole-v1", "hidden=[16]")
     out = tmp_path / "probe"
     done = probe(run_dir, out, "--episodes", "6")
     assert done.returncode == 0, done.stderr
@@ -64,9 +69,7 @@ def test_a_softmax_actor_is_probed_after_every_replayed_episode(results, tmp_pat
 
 
 def test_a_deterministic_actor_is_probed_through_its_tanh(results, tmp_path):
-    suite_cli("run", "--algo", "td3", "--env", "InvertedPendulum-v5", "--profile", "smoke", "--results",
-              str(results), "--set", *SMALL_NETS, check=True)
-    run_dir = results / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0"
+    run_dir = smoke_run(results, "td3", "InvertedPendulum-v5", *SMALL_NETS)
     out = tmp_path / "probe"
     done = probe(run_dir, out, "--steps", "300")
     assert done.returncode == 0, done.stderr
@@ -83,9 +86,7 @@ def test_a_deterministic_actor_is_probed_through_its_tanh(results, tmp_path):
 
 
 def test_the_probe_refuses_what_it_cannot_read(results, tmp_path):
-    suite_cli("run", "--algo", "dqn", "--env", "CartPole-v1", "--profile", "smoke", "--results", str(results),
-              "--set", "hidden=[16]", check=True)
-    run_dir = results / "smoke" / "CartPole-v1" / "dqn" / "seed-0"
+    run_dir = smoke_run(results, "dqn", "CartPole-v1", "hidden=[16]")
     wrong_unit = probe(run_dir, tmp_path / "a", "--steps", "10")
     assert wrong_unit.returncode != 0 and "budgets in episodes: give its budget with --episodes" in wrong_unit.stderr
     no_softmax = probe(run_dir, tmp_path / "b", "--episodes", "2")
