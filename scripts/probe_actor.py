@@ -105,7 +105,8 @@ def summary(rows: pd.DataFrame) -> str:
     """When the actor saturated, in one line (the answer the probe is for)."""
     if "episode" in rows:
         return (f"greedy probability >= 0.99 at every probed state: "
-                f"{since(rows, 'episode', rows.p_greedy_min >= 0.99)}; saturated (1 - p < {SATURATED:g}) at a probed state: {since(rows, 'episode', rows.saturated > 0)}, "
+                f"{since(rows, 'episode', rows.p_greedy_min >= 0.99)}; saturated (1 - p < {SATURATED:g}) at a "
+                f"probed state: {since(rows, 'episode', rows.saturated > 0)}, "
                 f"at every one: {since(rows, 'episode', rows.saturated >= 1)}; at the end: entropy "
                 f"{rows.entropy_mean.iloc[-1]:.2e}, median logit gap {rows.logit_gap_median.iloc[-1]:.1f}")
     peak = rows.z_abs_max.idxmax()

@@ -31,6 +31,8 @@ on Hopper-v5 and episodes/s of the discrete baselines on CartPole, on the projec
 MAX_PLANNED_RUNS = 10_000
 """The most runs one plan may hold: a matrix beyond it is refused before any run is built (a typo in
 --seeds must not take minutes and gigabytes to report)."""
+
+
 @dataclass(frozen=True)
 class PlannedRun:
     spec: RunSpec
