@@ -304,10 +304,11 @@ def test_a_metric_figure_draws_the_smoothed_column_and_names_who_does_not_record
     runs = pd.DataFrame([{"seed": seed, "episode": e, "return": 1.0, "policy/entropy": float(e + 10 * seed)}
                          for seed in (0, 1) for e in range(1, 21)])
     dqn = runs.drop(columns="policy/entropy").assign(**{"explore/epsilon": 0.1})
-    missing = figures.metric_figure([("Acrobot-v1", "Acrobot")],
+    missing = figures.curves_figure([("Acrobot-v1", "Acrobot")],
                                     {"Acrobot-v1": {"ac": runs, "dqn": dqn, "reinforce": runs.iloc[:0]}},
-                                    "policy/entropy", {"ac": "AC", "dqn": "DQN", "reinforce": "R"},
-                                    figures.palette(["ac", "dqn", "reinforce"]), "entropy", tmp_path / "fig")
+                                    {"ac": "AC", "dqn": "DQN", "reinforce": "R"},
+                                    figures.palette(["ac", "dqn", "reinforce"]), "discrete", "entropy",
+                                    tmp_path / "fig", metric="policy/entropy")
     assert missing == {"Acrobot-v1": ["R"]}
     (ax,) = drawn["fig"].axes
     (line,) = ax.get_lines()                                   # only AC is drawn
@@ -340,8 +341,8 @@ def test_a_report_draws_an_experiments_metric_figure_from_the_runs_episodes(synt
                           [{"episode": e, "step": 100 * e, "return": 1.0, "td/abs_error": 0.5 if algo == "amtd" else 2.0}
                            for e in range(1, 11)])
     asked = []
-    monkeypatch.setattr(figures, "metric_figure", lambda panels, data, metric, *rest: asked.append(
-        (metric, {m: float(f[metric].mean()) for m, f in data["Hopper-v5"].items()})) or {})
+    monkeypatch.setattr(figures, "curves_figure", lambda panels, data, *rest: asked.append(
+        (rest[-1], {m: float(f[rest[-1]].mean()) for m, f in data["Hopper-v5"].items()})) or {})
     chosen = experiment.parse({"profile": "quick", "matrix": [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}],
                                "figures": [{"name": "fig_td", "title": "TD errors", "envs": ["Hopper-v5"],
                                             "metric": "td/abs_error"}]}, "metric-test")

@@ -114,17 +114,16 @@ def _check_overrides_apply(overrides: dict, methods) -> None:
 
 
 def measured_rates(results: Path) -> pd.DataFrame:
-    """Budget units per second of every finished run: profile, env, algo (the method), algorithm, rate."""
+    """Budget units per second of every finished run: profile, env, algo (the method), algorithm, rate, and
+    whether its profile may stand in for another's (`_stands_in`)."""
     runs = store.load_runs(results)
-    columns = ["profile", "env", "algo", "algorithm", "rate"]
-    if runs.empty:
-        return pd.DataFrame(columns=columns)
-    done = runs[(runs.state == RunState.DONE) & (runs.wall_time_s > 0)].copy()
+    done = runs[(runs.state == RunState.DONE) & (runs.wall_time_s > 0)].copy() if not runs.empty else runs
     if done.empty:
-        return pd.DataFrame(columns=columns)
+        return pd.DataFrame(columns=["profile", "env", "algo", "algorithm", "rate", "stands_in"])
     units = done.apply(lambda r: r.episodes if r.unit == "episodes" else r.env_steps, axis=1)
     done["rate"] = units / done["wall_time_s"]
-    return done[columns]
+    done["stands_in"] = done.profile.map(_stands_in)
+    return done[["profile", "env", "algo", "algorithm", "rate", "stands_in"]]
 
 
 def _stands_in(profile_name: str) -> bool:
@@ -137,7 +136,7 @@ def _rate(rates: pd.DataFrame, spec) -> tuple[float, str]:
     under the profiles that may stand in for it too; else of any method of the same algorithm there (a named
     variant of it); else the default."""
     key = spec.key
-    usable = rates[(rates.env == key.env) & ((rates.profile == key.profile) | rates.profile.map(_stands_in))]
+    usable = rates[(rates.env == key.env) & ((rates.profile == key.profile) | rates.stands_in)]
     same = usable[(usable.profile == key.profile) & (usable.algo == key.algo)]
     if not same.empty:
         return float(same.rate.median()), "measured"

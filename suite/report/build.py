@@ -198,17 +198,13 @@ def _figures(stored: Stored, found: Findings, out: Path) -> None:
                 env_spec(env).max_return, env_names[env], path)
             found.reached += _episodes_to_max_table(to_max, figure.methods, stored.cell, env_names[env],
                                                     env_spec(env).max_return)
-        elif figure.metric is not None:
-            panels = [(env, env_names[env]) for env in figure.envs]
-            data = {env: {m: _select(stored.episodes, env, m) for m in figure.methods} for env in figure.envs}
-            lacks(figures.metric_figure(panels, data, figure.metric, display, colours, figure.title, path))
         else:
             discrete = all(env_spec(env).kind == "discrete" for env in figure.envs)
-            source = stored.episodes if discrete else stored.evaluations
+            source = stored.episodes if discrete or figure.metric is not None else stored.evaluations
             panels = [(env, env_names[env]) for env in figure.envs]
             data = {env: {m: _select(source, env, m) for m in figure.methods} for env in figure.envs}
             lacks(figures.curves_figure(panels, data, display, colours, "discrete" if discrete else "continuous",
-                                        figure.title, path))
+                                        figure.title, path, figure.metric))
         found.written += [path.with_suffix(".png"), path.with_suffix(".pdf")]
 
 

@@ -112,48 +112,34 @@ def spread_note(seed_counts: set[int]) -> str:
 
 
 def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.DataFrame]], display: dict[str, str],
-                  colours: dict[str, str], kind: str, suptitle: str, path: Path) -> dict[str, list[str]]:
-    """One row of panels (a), (b), (c): evaluation curves (continuous) or smoothed training returns (discrete)."""
+                  colours: dict[str, str], kind: str, suptitle: str, path: Path,
+                  metric: str | None = None) -> dict[str, list[str]]:
+    """One row of panels (a), (b), (c): evaluation curves (continuous) or smoothed training returns (discrete);
+    with `metric`, that per-episode column of episodes.csv instead of the return, smoothed, by episode, on
+    either kind, a method whose runs do not record it named in the panel, not drawn as missing runs."""
     single = len(panels) == 1
     # one panel: wider, its legend in one column under it (two columns of long names squeezed the axes)
     fig, axes = plt.subplots(1, len(panels), figsize=(7.0, 6.0) if single else (5.2 * len(panels), 4.8))
-    missing = {}
+    missing, seeds = {}, set()
+    column = metric or "return"
     for letter, ax, (env, name) in zip(LETTERS, np.atleast_1d(axes), panels):
         title = name if len(panels) == 1 else f"({letter}) {name}"     # one panel needs no letter
-        if kind == "continuous":
-            missing[env] = _draw(ax, data[env], display, colours, "step", "return_mean", title,
+        if kind == "continuous" and metric is None:
+            drawn = data[env]
+            missing[env] = _draw(ax, drawn, display, colours, "step", "return_mean", title,
                                  "environment steps", "average evaluation return", 1 if single else 2)
         else:
-            smoothed = {m: smoothed_training(f) if not f.empty else f for m, f in data[env].items()}
-            missing[env] = _draw(ax, smoothed, display, colours, "episode", "smoothed", title, "episode",
-                                 f"training return (smoothed over {SMOOTHING})", 1 if single else 2)
-    seeds = {int(f["seed"].nunique()) for env in data for f in data[env].values() if not f.empty}
-    fig.suptitle(suptitle + spread_note(seeds))
-    fig.tight_layout()
-    _save(fig, path)
-    return missing
-
-
-def metric_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.DataFrame]], metric: str,
-                  display: dict[str, str], colours: dict[str, str], suptitle: str, path: Path) -> dict[str, list[str]]:
-    """One row of panels of a per-episode column of episodes.csv (`metric`), smoothed over SMOOTHING episodes;
-    a method whose runs do not record it is named in the panel, not drawn as missing runs."""
-    single = len(panels) == 1
-    fig, axes = plt.subplots(1, len(panels), figsize=(7.0, 6.0) if single else (5.2 * len(panels), 4.8))
-    missing, seeds = {}, set()
-    for letter, ax, (env, name) in zip(LETTERS, np.atleast_1d(axes), panels):
-        recorded = {m: f for m, f in data[env].items()
-                    if f.empty or (metric in f and f[metric].notna().any())}
-        unrecorded = [display[m] for m in data[env] if m not in recorded]
-        smoothed = {m: smoothed_training(f, metric) if not f.empty else f for m, f in recorded.items()}
-        seeds |= {int(f["seed"].nunique()) for f in recorded.values() if not f.empty}
-        missing[env] = _draw(ax, smoothed, display, colours, "episode", "smoothed",
-                             name if single else f"({letter}) {name}", "episode",
-                             f"{metric} (smoothed over {SMOOTHING})", 1 if single else 2, returns=False)
-        if unrecorded:
-            ax.text(0.98, 0.97, textwrap.fill(f"not recorded by: {'; '.join(unrecorded)}", width=48),
-                    transform=ax.transAxes, ha="right", va="top", color="dimgrey", fontsize=7,
-                    bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "dimgrey"})
+            drawn = {m: f for m, f in data[env].items() if f.empty or (column in f and f[column].notna().any())}
+            smoothed = {m: smoothed_training(f, column) if not f.empty else f for m, f in drawn.items()}
+            ylabel = f"{metric or 'training return'} (smoothed over {SMOOTHING})"
+            missing[env] = _draw(ax, smoothed, display, colours, "episode", "smoothed", title, "episode", ylabel,
+                                 1 if single else 2, returns=metric is None)
+            unrecorded = [display[m] for m in data[env] if m not in drawn]
+            if unrecorded:
+                ax.text(0.98, 0.97, textwrap.fill(f"not recorded by: {'; '.join(unrecorded)}", width=48),
+                        transform=ax.transAxes, ha="right", va="top", color="dimgrey", fontsize=7,
+                        bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "dimgrey"})
+        seeds |= {int(f["seed"].nunique()) for f in drawn.values() if not f.empty}
     fig.suptitle(suptitle + spread_note(seeds))
     fig.tight_layout()
     _save(fig, path)
