@@ -96,6 +96,7 @@ def test_a_failing_run_is_marked_failed_and_the_others_complete(results):
     assert rerun.returncode == 1 and status(results, ("InvertedPendulum-v5", "td3", 0))["starts"] == 1
 
 
+@pytest.mark.xdist_group("ray")      # a local Ray joins a cluster started on this machine: never beside test_ray
 def test_the_ray_executor_runs_a_small_matrix(results):
     pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[ray]'")
     suite_cli("run", "--all", "--profile", "smoke", "--algos", "ac", "--envs", "CartPole-v1,CliffWalking-v1",
