@@ -350,3 +350,29 @@ def test_a_report_draws_an_experiments_metric_figure_from_the_runs_episodes(synt
     assert asked == [("td/abs_error", {"amtd": 0.5, "td3": 2.0})]
     index = (tmp_path / "r" / "README.md").read_text()
     assert "### TD errors\n\nNot the return: episodes.csv's `td/abs_error` per training episode" in index
+
+
+def test_a_curve_hidden_under_another_is_named_in_the_legend_and_all_coinciding_get_one_note(tmp_path, monkeypatch):
+    """MountainCar: three methods at −200 in every episode, DQN learning. Only the last drawn of the three shows,
+    so the two under it say so in the legend; when every curve coincides one note says that instead."""
+    from suite.report import figures
+    drawn = []
+    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.append(fig))
+    flat = pd.DataFrame([{"seed": seed, "episode": e, "return": -200.0} for seed in (0, 1) for e in range(1, 21)])
+    learning = flat.assign(**{"return": flat["episode"] * 5.0 - 200.0})
+    display = {"active-ac": "Active TD", "ac": "AC", "reinforce": "R", "dqn": "DQN"}
+    colours = figures.palette(list(display))
+    draw = lambda runs: figures.curves_figure([("MountainCar-v0", "MountainCar")], {"MountainCar-v0": runs},
+                                              display, colours, "discrete", "t", tmp_path / "fig")
+    draw({"active-ac": flat, "ac": flat, "reinforce": flat, "dqn": learning})
+    (ax,) = drawn[-1].axes
+    assert [line.get_label() for line in ax.get_lines()] == [
+        "Active TD (2 seeds; under R)", "AC (2 seeds; under R)", "R (2 seeds)", "DQN (2 seeds)"]
+    assert not ax.texts
+    draw({"active-ac": flat, "ac": flat.assign(**{"return": -199.0}), "dqn": learning})
+    (ax,) = drawn[-1].axes
+    assert [line.get_label() for line in ax.get_lines()] == ["Active TD (2 seeds)", "AC (2 seeds)", "DQN (2 seeds)"]
+    draw({"active-ac": flat, "ac": flat})
+    (ax,) = drawn[-1].axes
+    assert [line.get_label() for line in ax.get_lines()] == ["Active TD (2 seeds)", "AC (2 seeds)"]
+    assert [t.get_text() for t in ax.texts] == ["all curves coincide (nothing learnt yet to tell them apart)"]

@@ -43,31 +43,30 @@ def _plural(count: int, word: str) -> str:
 
 def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours: dict[str, str], x: str, y: str,
           title: str, xlabel: str, ylabel: str, legend_columns: int = 2, returns: bool = True) -> list[str]:
-    """Mean ± std over seeds per method; the legend below the axes (it never covers a curve); a note where
-    every curve coincides, since then only the top one shows. `returns`: the y axis is a return, kept to a
-    readable span (`_keep_a_readable_span`)."""
-    missing, means = [], []
-    for method, frame in curves.items():
-        if frame.empty:
-            missing.append(display[method])
-            continue
-        stats = mean_and_std(frame, x, y)
-        means.append(stats["mean"])
-        seeds = _plural(int(stats["seeds"].iloc[0]), "seed")
-        ax.plot(stats.index, stats["mean"], color=colours[method], label=f"{display[method]} ({seeds})")
-        ax.fill_between(stats.index, stats["mean"] - stats["std"], stats["mean"] + stats["std"],
+    """Mean ± std over seeds per method; the legend below the axes (it never covers a curve). Curves that
+    coincide show only the one drawn last: the legend names it beside each one it hides, or a note says that
+    every curve coincides. `returns`: the y axis is a return, kept to a readable span (`_keep_a_readable_span`)."""
+    missing = [display[m] for m, frame in curves.items() if frame.empty]
+    stats = {m: mean_and_std(frame, x, y) for m, frame in curves.items() if not frame.empty}
+    hidden_under = {m: group[-1] for group in coinciding({m: s["mean"] for m, s in stats.items()})
+                    for m in group[:-1]}
+    for method, curve in stats.items():
+        label = f"{display[method]} ({_plural(int(curve['seeds'].iloc[0]), 'seed')}"
+        if method in hidden_under and len(hidden_under) < len(stats) - 1:
+            label += f"; under {display[hidden_under[method]]}"
+        ax.plot(curve.index, curve["mean"], color=colours[method], label=label + ")")
+        ax.fill_between(curve.index, curve["mean"] - curve["std"], curve["mean"] + curve["std"],
                         color=colours[method], alpha=0.2)
     if missing:
         note = textwrap.fill("no finished run yet: " + "; ".join(missing), width=48)   # inside the axes
         ax.text(0.98, 0.03, note, transform=ax.transAxes, ha="right", va="bottom", color="crimson", fontsize=7,
                 bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "crimson"})
-    if len(means) > 1 and all(m.shape == means[0].shape and np.allclose(m.to_numpy(), means[0].to_numpy())
-                              for m in means[1:]):
+    if len(stats) > 1 and len(hidden_under) == len(stats) - 1:
         ax.text(0.5, 0.92, "all curves coincide (nothing learnt yet to tell them apart)", transform=ax.transAxes,
                 ha="center", fontsize=8, color="dimgrey", zorder=5,
                 bbox={"facecolor": "white", "alpha": 0.9, "edgecolor": "none"})     # never crossed by a curve
-    if means and returns:
-        _keep_a_readable_span(ax, np.concatenate([m.to_numpy() for m in means]))
+    if stats and returns:
+        _keep_a_readable_span(ax, np.concatenate([s["mean"].to_numpy() for s in stats.values()]))
     ax.set_title(title)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -77,6 +76,21 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours:
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=legend_columns, frameon=False)
     ax.grid(alpha=0.3)
     return missing
+
+
+def coinciding(curves: dict[str, pd.Series]) -> list[list[str]]:
+    """Groups, in drawing order, of two or more curves equal at every point (the same x and, within float
+    tolerance, the same y): on one axes only the last of a group shows."""
+    groups: list[list[str]] = []
+    for name, curve in curves.items():
+        for group in groups:
+            first = curves[group[0]]
+            if first.index.equals(curve.index) and np.allclose(first.to_numpy(), curve.to_numpy()):
+                group.append(name)
+                break
+        else:
+            groups.append([name])
+    return [group for group in groups if len(group) > 1]
 
 
 MIN_SPAN = 0.05
