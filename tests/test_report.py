@@ -376,3 +376,26 @@ def test_a_curve_hidden_under_another_is_named_in_the_legend_and_all_coinciding_
     (ax,) = drawn[-1].axes
     assert [line.get_label() for line in ax.get_lines()] == ["Active TD (2 seeds)", "AC (2 seeds)"]
     assert [t.get_text() for t in ax.texts] == ["all curves coincide (nothing learnt yet to tell them apart)"]
+
+
+def test_blocks_that_share_a_task_or_a_method_are_one_table1_with_the_best_over_all_of_them():
+    """The reproduction's blocks: amtd and td3 on three tasks, ddpg on the same three, all three on four others,
+    and the discrete four apart. Rendered per block, DDPG was bold on Hopper beside a higher amtd in another
+    table; joined, the continuous seven are one table, the best per task over its three methods."""
+    from suite.report.metrics import Cell
+    from suite.report.tables import joined, render
+    cell = lambda value: Cell(value=value, std=1.0, at_step=100, seeds=5, budget=1_000_000)   # the paper's
+    continuous = {("Hopper-v5", "amtd"): cell(1032.9), ("Hopper-v5", "td3"): cell(953.7)}
+    ddpg = {("Hopper-v5", "ddpg"): cell(939.9)}
+    others = {("Ant-v5", "amtd"): cell(639.0), ("Ant-v5", "td3"): cell(570.2), ("Ant-v5", "ddpg"): None}
+    discrete = {("CartPole-v1", "ac"): cell(87.4), ("CartPole-v1", "dqn"): cell(500.0)}
+    ablation = {("Walker2d-v5", "amtd-random"): cell(1.0)}
+    tables = joined([discrete, continuous, ddpg, ablation, others])
+    assert tables == [discrete, continuous | ddpg | others, ablation]
+    names = {"Hopper-v5": "Hopper", "Ant-v5": "Ant", "CartPole-v1": "CartPole", "Walker2d-v5": "Walker2d"}
+    rows = render(tables[1], {"amtd": "AMTD", "td3": "TD3", "ddpg": "DDPG"}, names, "markdown").splitlines()
+    assert rows[0] == "| Method | Hopper | Ant |"
+    assert rows[2:] == ["| AMTD | **1032.90 ± 1.00** | **639.00 ± 1.00** |", "| TD3 | 953.70 ± 1.00 | 570.20 ± 1.00 |",
+                        "| DDPG | 939.90 ± 1.00 | missing |"]
+    assert joined([continuous, discrete, others | {("CartPole-v1", "ddpg"): cell(9.0)}]) == [
+        continuous | discrete | others | {("CartPole-v1", "ddpg"): cell(9.0)}]     # one block joins two tables

@@ -99,7 +99,7 @@ class Stored:
 @dataclass
 class Findings:
     """What the report computed from `Stored`, for the index to state."""
-    cells_per_block: list[dict]                     # Table 1, one dict per matrix block
+    cells_per_table: list[dict]                     # Table 1, one dict per table (`tables.joined`)
     written: list[Path] = field(default_factory=list)
     missing: dict[str, list[str]] = field(default_factory=dict)   # task → methods a figure has no run of
     reached: list[str] = field(default_factory=list)              # the episodes-to-maximum tables' lines
@@ -145,7 +145,7 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
     stores = [Path(results)] if isinstance(results, (str, Path)) else [Path(r) for r in results]
     stored = _read(stores, experiment)
     out.mkdir(parents=True, exist_ok=True)
-    found = Findings(cells_per_block=_tables(stored, out))
+    found = Findings(cells_per_table=_tables(stored, out))
     found.written += [out / name for name in ("table1.md", "table1.tex", "table1_published.md", "table1_published.tex",
                                               "table1.csv", "table1_published.csv")]
     _figures(stored, found, out)
@@ -157,20 +157,20 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
 
 
 def _tables(stored: Stored, out: Path) -> list[dict]:
-    """Table 1 measured (Markdown, LaTeX, CSV) and published, written to `out`; the measured cells per block."""
-    cells_per_block = [tables.table1(stored.evaluations, block.envs, block.methods, _x_of(block.envs))
-                       for block in stored.experiment.matrix]
-    cells = {key: cell for block in cells_per_block for key, cell in block.items()}
+    """Table 1 measured (Markdown, LaTeX, CSV) and published, written to `out`; the measured cells per table."""
+    cells_per_table = tables.joined([tables.table1(stored.evaluations, block.envs, block.methods, _x_of(block.envs))
+                                     for block in stored.experiment.matrix])
+    cells = {key: cell for table in cells_per_table for key, cell in table.items()}
     for name, text in (("table1.md", "\n".join(tables.render(c, stored.cell, stored.env_names, "markdown")
-                                               for c in cells_per_block)),
+                                               for c in cells_per_table)),
                        ("table1.tex", "\n".join(tables.render(c, stored.display, stored.env_names, "latex")
-                                                for c in cells_per_block)),
+                                                for c in cells_per_table)),
                        ("table1_published.md", tables.render_published("markdown")),
                        ("table1_published.tex", tables.render_published("latex"))):
         (out / name).write_text(text)
     tables.cells_frame(cells, stored.display).to_csv(out / "table1.csv", index=False)
     tables.published().to_csv(out / "table1_published.csv", index=False)
-    return cells_per_block
+    return cells_per_table
 
 
 def _figures(stored: Stored, found: Findings, out: Path) -> None:
@@ -508,7 +508,7 @@ def _index(stored: Stored, found: Findings, out: Path) -> str:
              ""]
     lines += _claims_section(stored, found)
     lines += found.factorial
-    lines += ["## Max Average Return (measured)", "", "\n".join(tables.render(c, display, env_names, "markdown") for c in found.cells_per_block),
+    lines += ["## Max Average Return (measured)", "", "\n".join(tables.render(c, display, env_names, "markdown") for c in found.cells_per_table),
               "## Max Average Return (published, the paper's Table 1)", "", tables.render_published("markdown"),
               "## Figures", "", "Each curve is the mean over seeds at every point all of its seeds reached, shaded ± "
               "one sample standard deviation across seeds (ddof 1, as in the tables; none with one seed), of the evaluation return on "
@@ -576,7 +576,7 @@ def _index(stored: Stored, found: Findings, out: Path) -> str:
     not_done = stored.planned(runs[runs.state != RunState.DONE])   # not another experiment's runs
     lines += ["## Missing, failed and excluded runs", ""]
     absent = [f"{env_names.get(env, env)}: {', '.join(methods)}" for env, methods in found.missing.items() if methods]
-    for cells in found.cells_per_block:
+    for cells in found.cells_per_table:
         absent += [f"{env_names.get(env, env)} (Table 1): {display[m]}" for (env, m), c in cells.items()
                    if c is None and display[m] not in found.missing.get(env, [])]
     lines += [f"- no finished run: {entry}" for entry in absent] or ["- every panel has all its methods"]

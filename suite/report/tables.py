@@ -26,6 +26,24 @@ def table1(evaluations: pd.DataFrame, envs, methods, x: str = "step") -> dict[tu
     return cells
 
 
+def joined(blocks: list[dict]) -> list[dict]:
+    """The matrix blocks' cells as the tables a reader compares: blocks that share an environment or a method
+    are one table, as in the paper's Table 1 (the reproduction's amtd/td3 block and its ddpg block on the same
+    three tasks are one table with three rows), so that the best per environment is over every method run on
+    it. A pair that no block plans stays absent ("—"); the tables keep the blocks' order."""
+    tables: list[dict] = []
+    for cells in blocks:
+        envs, methods = {env for env, _ in cells}, {method for _, method in cells}
+        touching = [i for i, table in enumerate(tables)
+                    if envs & {env for env, _ in table} or methods & {method for _, method in table}]
+        merged = {key: cell for i in touching for key, cell in tables[i].items()} | cells
+        first = touching[0] if touching else len(tables)
+        tables = [merged if i == first else table for i, table in enumerate(tables) if i == first or i not in touching]
+        if not touching:
+            tables.append(merged)
+    return tables
+
+
 def best_per_env(cells: dict) -> dict[str, set[str]]:
     """The methods with the highest value per environment (all of them when tied)."""
     top: dict[str, float] = {}
