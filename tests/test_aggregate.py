@@ -261,3 +261,25 @@ def test_the_bootstrap_interval_is_the_same_every_time_it_is_computed():
     rng = np.random.default_rng(7)
     x, y = rng.normal(size=6), rng.normal(size=6)
     assert difference_interval(x, y) == difference_interval(x, y)
+
+
+def test_the_rank_test_p_is_exact_with_ties_as_a_hand_enumeration_gives():
+    """x = [1, 2], y = [2, 3]: midranks 1, 2.5 | 2.5, 4; the six splits give x rank sums 3.5, 3.5, 5, 5, 6.5,
+    6.5 about a mean of 5, and four lie as far as the observed 3.5: p = 4/6. scipy's default (a normal
+    approximation once scores tie) gives another number, and 3 against 3 with ties can never go under 0.10."""
+    from scipy import stats
+    from suite.report.compare import rank_test_p
+    assert rank_test_p([1.0, 2.0], [2.0, 3.0]) == pytest.approx(4 / 6)
+    assert stats.mannwhitneyu([1.0, 2.0], [2.0, 3.0]).pvalue != pytest.approx(4 / 6)
+    tied = rank_test_p([-13.0, -13.0, -20.0], [-200.0, -200.0, -200.0])
+    assert tied == pytest.approx(0.1) and stats.mannwhitneyu([-13.0, -13.0, -20.0], [-200.0] * 3).pvalue < 0.1
+    assert rank_test_p([5.0, 5.0, 5.0], [5.0, 5.0, 5.0]) == 1.0
+
+
+def test_the_rank_test_p_is_scipys_exact_p_without_ties():
+    from scipy import stats
+    from suite.report.compare import rank_test_p
+    rng = np.random.default_rng(0)
+    for n, m in ((3, 3), (5, 3), (7, 9)):
+        x, y = rng.normal(size=n), rng.normal(0.5, 1, size=m)
+        assert rank_test_p(x, y) == pytest.approx(stats.mannwhitneyu(x, y, method="exact").pvalue, abs=1e-12)

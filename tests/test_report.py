@@ -100,7 +100,8 @@ def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path
     """amtd's final scores (666.7, and 750 from a shorter curve) lie above every td3 run's (200, 233.3, 266.7),
     but two seeds give no verdict, nor do three against three (the interval excludes zero, but the rank test's
     smallest p there is 0.10); with a fourth seed of each (500 and 200) the paper's claimed loss on Hopper is
-    contradicted here (p = 0.028, tied scores, the normal approximation; one claim, so Holm leaves it).
+    contradicted here (every amtd seed above every td3 seed: the exact p is 2/70 = 0.029 with the ties too; one claim,
+    so Holm leaves it).
     Each verdict says what it compared: the final score, the budget and the seeds."""
     from suite.matrix import experiment
     from suite.report.build import build_report
@@ -129,7 +130,7 @@ def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path
     build_report(synthetic, chosen, tmp_path / "four")
     line = claim_line(tmp_path / "four")
     assert "604.2 ± 125.0 vs 225.0 ± 31.9 (4 vs 4 seeds)" in line
-    assert "| 0.028 (0.028) | **contradicted** (final score at 20,000 steps, 4 vs 4 seeds) |" in line
+    assert "| 0.029 (0.029) | **contradicted** (final score at 20,000 steps, 4 vs 4 seeds) |" in line
     assert "4 vs 4 seeds, the rank test's p Holm-adjusted over the 1 claim" in (tmp_path / "four" / "README.md").read_text()
     assert "), 1 contradicted." in (tmp_path / "four" / "README.md").read_text()
     assert "P(Active Multi-step TD > TD3) = 1.00 averaged over tasks" in readme    # every amtd run above every td3 run
@@ -268,8 +269,8 @@ def test_a_curves_figure_says_what_its_bands_are_from_the_seeds_it_has():
 
 
 def test_holm_is_taken_over_each_family_of_claims_and_each_family_is_its_own_table(synthetic, tmp_path):
-    """Hopper and Walker2d with the same 4 vs 4 seeds (raw p = 0.028 each, the paper's loss contradicted): in
-    one family Holm doubles both to 0.057 (not resolved); as two families each stands alone (0.028) and each
+    """Hopper and Walker2d with the same 4 vs 4 seeds (raw p = 2/70 = 0.029 each, the paper's loss contradicted): in
+    one family Holm doubles both to 0.057 (not resolved); as two families each stands alone (0.029) and each
     family is a table under its own heading."""
     from suite.matrix import experiment
     from suite.report.build import build_report
@@ -286,11 +287,11 @@ def test_holm_is_taken_over_each_family_of_claims_and_each_family_is_its_own_tab
                                              "claims": claims}, "families-test")
     build_report(synthetic, parse([claim("Hopper-v5", "one"), claim("Walker2d-v5", "one")]), tmp_path / "one")
     one = (tmp_path / "one" / "README.md").read_text()
-    assert one.count("| 0.028 (0.057) | **not resolved**") == 2 and "### one" not in one
+    assert one.count("| 0.029 (0.057) | **not resolved**") == 2 and "### one" not in one
     build_report(synthetic, parse([claim("Hopper-v5", "Hopper's"), claim("Walker2d-v5", "Walker2d's")]),
                  tmp_path / "two")
     two = (tmp_path / "two" / "README.md").read_text()
-    assert two.count("| 0.028 (0.028) | **contradicted**") == 2
+    assert two.count("| 0.029 (0.029) | **contradicted**") == 2
     assert "### Hopper's (1 claim)" in two and "### Walker2d's (1 claim)" in two
     assert "Holm-adjusted over each family of claims" in two
 

@@ -333,14 +333,15 @@ def _claims_section(stored: Stored, found: Findings) -> list[str]:
              "the final score of each run (the mean of its last three evaluations after the untrained one) at this "
              "experiment's budget, which is not the paper's statistic nor, in general, its budget: a verdict is about "
              "the final score at the budget it names. It compares the two methods' final scores (the difference of "
-             "the means with a 95% bootstrap interval over seeds, and the Mann-Whitney rank test, its p adjusted by "
+             "the means with a 95% bootstrap interval over seeds, and the Mann-Whitney rank test, its p exact (ties "
+             "included: every split of the pooled scores counted) and adjusted by "
              "Holm's method over the claims of " + ("each table below, one family" if several else "this table")
              + "): *supported* where the interval lies on the claimed side of zero and the adjusted p < "
              f"{compare.ALPHA:g}, *contradicted* where it lies on the other side and the adjusted p < "
              f"{compare.ALPHA:g}, *not resolved* otherwise or where either method has fewer than "
              f"{compare.MIN_SEEDS} seeds (the smallest two-sided p that {compare.MIN_SEEDS} against {compare.MIN_SEEDS} "
-             f"seeds can give is {compare.smallest_p(compare.MIN_SEEDS, compare.MIN_SEEDS):.2f}, a little less with "
-             "tied scores).", ""]
+             f"seeds can give is {compare.smallest_p(compare.MIN_SEEDS, compare.MIN_SEEDS):.2f}; tied scores "
+             "only raise it).", ""]
     for name, family in found.claims.items():
         claims = [c for c in experiment.claims if c.family == name]
         if several:

@@ -3,11 +3,11 @@
 For each task, over the runs' final scores (the mean of their last three evaluations, as the aggregate):
 each method's mean and standard deviation, the difference of the means with a 95% bootstrap interval
 (seeds resampled within each method), the probability of improvement P(X > Y) (ties ½) and the two-sided
-Mann-Whitney U p-value, and that p adjusted by Holm's step-down method over the table's family of tests
+Mann-Whitney U p-value (exact, ties included: `rank_test_p`), and that p adjusted by Holm's step-down method over the table's family of tests
 (every row of one table). The verdict (better / worse) needs both: the interval excludes zero and the
 rank test agrees (Holm-adjusted p < 0.05). With 3-5 seeds the percentile bootstrap alone is too narrow (it resamples a handful
 of values), and the rank test alone ignores how far apart they are; under 3 seeds of either method there is
-no verdict. With 3 against 3 the smallest p is 0.10 (about 0.08 with ties), so 4 seeds of each (or 3 against
+no verdict. With 3 against 3 the smallest p is 0.10 (ties can only raise it), so 4 seeds of each (or 3 against
 5) are the fewest that can resolve a difference, before the adjustment: a family of m tests multiplies the
 smallest p by m (5 against 5 seeds: 0.0079, so 7 or more tests of 5 against 5 can resolve nothing).
 """
@@ -15,6 +15,7 @@ smallest p by m (5 against 5 seeds: 0.0079, so 7 or more tests of 5 against 5 ca
 from __future__ import annotations
 
 import math
+from functools import cache
 
 import numpy as np
 import pandas as pd
@@ -23,6 +24,47 @@ from scipy import stats
 from suite.report.metrics import SPREAD_DDOF
 
 BOOTSTRAP = 5000
+EXACT_MAX_RUNS = 60
+"""Up to this many scores in all, `rank_test_p` counts every split exactly (C(60, 30) ≈ 1.2·10¹⁷ fits an int64)."""
+
+
+@cache
+def _rank_sum_null(blocks: tuple[int, ...], n: int) -> tuple[np.ndarray, int]:
+    """How many of the C(N, n) ways to give n of N pooled scores to the first method give each doubled rank
+    sum, where the pooled scores form tie blocks of these sizes in rank order (midranks, doubled so that
+    they are integers): a subset-sum count over the blocks, choosing k of a block's equal ranks C(size, k)
+    ways. Returns the count per doubled sum and C(N, n)."""
+    total = sum(blocks)
+    counts = np.zeros((n + 1, total * (total + 1) + 1), dtype=np.int64)
+    counts[0, 0] = 1
+    first = 1
+    for size in blocks:
+        doubled = 2 * first + size - 1                      # 2 × the block's midrank
+        grown = np.zeros_like(counts)
+        for k in range(min(size, n) + 1):
+            shift = k * doubled
+            grown[k:, shift:] += math.comb(size, k) * counts[:n + 1 - k, :counts.shape[1] - shift]
+        counts = grown
+        first += size
+    return counts[n], math.comb(total, n)
+
+
+def rank_test_p(x: np.ndarray, y: np.ndarray) -> float:
+    """The two-sided Mann-Whitney p, exact with ties: the share of all C(n + m, n) splits of the pooled scores
+    (midranks) whose rank sum lies at least as far from its mean as the observed one. scipy's default falls
+    back to a normal approximation as soon as two scores tie (0.047 for 3 against 3 where the exact p is
+    0.100); this never does, up to EXACT_MAX_RUNS scores (then scipy's permutation method, 10⁵ resamples)."""
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    pooled = np.concatenate([x, y])
+    if len(pooled) > EXACT_MAX_RUNS:
+        method = stats.PermutationMethod(n_resamples=100_000, random_state=0)
+        return float(stats.mannwhitneyu(x, y, alternative="two-sided", method=method).pvalue)
+    _, blocks = np.unique(pooled, return_counts=True)
+    doubled_sum = int(round(2 * stats.rankdata(pooled)[:len(x)].sum()))
+    counts, splits = _rank_sum_null(tuple(int(b) for b in blocks), len(x))
+    centre2 = len(x) * (len(pooled) + 1)                    # 2 × the rank sum's mean
+    far = np.abs(np.arange(len(counts)) - centre2) >= abs(doubled_sum - centre2)
+    return min(1.0, int(counts[far].sum()) / splits)
 
 
 def difference_interval(x: np.ndarray, y: np.ndarray, reps: int = BOOTSTRAP, seed: int = 0) -> tuple[float, float]:
@@ -130,8 +172,7 @@ def per_task(scores: pd.DataFrame, better: str, baseline: str) -> pd.DataFrame:
         if not len(x) or not len(y):
             continue
         low, high = difference_interval(x, y)
-        test = stats.mannwhitneyu(x, y, alternative="two-sided") if len(x) > 1 and len(y) > 1 else None
-        p_value = float(test.pvalue) if test else np.nan
+        p_value = rank_test_p(x, y) if len(x) > 1 and len(y) > 1 else np.nan
         rows.append({"env": env, "method": better, "baseline": baseline, "seeds": len(x), "baseline_seeds": len(y),
                      "mean": x.mean(), "std": spread(x), "baseline_mean": y.mean(),
                      "baseline_std": spread(y), "difference": x.mean() - y.mean(), "ci_low": low,
