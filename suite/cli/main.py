@@ -13,7 +13,7 @@ import sys
 from rich.markup import escape
 
 from suite.cli import eval as eval_command
-from suite.cli import listing, report, run, status, tune, view
+from suite.cli import listing, power, report, run, status, tune, view
 from suite.cli.common import check_results_dir, errors
 from suite.core.errors import UsageError
 
@@ -26,7 +26,7 @@ Optuna, and turns the stored runs into the paper's table and figures. Exit statu
 failed, 2 bad input (nothing written). `suite COMMAND --help` describes each command."""
 
 COMMANDS = {"run": run, "list": listing, "report": report, "tune": tune, "eval": eval_command, "view": view,
-            "status": status}
+            "status": status, "power": power}
 """Subcommand → its module, in the order --help lists them."""
 
 

@@ -131,7 +131,7 @@ def _stands_in(profile_name: str) -> bool:
     return profile_name not in profiles() or profiles()[profile_name].rates_stand_in
 
 
-def _rate(rates: pd.DataFrame, spec) -> tuple[float, str]:
+def rate_of(rates: pd.DataFrame, spec) -> tuple[float, str]:
     """The median rate of the finished runs of this method on this environment under the same profile; else
     under the profiles that may stand in for it too; else of any method of the same algorithm there (a named
     variant of it); else the default."""
@@ -150,13 +150,13 @@ def _rate(rates: pd.DataFrame, spec) -> tuple[float, str]:
 
 
 def estimate(runs: list[PlannedRun], results: Path) -> pd.DataFrame:
-    """Remaining compute per run in core-seconds: measured rates where they exist (`_rate`), else
+    """Remaining compute per run in core-seconds: measured rates where they exist (`rate_of`), else
     DEFAULT_RATES."""
     rates = measured_rates(results)
     rows = []
     for run in runs:
         spec = run.spec
-        rate, source = _rate(rates, spec)
+        rate, source = rate_of(rates, spec)
         remaining = 0 if run.state in (RunState.DONE, RunState.CONFLICT) else spec.plan.budget
         rows.append({"env": spec.key.env, "algo": spec.key.algo, "seed": spec.key.seed, "budget": spec.plan.budget,
                      "unit": spec.plan.unit, "state": run.state, "rate": rate, "rate_source": source,

@@ -20,7 +20,7 @@ from suite.envs.registry import env_spec, plan_env
 from suite.matrix.experiment import Experiment
 from suite.matrix.plan import planned_cells
 from suite.methods.registry import algorithms
-from suite.report import aggregate, compare, factorial, figures, identity, tables
+from suite.report import aggregate, compare, factorial, figures, identity, power, tables
 from suite.run import store
 from suite.run.provenance import git_commit
 from suite.run.state import RunState
@@ -110,6 +110,7 @@ class Findings:
     claims: dict[str, pd.DataFrame] = field(default_factory=dict)  # family → a row per claim, Holm over it
     speed: pd.DataFrame = field(default_factory=pd.DataFrame)
     factorial: list[str] = field(default_factory=list)
+    power: list[str] = field(default_factory=list)
     others: str | None = None
 
 
@@ -137,6 +138,12 @@ def _read(stores: list[Path], experiment: Experiment) -> Stored:
                   cell={name: markdown_cell(text) for name, text in display.items()},
                   env_names={env: env_spec(env).display for env in set(runs.env) | set(experiment.envs())},
                   colours=figures.palette(experiment.method_names(), fixed=list(algorithms())))
+
+
+def read_stored(results: Path | list[Path], experiment: Experiment) -> Stored:
+    """What a report of `experiment` is computed from, read from one store or several."""
+    stores = [Path(results)] if isinstance(results, (str, Path)) else [Path(r) for r in results]
+    return _read(stores, experiment)
 
 
 def build_report(results: Path | list[Path], experiment: Experiment, out: Path) -> list[Path]:
@@ -280,6 +287,8 @@ def _statistics(stored: Stored, found: Findings, out: Path) -> None:
     found.speed = done.groupby("algo")["steps_per_second"].median().rename("median env steps/s").reset_index()
     found.speed.to_csv(out / "steps_per_second.csv", index=False)
     found.written.append(out / "steps_per_second.csv")
+    found.power, written = power.section(experiment, scores, stored.stores, stored.cell, stored.env_names, out)
+    found.written += written
     design = experiment.factorial
     if design is not None:
         found.factorial = factorial.section(design, scores, episodes, stored.cell,
@@ -509,6 +518,7 @@ def _index(stored: Stored, found: Findings, out: Path) -> str:
              ""]
     lines += _claims_section(stored, found)
     lines += found.factorial
+    lines += found.power
     lines += ["## Max Average Return (measured)", "", "\n".join(tables.render(c, display, env_names, "markdown") for c in found.cells_per_table),
               "## Max Average Return (published, the paper's Table 1)", "", tables.render_published("markdown"),
               "## Figures", "", "Each curve is the mean over seeds at every point all of its seeds reached, shaded ± "

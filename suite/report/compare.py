@@ -67,6 +67,27 @@ def rank_test_p(x: np.ndarray, y: np.ndarray) -> float:
     return min(1.0, int(counts[far].sum()) / splits)
 
 
+def rank_test_p_rows(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """`rank_test_p` of every row of x (rows × n) against the same row of y (rows × m), at once where a row
+    has no ties (one exact null distribution serves them all), one by one where it has."""
+    pooled = np.concatenate([x, y], axis=1)
+    n, total = x.shape[1], pooled.shape[1]
+    if total > EXACT_MAX_RUNS:
+        return np.array([rank_test_p(a, b) for a, b in zip(x, y)])
+    order = np.argsort(pooled, axis=1, kind="stable")
+    tied = (np.diff(np.take_along_axis(pooled, order, axis=1), axis=1) == 0).any(axis=1)
+    ranks = np.empty_like(order)
+    np.put_along_axis(ranks, order, np.arange(1, total + 1)[None, :].repeat(len(pooled), 0), axis=1)
+    counts, splits = _rank_sum_null((1,) * total, n)
+    centre2 = n * (total + 1)
+    distance = np.abs(np.arange(len(counts)) - centre2)
+    at_least = np.array([int(counts[distance >= d].sum()) for d in range(len(counts))]) / splits
+    p = np.minimum(1.0, at_least[np.abs(2 * ranks[:, :n].sum(axis=1) - centre2)])
+    for row in np.flatnonzero(tied):
+        p[row] = rank_test_p(x[row], y[row])
+    return p
+
+
 def difference_interval(x: np.ndarray, y: np.ndarray, reps: int = BOOTSTRAP, seed: int = 0) -> tuple[float, float]:
     """95% percentile-bootstrap interval of mean(x) − mean(y), resampling each method's seeds."""
     rng = np.random.default_rng(seed)

@@ -41,6 +41,20 @@ def grid(scores: pd.DataFrame, design: Factorial) -> pd.DataFrame:
 def effects(scores: pd.DataFrame, design: Factorial) -> pd.DataFrame:
     """Each factor's effect between adjacent levels, at every level of the other factor: compare.per_task's
     row for (the higher level's method, the lower level's), with the factor and the levels named."""
+    pairs = _adjacent_pairs(design)
+    found = compare.family(scores, effect_tests(design))
+    named = pd.DataFrame([{"factor": factor, "from_level": low, "to_level": high, "held_at": held}
+                          for factor, low, high, held, *_ in pairs])
+    return pd.concat([named, found.drop(columns="env")], axis=1)
+
+
+def effect_tests(design: Factorial) -> list[tuple[str, str, str]]:
+    """(env, method, baseline) of each effect, in `effects`' order: the family Holm is taken over."""
+    return [(design.env, method, baseline) for *_, baseline, method in _adjacent_pairs(design)]
+
+
+def _adjacent_pairs(design: Factorial) -> list[tuple]:
+    """(factor, lower level, higher level, the other factor's level, lower's method, higher's method)."""
     pairs = []
     for j, held in enumerate(design.columns.levels):
         for i in range(len(design.rows.levels) - 1):
@@ -50,10 +64,7 @@ def effects(scores: pd.DataFrame, design: Factorial) -> pd.DataFrame:
         for j in range(len(design.columns.levels) - 1):
             pairs.append((design.columns.name, design.columns.levels[j], design.columns.levels[j + 1], held,
                           design.cells[i][j], design.cells[i][j + 1]))
-    found = compare.family(scores, [(design.env, method, baseline) for *_, baseline, method in pairs])
-    named = pd.DataFrame([{"factor": factor, "from_level": low, "to_level": high, "held_at": held}
-                          for factor, low, high, held, *_ in pairs])
-    return pd.concat([named, found.drop(columns="env")], axis=1)
+    return pairs
 
 
 def diagnostic(episodes: pd.DataFrame, design: Factorial) -> dict[str, float | None]:

@@ -1,0 +1,227 @@
+"""How many seeds a question needs: the power of the suite's own verdict rule, estimated by simulation
+(after Colas, Sigaud & Oudeyer 2018, "How Many Random Seeds?").
+
+A question is one row of a family of tests (a claim, a per-task comparison, a factorial effect): method
+against baseline on one task. Its power at n seeds is the probability that `compare`'s verdict rule
+resolves it in the direction observed so far, applied to the whole family at once (Holm's adjustment
+couples the rows: a hopeless row in a family costs the others power), when every method of the family
+has n seeds.
+
+The model of a method's final scores is a smoothed bootstrap of its observed ones (Efron 1979;
+Silverman's bandwidth, rescaled so that the model's variance is the observed sample variance): it keeps
+what a normal would lose at 3-5 seeds (the two modes of a task where some seeds stay stuck, a bound that
+every seed reaches) and adds only as much spread as the data show. A method whose observed scores are all
+equal draws that score every time: a pair tied throughout (every score of both equal) has power 0 at any
+number of seeds, and says so. The verdict's bootstrap interval is recomputed in every simulated family with
+INTERVAL_DRAWS resamples (the report's own uses `compare.BOOTSTRAP`), the rank test is the report's exact one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from suite.matrix.experiment import Experiment
+from suite.report import compare, factorial
+
+SIMULATIONS = 500
+"""Simulated families per number of seeds: the power's standard error is at most 0.5/√500 ≈ 0.022."""
+INTERVAL_DRAWS = 400
+"""Bootstrap resamples of each simulated interval."""
+MODEL = "a smoothed bootstrap of each method's observed final scores (mean and sample variance kept)"
+TIED = "tied: every score of both methods is equal, no number of seeds resolves it"
+NOT_MEASURED = "not measured: no finished runs of both methods"
+
+
+@dataclass(frozen=True)
+class Question:
+    """One row of a family: on `env`, `method` against `baseline`."""
+    family: str
+    env: str
+    method: str
+    baseline: str
+
+
+def smoothed_draws(observed: np.ndarray, shape: tuple[int, ...], rng: np.random.Generator) -> np.ndarray:
+    """Draws from the smoothed bootstrap of `observed` (its mean and sample variance kept); all equal where
+    the observed scores are."""
+    observed = np.asarray(observed, dtype=float)
+    mean, spread = observed.mean(), observed.std(ddof=1) if len(observed) > 1 else 0.0
+    if spread == 0:
+        return np.full(shape, mean)
+    quartiles = np.subtract(*np.percentile(observed, [75, 25])) / 1.34
+    bandwidth = 0.9 * (min(spread, quartiles) if quartiles > 0 else spread) * len(observed) ** -0.2
+    picked = observed[rng.integers(len(observed), size=shape)] - mean + bandwidth * rng.standard_normal(shape)
+    return mean + picked * spread / np.sqrt(observed.var() + bandwidth ** 2)
+
+
+def _intervals(x: np.ndarray, y: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """The 95% percentile-bootstrap interval of mean(x) − mean(y) of every simulated family (rows)."""
+    rows = np.arange(len(x))[:, None, None]
+    means = lambda v: v[rows, rng.integers(v.shape[1], size=(len(v), INTERVAL_DRAWS, v.shape[1]))].mean(axis=2)
+    draws = means(x) - means(y)
+    return np.percentile(draws, 2.5, axis=1), np.percentile(draws, 97.5, axis=1)
+
+
+def _holm_rows(p: np.ndarray) -> np.ndarray:
+    """Holm's adjustment along each row of a (families × tests) array."""
+    order = np.argsort(p, axis=1, kind="stable")
+    m = p.shape[1]
+    ranked = np.take_along_axis(p, order, axis=1) * (m - np.arange(m))
+    ranked = np.minimum(1.0, np.maximum.accumulate(ranked, axis=1))
+    adjusted = np.empty_like(p)
+    np.put_along_axis(adjusted, order, ranked, axis=1)
+    return adjusted
+
+
+def simulate(observed: list[tuple[np.ndarray, np.ndarray]], seeds: list[tuple[int, int]],
+             simulations: int = SIMULATIONS, seed: int = 0) -> np.ndarray:
+    """Which tests of each simulated family the verdict rule resolves (simulations × tests): test i draws
+    seeds[i] = (n, m) scores of its method and baseline from their smoothed bootstraps, and counts where
+    its interval lies on the side of zero of its observed difference (on either side where that is 0: any
+    verdict is then a false one) and its p, Holm-adjusted over the family, is under `compare.ALPHA`."""
+    rng = np.random.default_rng(seed)
+    p_values = np.ones((simulations, len(observed)))
+    agrees = np.zeros((simulations, len(observed)), dtype=bool)
+    for i, ((x_seen, y_seen), (n, m)) in enumerate(zip(observed, seeds)):
+        x, y = smoothed_draws(x_seen, (simulations, n), rng), smoothed_draws(y_seen, (simulations, m), rng)
+        if min(n, m) < compare.MIN_SEEDS:
+            continue
+        low, high = _intervals(x, y, rng)
+        sign = np.sign(np.mean(x_seen) - np.mean(y_seen))
+        agrees[:, i] = (low > 0) if sign > 0 else (high < 0) if sign < 0 else (low > 0) | (high < 0)
+        p_values[:, i] = compare.rank_test_p_rows(x, y)
+    return agrees & (_holm_rows(p_values) < compare.ALPHA)
+
+
+def family_power(observed: list[tuple[np.ndarray, np.ndarray]], seeds: list[tuple[int, int]],
+                 simulations: int = SIMULATIONS, seed: int = 0) -> np.ndarray:
+    """Each test's power: the share of simulated families in which `simulate` resolves it."""
+    return simulate(observed, seeds, simulations, seed).mean(axis=0)
+
+
+def questions(experiment: Experiment, scores: pd.DataFrame) -> list[Question]:
+    """The experiment's families as the report tests them: each family of claims, the per-task comparisons
+    (one family: every task where both methods of a pair have runs) and the factorial's effects."""
+    asked = [Question(f"claims: {c.family}", c.env, c.method, c.baseline) for c in experiment.claims]
+    envs = sorted(set(scores.env))
+    asked += [Question("comparisons", env, better, baseline) for better, baseline in experiment.compare
+              for env in envs if len(_scores(scores, env, better)) and len(_scores(scores, env, baseline))]
+    if experiment.factorial is not None:
+        asked += [Question("factorial effects", env, method, baseline)
+                  for env, method, baseline in factorial.effect_tests(experiment.factorial)]
+    return asked
+
+
+def hours_per_run(experiment: Experiment, stores: list[Path]) -> Callable[[str, str], float]:
+    """(env, method) → core-hours of one run at the experiment's budget, at the dry-run's rates (the median
+    of the stored finished runs of that pairing, else the fallbacks `plan.rate_of` names)."""
+    from suite.matrix import plan
+    from suite.run.runner import build_spec
+    rates = pd.concat([plan.measured_rates(results) for results in stores], ignore_index=True)
+
+    @cache
+    def hours(env: str, method: str) -> float:
+        spec = build_spec(experiment.methods[method], env, 0, experiment.profile)
+        return spec.plan.budget / plan.rate_of(rates, spec)[0] / 3600
+    return hours
+
+
+def _scores(scores: pd.DataFrame, env: str, method: str) -> np.ndarray:
+    return scores.loc[(scores.env == env) & (scores.algo == method), "score"].to_numpy(float)
+
+
+def analyse(scores: pd.DataFrame, questions: list[Question], max_seeds: int, target: float,
+            run_hours, simulations: int = SIMULATIONS) -> pd.DataFrame:
+    """One row per question: seeds now, observed difference, power now and at every n up to `max_seeds`
+    (each family simulated at once, every method at n seeds), the smallest n reaching `target` (None past
+    `max_seeds`) and the core-hours of the extra seeds (`run_hours(env, method)`: one run's)."""
+    rows = []
+    for family in dict.fromkeys(q.family for q in questions):
+        asked = [q for q in questions if q.family == family]
+        seen = [(_scores(scores, q.env, q.method), _scores(scores, q.env, q.baseline)) for q in asked]
+        measured = [i for i, (x, y) in enumerate(seen) if len(x) and len(y)]
+        observed = [seen[i] for i in measured]
+        now = family_power(observed, [(len(x), len(y)) for x, y in observed], simulations) if measured else []
+        start = min((min(len(x), len(y)) for x, y in observed), default=max_seeds)
+        at = {n: family_power(observed, [(max(n, len(x)), max(n, len(y))) for x, y in observed], simulations)
+              for n in range(max(start, 2), max_seeds + 1)} if measured else {}
+        for i, question in enumerate(asked):
+            x, y = seen[i]
+            row = {"family": family, "env": question.env, "method": question.method, "baseline": question.baseline,
+                   "seeds": len(x), "baseline_seeds": len(y)}
+            if i not in measured:
+                rows.append({**row, "difference": None, "power_now": None, "power_at": {}, "seeds_needed": None,
+                             "core_hours": None, "note": NOT_MEASURED})
+                continue
+            j = measured.index(i)
+            power_at = {n: float(values[j]) for n, values in at.items()}
+            needed = next((max(n, len(x), len(y)) for n, p in power_at.items() if p >= target), None)
+            tied = np.all(np.concatenate([x, y]) == x[0])
+            hours = None if needed is None else (
+                max(0, needed - len(x)) * run_hours(question.env, question.method)
+                + max(0, needed - len(y)) * run_hours(question.env, question.baseline))
+            rows.append({**row, "difference": float(x.mean() - y.mean()), "power_now": float(now[j]),
+                         "power_at": power_at, "seeds_needed": needed, "core_hours": hours,
+                         "note": TIED if tied else ""})
+    table = pd.DataFrame(rows, columns=["family", "env", "method", "baseline", "seeds", "baseline_seeds",
+                                        "difference", "power_now", "power_at", "seeds_needed", "core_hours", "note"])
+    return table.astype({"seeds_needed": "Int64"})
+
+
+def render(table: pd.DataFrame, display: dict[str, str], env_names: dict[str, str], target: float,
+           max_seeds: int) -> list[str]:
+    """The table as Markdown, a row per question, grouped by family."""
+    lines = [f"| family | task | method vs baseline | seeds | difference | power now | at 5 | at 10 | seeds for "
+             f"{target:g} | core-hours |", "|---|---|---|---|---|---|---|---|---|---|"]
+    cell = lambda value: "—" if value is None or pd.isna(value) else f"{value:.2f}"
+    for r in table.itertuples():
+        needed = (f"more than {max_seeds}" if pd.isna(r.seeds_needed) else str(int(r.seeds_needed))) \
+            if not r.note.startswith("not measured") else "—"
+        note = f" ({r.note})" if r.note else ""
+        lines.append(f"| {r.family} | {env_names.get(r.env, r.env)} | {display.get(r.method, r.method)} vs "
+                     f"{display.get(r.baseline, r.baseline)} | {r.seeds} vs {r.baseline_seeds} | "
+                     f"{'—' if r.difference is None or pd.isna(r.difference) else f'{r.difference:+.1f}'} | "
+                     f"{cell(r.power_now)} | {cell(r.power_at.get(5))} | {cell(r.power_at.get(10))} | "
+                     f"{needed}{note} | {cell(r.core_hours)} |")
+    return lines
+
+
+def records(table: pd.DataFrame) -> list[dict]:
+    """The table as JSON-ready objects, one per question (power_at keyed by the number of seeds)."""
+    def clean(value):
+        if value is None or (np.isscalar(value) and pd.isna(value)):
+            return None
+        return value.item() if isinstance(value, np.generic) else value
+    return [{**{k: clean(v) for k, v in row.items() if k != "power_at"},
+             "power_at": {str(n): p for n, p in row["power_at"].items()}} for row in table.to_dict("records")]
+
+
+REPORT_TARGET, REPORT_MAX_SEEDS = 0.8, 10
+"""What the report's section asks: power 0.8 within 10 seeds a method (`suite power` asks for more)."""
+
+
+def section(experiment: Experiment, scores: pd.DataFrame, stores: list[Path], display: dict[str, str],
+            env_names: dict[str, str], out: Path) -> tuple[list[str], list[Path]]:
+    """The report's "What more seeds would resolve" section and power.csv (a column per number of seeds)."""
+    asked = questions(experiment, scores)
+    if not asked:
+        return [], []
+    table = analyse(scores, asked, REPORT_MAX_SEEDS, REPORT_TARGET, hours_per_run(experiment, stores))
+    wide = table.drop(columns="power_at").join(pd.DataFrame(
+        [{f"power_at_{n}": p for n, p in row.items()} for row in table.power_at], index=table.index))
+    wide.to_csv(out / "power.csv", index=False)
+    lines = ["## What more seeds would resolve", "",
+             f"The probability that each verdict below resolves, in the direction measured so far, with more seeds "
+             f"({SIMULATIONS} simulated families per number of seeds; the model of each method's final scores: "
+             f"{MODEL}; each family simulated at once, since Holm's adjustment couples its tests). *seeds for "
+             f"{REPORT_TARGET:g}*: the fewest seeds per method at which the power reaches {REPORT_TARGET:g} (at least "
+             f"the seeds stored); *core-hours*: what the extra seeds cost at the dry-run's rates. `suite power "
+             f"--experiment {experiment.name}` goes further (`--max-seeds`, `--target`, `--format json`).", "",
+             *render(table, display, env_names, REPORT_TARGET, REPORT_MAX_SEEDS), ""]
+    return lines, [out / "power.csv"]
