@@ -46,6 +46,9 @@ def add_parser(commands) -> None:
                      help="keyword arguments for gymnasium.make, part of the run's stored configuration, e.g. "
                           "--env-kwargs terminate_when_unhealthy=false (give the run a --name to keep it beside "
                           "the default)")
+    run.add_argument("--same-versions", action="store_true",
+                     help="refuse to resume a stored run under other versions of torch, numpy, gymnasium, mujoco or "
+                          "box2d than it computed with (default: resume, with a warning naming both versions)")
     add_viewer_arguments(run)
     matrix = run.add_argument_group("the matrix (--all)")
     matrix.add_argument("--all", action="store_true", help="every run of the experiment (default: the paper's "
@@ -84,7 +87,8 @@ def run(args) -> int:
     specs = [build_spec(method, args.env, seed, profile_name, steps=args.steps, episodes=args.episodes,
                         overrides={} if args.name else overrides, device=args.device, threads=args.threads,
                         checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args),
-                        env_kwargs=env_kwargs(cfg.parse_assignments(args.env_kwargs))) for seed in seeds]
+                        env_kwargs=env_kwargs(cfg.parse_assignments(args.env_kwargs)),
+                        same_versions=args.same_versions) for seed in seeds]
     for spec in specs:
         check_stored_config(spec, args.results)
     console.print("[bold]resolved configuration[/]")

@@ -45,7 +45,8 @@ class PlannedRun:
 
 def plan(experiment: Experiment, results: Path, methods: list[str] | None = None, envs: list[str] | None = None,
          seeds: list[int] | None = None, overrides: dict | None = None, device: str = "cpu",
-         checkpoint_every_s: float = 60.0, viewer=None, env_kwargs: dict | None = None) -> list[PlannedRun]:
+         checkpoint_every_s: float = 60.0, viewer=None, env_kwargs: dict | None = None,
+         same_versions: bool = False) -> list[PlannedRun]:
     """Every run of the experiment's matrix with its stored state (new / partial / done / failed / conflict)."""
     for name in methods or []:
         if name not in experiment.method_names():
@@ -68,7 +69,7 @@ def plan(experiment: Experiment, results: Path, methods: list[str] | None = None
         own = {k: v for k, v in overrides.items() if k in fields}
         spec = build_spec(method, env_id, seed, experiment.profile, overrides=own, device=device,
                           checkpoint_every_s=checkpoint_every_s, viewer=viewer,
-                          env_kwargs={**block.env_kwargs, **(env_kwargs or {})})
+                          env_kwargs={**block.env_kwargs, **(env_kwargs or {})}, same_versions=same_versions)
         if spec.key not in seen:
             seen.add(spec.key)
             runs.append(PlannedRun(spec, stored_state(spec, results)))

@@ -22,6 +22,7 @@ from suite.core.agent import Agent, EnvInfo, ExplainsEpisodes, Transition
 from suite.core.seeding import derive_seed
 from suite.envs.registry import make_env
 from suite.run import checkpoint
+from suite.run.provenance import provenance
 from suite.run.rundir import RunDir
 from suite.run.spec import RunSpec
 from suite.run.state import RunState
@@ -202,6 +203,8 @@ class Run:
             self.state = LoopState(**checkpoint.restore(checkpoint.read(path), self.agent, self.rng))
             print(f"resuming {spec.key} from {self.state.env_steps} steps, episode {self.state.episodes}", flush=True)
         self.starts = (self.dir.status() or {}).get("starts", 0) + 1
+        self.dir.append_segment({"start": self.starts, "from_step": self.state.env_steps,
+                                 "from_episode": self.state.episodes, "started": time.time(), **provenance()})
         self._write_status(RunState.RUNNING)
         if spec.viewer is not None:
             self.viewer = RunViewer(spec.viewer, f"{spec.key.env}/{spec.key.algo}/seed-{seed}", self.dir.path)

@@ -11,7 +11,19 @@ from functools import cache
 from importlib import metadata
 from pathlib import Path
 
-PACKAGES = ("torch", "numpy", "gymnasium", "mujoco", "box2d", "pandas")
+PACKAGES = ("torch", "numpy", "gymnasium", "mujoco", "box2d", "pandas", "scipy")
+
+COMPUTING_PACKAGES = ("torch", "numpy", "gymnasium", "mujoco", "box2d")
+"""The packages whose version can change what a run computes (the simulator, the networks, the arrays): a
+stored run resumed under another version of one of them may not compute what an uninterrupted run would
+(mujoco 4.0.1 → 4.1.0 departed by 1e-8 in a critic loss within 20 episodes)."""
+
+
+def version_changes(recorded: dict, current: dict) -> list[str]:
+    """'mujoco 4.0.1 → 4.1.0' for each of COMPUTING_PACKAGES whose recorded version differs from `current`
+    (a package the run did not record is not compared)."""
+    return [f"{name} {recorded[name]} → {current.get(name)}" for name in COMPUTING_PACKAGES
+            if isinstance(recorded.get(name), str) and recorded[name] != current.get(name)]
 
 
 CODE_PATHS = ("suite", "algorithms", "baselines", "experiments", "pyproject.toml")
@@ -121,6 +133,9 @@ def package_versions() -> dict[str, str]:
 
 
 def provenance() -> dict:
+    """What computes a run from here: the commit and its local changes, the compute source's digest, the
+    package versions, the machine and the command line (recorded at a run's first start and at every
+    start or resume, as one of its segments)."""
     return {
         "commit": git_commit(),
         "changed_files": changed_code(),

@@ -45,6 +45,34 @@ class RunDir:
             raise store.UnreadableFile(f"{self.path / 'status.json'} holds an unknown state {value!r}; valid "
                                        f"states: {', '.join(RunState)}") from None
 
+    @property
+    def segments_path(self) -> Path:
+        return self.path / "segments.json"
+
+    def segments(self) -> list[dict]:
+        """The run's segments, one per start or resume, oldest first (empty for a run stored before they were
+        recorded: its config.json's provenance is its first start's)."""
+        if not self.segments_path.exists():
+            return []
+        segments = store.read_json(self.segments_path)
+        if not isinstance(segments, list) or not all(isinstance(s, dict) for s in segments):
+            raise store.UnreadableFile(f"{self.segments_path} is not a list of segments")
+        return segments
+
+    def append_segment(self, record: dict) -> None:
+        """segments.json gains this start's or resume's record (atomically rewritten)."""
+        store.write_json(self.segments_path, [*self.segments(), record])
+
+    def recorded_packages(self) -> dict:
+        """The package versions the run last computed with: its last segment's, else its first start's."""
+        for record in reversed(self.segments()):
+            if isinstance(record.get("packages"), dict):
+                return record["packages"]
+        if not self.config_path.exists():
+            return {}
+        packages = (store.read_json(self.config_path).get("provenance") or {}).get("packages")
+        return packages if isinstance(packages, dict) else {}
+
     def write_config(self, payload: dict) -> None:
         """config.json, written once (the runner never rewrites a stored run's configuration)."""
         store.write_json(self.config_path, payload)
@@ -92,6 +120,6 @@ class RunDir:
     def forget_progress(self) -> None:
         """Remove the tables, status and traces, for a run that restarts from zero."""
         shutil.rmtree(self.checkpoint, ignore_errors=True)
-        for name in ("eval.csv", "episodes.csv", "status.json"):
+        for name in ("eval.csv", "episodes.csv", "status.json", "segments.json"):
             (self.path / name).unlink(missing_ok=True)
         shutil.rmtree(self.path / "traces", ignore_errors=True)

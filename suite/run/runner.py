@@ -21,7 +21,7 @@ from suite.methods.variant import Method, registered_method
 from suite.run import checkpoint
 from suite.run import store
 from suite.run.loop import Run
-from suite.run.provenance import provenance
+from suite.run.provenance import package_versions, provenance, version_changes
 from suite.run.rundir import RunDir
 from suite.run.spec import RunSpec, resolved_config
 from suite.run.state import FINISHED, RunState
@@ -44,7 +44,8 @@ def resolve_device(device: str) -> str:
 def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile | str = "quick", *,
                steps: int | None = None, episodes: int | None = None, overrides: dict | None = None,
                device: str = "cpu", threads: int = 1, checkpoint_every_s: float = 60.0,
-               viewer: ViewerOptions | None = None, env_kwargs: dict | None = None) -> RunSpec:
+               viewer: ViewerOptions | None = None, env_kwargs: dict | None = None,
+               same_versions: bool = False) -> RunSpec:
     """Validate every input and return the run it describes (writes nothing). `method` is a registered
     algorithm's name or a `Method` (a named variant); `overrides` apply on top of the method's own."""
     method = registered_method(method) if isinstance(method, str) else method
@@ -69,7 +70,7 @@ def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile 
     config = cfg.with_overrides(agent_class.Config(), {**method.overrides, **(overrides or {})})
     return RunSpec(key=RunKey(prof.name, env, method.name, seed), plan=plan, agent_class=agent_class,
                    config=config, method=method, device=resolve_device(device), threads=threads,
-                   checkpoint_every_s=checkpoint_every_s, viewer=viewer)
+                   checkpoint_every_s=checkpoint_every_s, viewer=viewer, same_versions=same_versions)
 
 
 def config_differences(spec: RunSpec, results: Path) -> list[str]:
@@ -114,6 +115,20 @@ def record_config(spec: RunSpec, results: Path) -> None:
         run_dir.write_config({"run": resolved_config(spec), "method": spec.method.as_record(), "provenance": provenance()})
 
 
+def check_versions(spec: RunSpec, results: Path) -> None:
+    """Before a stored run resumes: a warning naming each computing package whose version differs from the
+    one it last computed with (UsageError instead with `spec.same_versions`)."""
+    changes = version_changes(RunDir(spec.key.directory(results)).recorded_packages(), package_versions())
+    if not changes:
+        return
+    message = (f"{spec.key} was computed with other package versions than this install has ({'; '.join(changes)}): "
+               "the resumed part may not compute what an uninterrupted run would")
+    if spec.same_versions:
+        raise UsageError(f"{message}; install the recorded versions (pip install -c constraints.txt ...) or run "
+                         "without --same-versions to resume anyway")
+    store.warn(message)
+
+
 def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None] | None = None,
             stop_requested: Callable[[], bool] | None = None,
             on_evaluation: Callable[[list[dict]], None] | None = None, retry: bool = False) -> RunState:
@@ -129,5 +144,7 @@ def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None
             return state
         print(f"{spec.key}: restarting from {checkpoint.recover_corrupt(RunDir(spec.key.directory(results)))}",
               flush=True)
+    if state == RunState.PARTIAL:
+        check_versions(spec, results)
     record_config(spec, results)
     return Run(spec, results, on_progress, stop_requested, on_evaluation).execute()

@@ -28,6 +28,8 @@ class RunSpec:
     checkpoint_every_s: float = 60.0
     viewer: ViewerOptions | None = None
     """rerun logging (--rerun): how the run is shown, not what it computes."""
+    same_versions: bool = False
+    """Refuse to resume a stored run under other versions of the packages that compute it (else: a warning)."""
 
     @property
     def discrete(self) -> bool:

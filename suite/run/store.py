@@ -5,6 +5,8 @@ named variant of one)
   config.json    the resolved configuration, the method (name, algorithm, display name, overrides) and
                  its provenance
   status.json    running / done / failed (with reason and traceback), wall time, steps per second
+  segments.json  one record per start or resume: from which step, the commit, code digest, package
+                 versions, host and command that computed it (runs stored before it have none)
   eval.csv       the evaluation curve, one row per evaluation
   episodes.csv   one row per training episode, with the agent's metrics
   checkpoint/    the state to resume from (never in git)
