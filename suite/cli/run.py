@@ -14,6 +14,8 @@ from suite.cli.progress import progress_bar
 from suite.cli.view import add_viewer_arguments, viewer_options
 from suite.core import config as cfg
 from suite.core.errors import UsageError
+from rich.markup import escape
+
 from suite.run import store
 from suite.run.state import RETRIED, RunState
 
@@ -97,6 +99,12 @@ def run(args) -> int:
     with StopOnSignal() as stop:
         for spec in specs:
             run_dir = spec.key.directory(args.results)
+            try:
+                store.check_run_tree(args.results, run_dir)
+            except store.UnsafeRunDir as error:
+                failed.append(spec.key)
+                errors.print(f"[red]refused[/] {spec.key}: {escape(str(error))}", highlight=False, soft_wrap=True)
+                continue
             with held(run_dir):
                 with progress_bar(console) as bar:
                     task = bar.add_task(str(spec.key), total=spec.plan.budget, unit=spec.plan.unit)

@@ -14,7 +14,9 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from suite.core.errors import UsageError
 from suite.run.locks import RunLock
+from suite.run.store import UnsafeRunDir, check_run_tree
 from suite.run.rundir import RunDir
 from suite.run.runner import execute, stored_state
 from suite.run.spec import RunSpec
@@ -30,8 +32,12 @@ def run_planned(spec: RunSpec, results: Path, stop_requested: Callable[[], bool]
     Returns the final state, or LOCKED when another live process holds the run.
     """
     lock = RunLock(spec.key.directory(results))
-    if not lock.acquire():
-        return RunState.LOCKED
+    try:
+        if not lock.acquire():
+            return RunState.LOCKED
+    except UnsafeRunDir as error:
+        print(f"{spec.key}: {error}", file=sys.stderr, flush=True)
+        return RunState.CORRUPT
     try:
         if stored_state(spec, results) == RunState.DONE:
             return RunState.DONE
@@ -49,7 +55,11 @@ def _local_worker(spec: RunSpec, results: Path, stop_event, retry: bool) -> None
 def mark_dead(spec: RunSpec, results: Path, exitcode: int) -> None:
     """A worker process died without recording an outcome: record it as failed, with how it died."""
     run_dir = RunDir(spec.key.directory(results))
-    if (run_dir.status() or {}).get("state") in ENDED:
+    try:
+        check_run_tree(results, run_dir.path)
+        if (run_dir.status() or {}).get("state") in ENDED:
+            return
+    except UsageError:              # a link, a special file or an unreadable status: nothing is written there
         return
     how = f"signal {-exitcode}" if exitcode < 0 else f"exit code {exitcode}"
     try:

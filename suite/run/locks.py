@@ -20,9 +20,17 @@ class RunLock:
         self.handle = None
 
     def acquire(self) -> bool:
-        """Take the lock without waiting; False if another live process holds it."""
+        """Take the lock without waiting; False if another live process holds it. `store.UnsafeRunDir` where
+        the run directory holds a link or a special file (the lock itself included: it is never followed)."""
+        from suite.run.store import check_run_tree
+        check_run_tree(self.path.parent.parent.parent.parent.parent, self.path.parent)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        handle = open(self.path, "a+")
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_NONBLOCK, 0o666)
+        except OSError as error:
+            from suite.run.store import UnsafeRunDir
+            raise UnsafeRunDir(f"{self.path} cannot be opened as the run's lock ({error.strerror or error})") from None
+        handle = os.fdopen(fd, "a+")
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
@@ -37,9 +45,10 @@ class RunLock:
 
     def holder(self) -> str:
         """Who holds the lock, as its file records it (host and pid)."""
+        from suite.run.store import UnreadableFile, read_bytes
         try:
-            host, pid = self.path.read_text().split()
-        except (OSError, ValueError):
+            host, pid = read_bytes(self.path).decode().split()
+        except (UnreadableFile, UnicodeDecodeError, ValueError):
             return "an unknown process"
         return f"pid {pid} on {host}"
 

@@ -91,6 +91,10 @@ def conflict_message(spec: RunSpec, results: Path, differing: list[str]) -> str:
 def stored_state(spec: RunSpec, results: Path) -> RunState:
     """What the store holds for this run (reads only): new, partial (resumable), conflict, or the stored state."""
     run_dir = RunDir(spec.key.directory(results))
+    try:
+        store.check_run_tree(results, run_dir.path)
+    except store.UnsafeRunDir:
+        return RunState.CORRUPT
     if not run_dir.config_path.exists():
         return RunState.NEW
     if config_differences(spec, results):
@@ -133,7 +137,9 @@ def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None
             stop_requested: Callable[[], bool] | None = None,
             on_evaluation: Callable[[list[dict]], None] | None = None, retry: bool = False) -> RunState:
     """Run (or resume) `spec` into `results`; returns the final state. Finished runs are not redone; a
-    corrupt run is left alone unless `retry`."""
+    corrupt run is left alone unless `retry`; a run directory holding a link or a special file is never
+    touched (`store.UnsafeRunDir`)."""
+    store.check_run_tree(results, spec.key.directory(results))
     state = stored_state(spec, results)
     if state == RunState.CONFLICT:
         check_stored_config(spec, results)                  # refused, naming the fields that differ

@@ -20,6 +20,7 @@ import errno
 import io
 import json
 import os
+import stat
 import sys
 import tempfile
 from dataclasses import dataclass
@@ -34,6 +35,73 @@ from suite.run.state import RunState
 
 class UnreadableFile(UsageError):
     """A stored file that cannot be read or does not agree with the run's recorded progress."""
+
+
+class UnsafeRunDir(UsageError):
+    """A run directory holds a link or a special file where the suite reads or writes: it is never run,
+    resumed or written to (whatever a results directory holds must not make the suite write outside it)."""
+
+
+MAX_BYTES = {".json": 16 * 2**20, ".csv": 1 * 2**30, "": 4096}
+"""The most bytes the suite reads of a stored file, by suffix: config, status and segments JSON 16 MiB
+(thousands of times what a run writes), tables 1 GiB (a 10⁶-episode episodes.csv is about 200 MB), the
+lock's holder line 4 KiB. A larger file is corrupt: `/dev/zero` in a results directory must not be read."""
+
+_KINDS = {stat.S_IFIFO: "a FIFO", stat.S_IFCHR: "a character device", stat.S_IFBLK: "a block device",
+          stat.S_IFSOCK: "a socket", stat.S_IFDIR: "a directory"}
+
+
+def read_bytes(path: Path, limit: int | None = None) -> bytes:
+    """A stored file's bytes, or UnreadableFile naming it where it is a symbolic link, not a regular file
+    (a FIFO would hang the reader, a device never end) or larger than its kind's MAX_BYTES."""
+    path = Path(path)
+    limit = MAX_BYTES.get(path.suffix, MAX_BYTES[".csv"]) if limit is None else limit
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError as error:
+        if error.errno == errno.ELOOP:
+            raise UnreadableFile(f"{path} is a symbolic link, not a file of the run: it is not followed") from None
+        raise UnreadableFile(f"{path} cannot be read ({error.strerror or error})") from None
+    with os.fdopen(fd, "rb") as handle:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise UnreadableFile(f"{path} is {_KINDS.get(stat.S_IFMT(mode), 'not a regular file')}, not a file "
+                                 "of the run: it is not read")
+        data = handle.read(limit + 1)
+    if len(data) > limit:
+        raise UnreadableFile(f"{path} is larger than {limit:,} bytes, the most a {path.suffix or 'lock'} file "
+                             "of a run may hold: it is not read")
+    return data
+
+
+def check_run_tree(results: Path, run_dir: Path) -> None:
+    """UnsafeRunDir, naming the path, where the run directory, a folder between it and `results`, or anything
+    inside it is a symbolic link or a special file (FIFO, device, socket): the suite writes only into
+    folders and files it made."""
+    results, run_dir = Path(results), Path(run_dir)
+    try:
+        between = run_dir.relative_to(results).parts
+    except ValueError:
+        between = (run_dir.name,)
+        results = run_dir.parent
+    path = results
+    for part in between:
+        path = path / part
+        if path.is_symlink():
+            raise UnsafeRunDir(f"{path} is a symbolic link: the suite does not run, resume or write a run through "
+                               "a link it did not make; replace it with the directory itself")
+    if not run_dir.exists():
+        return
+    for folder, dirs, files in os.walk(run_dir, followlinks=False):
+        for name in dirs + files:
+            entry = Path(folder) / name
+            mode = os.lstat(entry).st_mode
+            if stat.S_ISLNK(mode):
+                raise UnsafeRunDir(f"{entry} is a symbolic link: the suite does not write through a link it did "
+                                   "not make; replace it with the file or directory itself, or remove the run")
+            if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+                raise UnsafeRunDir(f"{entry} is {_KINDS.get(stat.S_IFMT(mode), 'a special file')}, not a file "
+                                   "the suite wrote; remove it or the run")
 
 
 def warn(message: str) -> None:
@@ -107,7 +175,7 @@ def write_json(path: Path, payload: Any) -> None:
 def read_json(path: Path) -> Any:
     """A stored JSON file; UnreadableFile, naming it, where it is empty, garbled or not UTF-8."""
     try:
-        return json.loads(Path(path).read_text())
+        return json.loads(read_bytes(path).decode())
     except (json.JSONDecodeError, UnicodeDecodeError) as error:
         raise UnreadableFile(f"{path} is not readable JSON ({type(error).__name__}: {error})") from None
 
@@ -132,7 +200,7 @@ def write_table(path: Path, rows: list[dict]) -> None:
 
 def read_status(run_dir: Path) -> dict | None:
     path = Path(run_dir) / "status.json"
-    return read_json(path) if path.exists() else None
+    return read_json(path) if path.exists() or path.is_symlink() else None
 
 
 def _key_of(run_dir: Path, config: dict) -> RunKey:
@@ -216,10 +284,13 @@ def read_table(run_dir: Path, name: str) -> pd.DataFrame | None:
     """One stored table of a run, checked against the run's recorded progress once it is done;
     UnreadableFile where it cannot be parsed or has lost rows. None where it does not exist or is empty."""
     path = Path(run_dir) / name
-    if not path.exists() or path.stat().st_size == 0:
+    if not path.is_symlink() and (not path.exists() or path.stat().st_size == 0):
+        return None
+    data = read_bytes(path)
+    if not data:
         return None
     try:
-        table = pd.read_csv(path)
+        table = pd.read_csv(io.BytesIO(data))
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as error:
         raise UnreadableFile(f"{path} is not a readable table ({type(error).__name__}: {error})") from None
     status = read_status(run_dir) or {}
