@@ -20,7 +20,6 @@ replayed episodes.csv matches the stored one row for row and says so. Nothing is
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 import tempfile
 from pathlib import Path
@@ -33,27 +32,13 @@ from baselines.common.policies import SoftmaxPolicy
 from suite.core.agent import EnvInfo
 from suite.envs.registry import make_env
 from suite.run.loop import Run
-from suite.run.policy import stored_run
-from suite.run.runner import build_spec
+from suite.run.replay import replay_spec
 
 PROBE_STATES = 64
 """Start states (reset seeds 0 … 63) at which the actor is probed."""
 
 SATURATED = 1e-6
 """A softmax state counts as saturated where its greedy action's probability is within this of 1."""
-
-
-def replay_spec(run_dir: Path, budget: int, unit: str):
-    """The stored run's specification with its budget replaced by `budget` `unit` (writes nothing)."""
-    stored, env = stored_run(run_dir)                     # the environment as the run had it (wrappers, limits)
-    if stored["unit"] != unit:
-        flag = "--steps" if stored["unit"] == "steps" else "--episodes"
-        raise SystemExit(f"{run_dir} budgets in {stored['unit']}: give its budget with {flag}")
-    spec = build_spec(stored["algo"], stored["env"], stored["seed"], "paper", overrides=stored["algo_config"],
-                      checkpoint_every_s=1e9, **{unit: budget})
-    plan = dataclasses.replace(spec.plan, spec=env, eval_every=stored["eval_every"],
-                               eval_episodes=stored["eval_episodes"], random_steps=stored["random_steps"])
-    return dataclasses.replace(spec, plan=plan)
 
 
 def softmax_actor(agent) -> SoftmaxPolicy | None:

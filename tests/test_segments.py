@@ -62,3 +62,16 @@ def test_a_run_without_segments_is_compared_with_its_first_starts_versions(tmp_p
     run_dir.config_path.write_text(json.dumps(config))
     assert execute(spec, tmp_path) == RunState.DONE
     assert "numpy 1.0 → " in capsys.readouterr().err
+
+
+def test_the_cpu_kernels_torch_dispatches_to_are_recorded_and_compared(tmp_path, capsys):
+    """The same code and packages compute other numbers on AVX2 and AVX-512 kernels: a resume on other
+    kernels warns like one under another package version."""
+    spec, run_dir = stopped_after_one_episode(tmp_path)
+    segments = run_dir.segments()
+    here = segments[-1]["packages"][provenance.CPU_KERNELS]
+    assert here == provenance.cpu_kernels() and here
+    segments[-1]["packages"][provenance.CPU_KERNELS] = "ZARCH"
+    run_dir.segments_path.write_text(json.dumps(segments))
+    assert execute(spec, tmp_path) == RunState.DONE
+    assert f"torch CPU kernels ZARCH → {here}" in capsys.readouterr().err

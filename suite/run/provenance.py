@@ -13,10 +13,15 @@ from pathlib import Path
 
 PACKAGES = ("torch", "numpy", "gymnasium", "mujoco", "box2d", "pandas", "scipy")
 
-COMPUTING_PACKAGES = ("torch", "numpy", "gymnasium", "mujoco", "box2d")
-"""The packages whose version can change what a run computes (the simulator, the networks, the arrays): a
-stored run resumed under another version of one of them may not compute what an uninterrupted run would
-(mujoco 4.0.1 → 4.1.0 departed by 1e-8 in a critic loss within 20 episodes)."""
+CPU_KERNELS = "torch CPU kernels"
+"""The instruction set torch's CPU kernels dispatch to (AVX2, AVX512, ...): recorded beside the versions,
+since the same code and packages compute other numbers on another one (a td3 critic loss departs by 1.5e-8
+within 20 episodes between AVX2 and the default kernels: docs/reproducibility.md)."""
+
+COMPUTING_PACKAGES = ("torch", "numpy", "gymnasium", "mujoco", "box2d", CPU_KERNELS)
+"""What can change what a run computes besides its code (the simulator, the networks, the arrays and the
+kernels that compute them): a stored run resumed under another version of one may not compute what an
+uninterrupted run would."""
 
 
 def version_changes(recorded: dict, current: dict) -> list[str]:
@@ -129,7 +134,13 @@ def package_versions() -> dict[str, str]:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = "not installed"
+    versions[CPU_KERNELS] = cpu_kernels()
     return versions
+
+
+def cpu_kernels() -> str:
+    import torch
+    return torch.backends.cpu.get_cpu_capability()
 
 
 def provenance() -> dict:
