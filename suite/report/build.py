@@ -384,6 +384,8 @@ def _claim_row(stored: Stored, published: pd.DataFrame, claim, r, verdicts: list
     scope = (f"final score at {stored.budget_text(claim.env)}, {r.seeds} vs "
              f"{_plural(r.baseline_seeds, 'seed')}")
     verdicts.append("not resolved" if verdict == compare.TOO_FEW_SEEDS else verdict)
+    if identity.mixed_versions(stored.planned(stored.done), claim.env, claim.method, claim.baseline):
+        scope += "; its runs were computed under more than one set of package versions or CPU kernels: see Code identity"
     spread = lambda mean, std: f"{mean:.1f}" + ("" if pd.isna(std) else f" ± {std:.1f}")
     return (f"| {said} | {text(method)} vs {text(baseline)} | {spread(r.mean, r.std)} vs "
             f"{spread(r.baseline_mean, r.baseline_std)} ({r.seeds} vs {_plural(r.baseline_seeds, 'seed')}) | "
@@ -584,6 +586,10 @@ def _index(stored: Stored, found: Findings, out: Path) -> str:
                   "the paper's.", "", found.others]
     lines += identity.section(stored.planned(done), experiment.method_names(), experiment.envs(), display,
                               env_names)
+    tests = [(c.env, c.method, c.baseline) for c in experiment.claims] + [
+        (r.env, r.method, r.baseline) for r in found.comparisons.itertuples()] if not found.comparisons.empty else [
+        (c.env, c.method, c.baseline) for c in experiment.claims]
+    lines += identity.versions_section(stored.planned(done), tests, display, env_names)
     not_done = stored.planned(runs[runs.state != RunState.DONE])   # not another experiment's runs
     lines += ["## Missing, failed and excluded runs", ""]
     absent = [f"{env_names.get(env, env)}: {', '.join(methods)}" for env, methods in found.missing.items() if methods]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from suite.run.provenance import digest_at_commit
+from suite.run.provenance import COMPUTING_PACKAGES, digest_at_commit
 
 UNCOMMITTED = "unknown: uncommitted changes at its commit"
 NOT_HERE = "unknown: its commit is not in this repository"
@@ -73,3 +73,80 @@ def section(runs: pd.DataFrame, methods: list[str], envs: list[str], display, en
                 lines.append(f"| {env_names.get(env, env)} | {display[method]} | "
                              + ", ".join(f"{r.seed}: {names.get(r.digest, 'unknown')}" for r in of.itertuples()) + " |")
     return lines + [""]
+
+
+def _segments(path: str) -> tuple[list[dict] | None, dict]:
+    """A run's recorded segments (None where it records none: a run stored before they were) and the
+    versions of its first start (config.json)."""
+    from suite.run.rundir import RunDir
+    from suite.run.store import UnreadableFile
+    try:
+        run_dir = RunDir(path)
+        return run_dir.segments() or None, run_dir.recorded_packages()
+    except UnreadableFile:
+        return None, {}
+
+
+def _computed_with(packages: dict) -> str:
+    return ", ".join(f"{name} {packages[name]}" for name in COMPUTING_PACKAGES if name in packages)
+
+
+def mixed_versions(runs: pd.DataFrame, env: str, method: str, baseline: str) -> bool:
+    """Whether the finished runs of `method` and `baseline` on `env` were computed under more than one set of
+    versions (segment by segment)."""
+    sets, _, _ = _version_sets(runs[(runs.env == env) & runs.algo.isin([method, baseline])])
+    return len({v for values in sets.values() for v in values}) > 1
+
+
+def _version_sets(runs: pd.DataFrame) -> tuple[dict[str, set[str]], list[str], list[str]]:
+    """Per run (env/method/seed-n) the version sets of its segments; the runs resumed before segments were
+    recorded; the runs whose segments differ in code or versions."""
+    sets, unknown_resumes, mixed = {}, [], []
+    for run in runs.itertuples():
+        segments, first = _segments(run.path)
+        name = f"{run.env}/{run.algo}/seed-{run.seed}"
+        if segments is None:
+            sets[name] = {_computed_with(first)} if first else {"not recorded"}
+            if not pd.isna(run.starts) and run.starts > 1:
+                unknown_resumes.append(name)
+            continue
+        sets[name] = {_computed_with(s.get("packages") or {}) for s in segments}
+        if len(sets[name]) > 1 or len({s.get("code_digest") for s in segments}) > 1:
+            mixed.append(name)
+    return sets, unknown_resumes, mixed
+
+
+def versions_section(runs: pd.DataFrame, tests: list[tuple[str, str, str]], display, env_names) -> list[str]:
+    """Which package versions (and CPU kernels) computed each finished run, segment by segment: the sets
+    found, the runs whose segments differ in code or versions, and per compared pair whether its runs were
+    computed under one set. A run stored before segments were recorded is known by its first start only."""
+    if runs.empty:
+        return []
+    sets, unknown_resumes, mixed = _version_sets(runs)
+    found = sorted({v for values in sets.values() for v in values})
+    label = {v: f"s{i + 1}" for i, v in enumerate(found)}
+    lines = ["### Package versions and segments", "",
+             "What computed each run besides its code: the versions of " + ", ".join(COMPUTING_PACKAGES)
+             + ", recorded at every start and resume (segments.json); a run stored before segments were recorded "
+             "is known by its first start only.", "", "| set | versions | runs |", "|---|---|---|"]
+    lines += [f"| {label[v]} | {v} | {sum(v in s for s in sets.values())} |" for v in found]
+    lines.append("")
+    if mixed:
+        lines += [f"Runs whose segments differ in code or versions ({len(mixed)}): {', '.join(mixed)}.", ""]
+    if unknown_resumes:
+        lines += [f"Runs resumed before segments were recorded, their later segments unknown ({len(unknown_resumes)}): "
+                  f"{', '.join(unknown_resumes)}.", ""]
+    rows = []
+    for env, method, baseline in dict.fromkeys(tests):
+        names = [f"{r.env}/{r.algo}/seed-{r.seed}" for r in runs.itertuples()
+                 if r.env == env and r.algo in (method, baseline)]
+        used = sorted({v for n in names for v in sets[n]})
+        if names:
+            rows.append(f"| {env_names.get(env, env)} | {display.get(method, method)} vs {display.get(baseline, baseline)} | "
+                        + ("one set (" + label[used[0]] + ")" if len(used) == 1 else
+                           "**mixed**: " + "; ".join(f"{label[v]}: " + ", ".join(n for n in names if v in sets[n])
+                                                   for v in used)) + " |")
+    if rows:
+        lines += ["| task | compared | versions of its runs |", "|---|---|---|", *rows, ""]
+    return lines
+

@@ -269,6 +269,7 @@ def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
                          "env_steps": status.get("env_steps"), "episodes": status.get("episodes"),
                          "wall_time_s": status.get("wall_time_s"),
                          "steps_per_second": status.get("steps_per_second"),
+                         "starts": status.get("starts"),
                          "commit": config["provenance"]["commit"],
                          "code_digest": config["provenance"].get("code_digest"), "path": str(run_dir)})
         except (UnreadableFile, KeyError, TypeError) as error:
