@@ -82,10 +82,16 @@ def test_an_algorithm_joins_the_suite_with_one_module_and_one_registry_row(tmp_p
     results, report = tmp_path / "results", tmp_path / "report"
 
     listed = suite_cli("list", "algos", cwd=repo, check=True).stdout
-    assert "td3-twin (continuous): a test's algorithm" in listed and "exploration_noise" in listed
+    assert "td3-twin" in listed and "a test's algorithm" in listed
+    fields = suite_cli("list", "algos", "td3-twin", cwd=repo, check=True).stdout
+    assert "td3-twin (continuous): a test's algorithm" in fields and "exploration_noise" in fields
     planned = suite_cli("run", "--all", "--profile", "smoke", "--dry-run", "--results", str(results), cwd=repo,
                         check=True).stdout
-    assert "td3-twin" in planned and "44 runs" in planned       # the paper's 37, and one on each of its 7 continuous tasks
+    from suite.envs.registry import env_spec
+    from suite.matrix import experiment
+    from test_matrix import smoke_pairings
+    continuous = [env for env in experiment.load("paper").envs() if env_spec(env).kind == "continuous"]
+    assert "td3-twin" in planned and f"{smoke_pairings() + len(continuous)} runs" in planned   # one more per continuous task
     suite_cli("run", "--all", "--profile", "smoke", "--envs", "InvertedPendulum-v5", "--algos", "td3-twin,td3",
               "--results", str(results), cwd=repo, check=True)
     curve = pd.read_csv(results / "smoke" / "InvertedPendulum-v5" / "td3-twin" / "seed-0" / "eval.csv")
@@ -95,6 +101,25 @@ def test_an_algorithm_joins_the_suite_with_one_module_and_one_registry_row(tmp_p
     assert "TD3 twin" in index
     table = pd.read_csv(report / "table1.csv")
     assert {"td3-twin", "td3"} <= set(table[table.env == "InvertedPendulum-v5"].algo)
+
+
+def test_a_registry_row_that_cannot_be_imported_is_named_in_one_line_and_the_others_still_list_and_run(tmp_path):
+    repo = tmp_path / "repo"
+    for folder in ("suite", "baselines", "algorithms", "experiments"):
+        shutil.copytree(ROOT / folder, repo / folder, ignore=shutil.ignore_patterns("__pycache__"))
+    registry = repo / "suite" / "data" / "algorithms.toml"
+    registry.write_text(registry.read_text() + REGISTRY_ROW.replace("td3_twin:Twin", "td3:TD3Typo"))
+    listed = suite_cli("list", "algos", cwd=repo)
+    assert listed.returncode == 2 and "Traceback" not in listed.stderr
+    assert listed.stderr.strip().count("\n") == 0
+    assert ("suite/data/algorithms.toml: algorithm 'td3-twin': its agent 'algorithms.td3:TD3Typo' cannot be imported"
+            in listed.stderr)
+    assert "ddpg" in listed.stdout and "td3-twin" in listed.stdout
+    broken = suite_cli("run", "--algo", "td3-twin", "--env", "InvertedPendulum-v5", "--steps", "200",
+                       "--results", str(tmp_path / "results"), cwd=repo)
+    assert broken.returncode == 2 and "cannot be imported" in broken.stderr and "Traceback" not in broken.stderr
+    fine = suite_cli("list", "algos", "td3", cwd=repo, check=True).stdout
+    assert "exploration_noise" in fine
 
 
 def test_no_registered_algorithm_or_environment_id_is_named_in_suite_code():

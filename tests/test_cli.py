@@ -23,10 +23,12 @@ def test_list_envs_names_all_eleven_paper_environments():
 
 
 def test_list_algos_and_profiles():
+    from suite.methods.registry import algorithms
     algos = suite_cli("list", "algos", check=True).stdout
-    assert "td3" in algos
-    # every field with its default and help: the round-2 score settings of both active methods among them
-    assert algos.count("score_norm") == 2 and algos.count("score_terms") == 2 and "dense rank" in algos
+    assert all(name in algos for name in algorithms()) and "score_norm" not in algos   # a line per algorithm
+    # --full: every field with its default and help, the score settings of both active methods among them
+    full = suite_cli("list", "algos", "--full", check=True).stdout
+    assert full.count("score_norm") == 2 and full.count("score_terms") == 2 and "dense rank" in full
     profiles = suite_cli("list", "profiles", check=True).stdout
     assert all(name in profiles for name in ("smoke", "quick", "paper"))
 

@@ -29,10 +29,19 @@ def status(results: Path, key) -> dict:
     return json.loads(path.read_text()) if path.exists() else {}
 
 
-def test_dry_run_lists_the_37_pairings_and_writes_nothing(results):
+def smoke_pairings() -> int:
+    """The paper experiment's runs under the smoke profile, counted from the registry and the experiment."""
+    from suite.matrix import experiment
+    from suite.matrix.plan import planned_cells
+    return len(set((env, method, seed) for _, env, method, seed in
+                   planned_cells(experiment.load("paper").with_profile("smoke"))))
+
+
+def test_dry_run_lists_every_pairing_and_writes_nothing(results):
     result = suite_cli("run", "--all", "--profile", "smoke", "--dry-run", "--results", str(results), check=True)
-    assert "37 runs" in result.stdout and "core-hours" in result.stdout
-    assert result.stdout.count(" new ") == 37
+    runs = smoke_pairings()
+    assert f"{runs} runs" in result.stdout and "core-hours" in result.stdout
+    assert result.stdout.count(" new ") == runs
     assert not results.exists()
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from rich.markup import escape
 from rich.table import Table
 
 from suite.cli.common import console
@@ -16,12 +17,52 @@ def add_parser(commands) -> None:
     listing.add_argument("what", choices=("envs", "algos", "profiles"),
                          help="envs: the registry's environments; algos: algorithms with every config field and "
                               "default; profiles: budgets and seeds")
+    listing.add_argument("name", nargs="?", default=None,
+                         help="with algos: one algorithm's config fields, defaults and help")
+    listing.add_argument("--full", action="store_true", help="with algos: every algorithm's config fields")
     listing.add_argument("--profile", default=None,
                          help="with envs: the budget, evaluation schedule and random steps this profile really uses "
                               "(default: every profile's budget)")
 
 
+def _algorithms(args) -> int:
+    """A line per algorithm; with a NAME or --full, each one's config fields, defaults and help. A registry
+    row whose agent cannot be imported is named on stderr (exit 2) after the others are listed."""
+    from suite.cli.common import errors
+    from suite.methods.registry import algorithm, algorithms
+    chosen = [algorithm(args.name)] if args.name else list(algorithms().values())
+    broken = []
+    if not (args.full or args.name):
+        table = Table("algorithm", "kind", "paper name", "summary",
+                      title="`suite list algos NAME` (or --full) shows the config fields", title_justify="left")
+        for entry in chosen:
+            table.add_row(entry.name, entry.kind, entry.display, entry.summary)
+        console.print(table)
+        for entry in chosen:
+            try:
+                entry.agent_class()
+            except UsageError as error:
+                broken.append(str(error))
+    else:
+        for entry in chosen:
+            try:
+                described = cfg.describe(entry.config_class())
+            except UsageError as error:
+                broken.append(str(error))
+                continue
+            fields = Table("field", "type", "default", "help", title=f"{entry.name} ({entry.kind}): {entry.summary}",
+                           title_justify="left")
+            for name, kind, default, text in described:
+                fields.add_row(name, kind, json.dumps(list(default) if isinstance(default, tuple) else default), text)
+            console.print(fields)
+    for line in broken:
+        errors.print(f"[bold red]error:[/] {escape(line)}", highlight=False, soft_wrap=True)
+    return 2 if broken else 0
+
+
 def run(args) -> int:
+    if (args.name is not None or args.full) and args.what != "algos":
+        raise UsageError(f"a NAME and --full go with `suite list algos`, not `suite list {args.what}`")
     if args.profile is not None and args.what != "envs":
         raise UsageError(f"--profile goes with `suite list envs`, not `suite list {args.what}`")
     if args.what == "envs":
@@ -44,15 +85,7 @@ def run(args) -> int:
                               f"{plan.eval_every:,} {spec.budget_unit}", str(plan.eval_episodes),
                               f"{plan.random_steps:,}")
     elif args.what == "algos":
-        from suite.methods.registry import algorithms
-        for entry in algorithms().values():       # one table per algorithm: every config field, its default and help
-            fields = Table("field", "type", "default", "help", title=f"{entry.name} ({entry.kind}): {entry.summary}",
-                           title_justify="left")
-            for name, kind, default, text in cfg.describe(entry.config_class()):
-                fields.add_row(name, kind, json.dumps(list(default) if isinstance(default, tuple) else default),
-                               text)
-            console.print(fields)
-        return 0
+        return _algorithms(args)
     else:
         from suite.envs.registry import profiles
         table = Table("profile", "seeds", "description")

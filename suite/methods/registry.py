@@ -17,6 +17,7 @@ from suite.core.errors import UsageError, unknown
 from suite.envs.registry import KINDS
 
 FIELDS = ("kind", "agent", "display", "summary")
+SOURCE = "suite/data/algorithms.toml"
 
 
 @dataclass(frozen=True)
@@ -30,8 +31,14 @@ class Algorithm:
     summary: str
 
     def agent_class(self):
+        """The agent's class; UsageError naming the registry's row where it cannot be imported (a typo in
+        the path, a module that fails to import), so that one broken row stops only what uses it."""
         module, _, attr = self.agent.partition(":")
-        return getattr(importlib.import_module(module), attr)
+        try:
+            return getattr(importlib.import_module(module), attr)
+        except Exception as error:  # noqa: BLE001 - whatever the import raised, said in one line
+            raise UsageError(f"{SOURCE}: algorithm {self.name!r}: its agent {self.agent!r} cannot be imported "
+                             f"({type(error).__name__}: {error})") from None
 
     def config_class(self):
         return self.agent_class().Config
@@ -63,7 +70,7 @@ def parse(table: dict, source: str) -> dict[str, Algorithm]:
 def algorithms() -> dict[str, Algorithm]:
     """Every registered algorithm by name, in the file's order."""
     text = resources.files("suite.data").joinpath("algorithms.toml").read_text()
-    return parse(tomllib.loads(text), "suite/data/algorithms.toml")
+    return parse(tomllib.loads(text), SOURCE)
 
 
 def algorithm(name: str) -> Algorithm:
