@@ -125,6 +125,7 @@ class ActorCritic:
         self.episode = EpisodeBuffer()
         self.pending: dict[str, list[torch.Tensor]] = {}
         """Metrics of the updates since the episode started, averaged at its end."""
+        self.updates = 0
 
     def act(self, obs: np.ndarray, explore: bool) -> int:
         return self.nets.actor.act(torch.as_tensor(obs, dtype=torch.float32, device=self.device), explore)
@@ -144,6 +145,7 @@ class ActorCritic:
             for name, value in actor_critic_update(self.nets, self.actor_optimizer, self.critic_optimizer,
                                                    batch, self.config).items():
                 self.pending.setdefault(name, []).append(value)
+            self.updates += 1
 
     def transitions_to_learn_from(self, episode: Batch) -> tuple[Batch, dict[str, float]]:
         """The transitions an episode contributes (all of them here) and diagnostics about the choice."""
@@ -174,7 +176,7 @@ class ActorCritic:
         self.episode.clear()
         metrics = {name: float(torch.stack(values).mean()) for name, values in self.pending.items()}
         self.pending.clear()
-        return {**metrics, **diagnostics}
+        return {**metrics, "updates": float(self.updates), **diagnostics}
 
     def policy_modules(self) -> dict[str, torch.nn.Module]:
         """What acting without exploration needs (stored alone as the run's policy.pt)."""
@@ -182,9 +184,10 @@ class ActorCritic:
 
     def state_dict(self) -> dict:
         return {"nets": self.nets.state_dict(), "actor_optimizer": self.actor_optimizer.state_dict(),
-                "critic_optimizer": self.critic_optimizer.state_dict()}
+                "critic_optimizer": self.critic_optimizer.state_dict(), "updates": self.updates}
 
     def load_state_dict(self, state: dict) -> None:
         self.nets.load_state_dict(state["nets"])
         self.actor_optimizer.load_state_dict(state["actor_optimizer"])
         self.critic_optimizer.load_state_dict(state["critic_optimizer"])
+        self.updates = state.get("updates", 0)     # a count for the log only: older checkpoints did not keep it

@@ -28,17 +28,25 @@ class DDPG(OffPolicyAgent):
     def build_critic(self) -> torch.nn.Module:
         return Critic(self.obs_dim, self.act_dim, self.config.critic_hidden)
 
-    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
+    def td_target(self, batch: Batch) -> torch.Tensor:
+        """r + γ(1−term)·Q'(s′, μ'(s′)), the target networks' one-step target (a hook; no gradient)."""
         with torch.no_grad():
             next_q = self.critic_target(batch.next_obs, self.actor_target(batch.next_obs)).squeeze(-1)
-            target = one_step_target(batch.reward, batch.terminated, next_q, self.config.gamma)
+            return one_step_target(batch.reward, batch.terminated, next_q, self.config.gamma)
+
+    def actor_loss(self, batch: Batch) -> torch.Tensor:
+        """−Q(s, μ(s)) averaged over the batch (a hook; called with the critic frozen)."""
+        return -self.critic(batch.obs, self.actor(batch.obs)).mean()
+
+    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
+        target = self.td_target(batch)
         q = self.critic(batch.obs, batch.action).squeeze(-1)
         critic_loss = F.mse_loss(q, target)
         self.critic_optimizer.zero_grad(set_to_none=True)
         critic_loss.backward()
         self.critic_optimizer.step()
         with frozen(self.critic):
-            actor_loss = -self.critic(batch.obs, self.actor(batch.obs)).mean()
+            actor_loss = self.actor_loss(batch)
         self.actor_optimizer.zero_grad(set_to_none=True)
         actor_loss.backward()
         self.actor_optimizer.step()

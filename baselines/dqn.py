@@ -65,6 +65,7 @@ class DQN:
             "next_obs": ((obs_dim,), np.float32), "terminated": ((), np.float32)})
         self.rng = np.random.default_rng(derive_seed(info.seed, "agent"))
         self.env_steps = 0
+        self.updates = 0
         self.pending: list[dict[str, torch.Tensor]] = []
 
     def act(self, obs: np.ndarray, explore: bool) -> int:
@@ -83,19 +84,26 @@ class DQN:
         if self.env_steps % self.config.target_update_every == 0:
             self.q_target.load_state_dict(self.q.state_dict())
 
-    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
+    def td_target(self, batch: Batch) -> torch.Tensor:
+        """r + γ(1−term)·max_a Q'(s′, a), Q' the target network (a hook: Double DQN lets the online network
+        pick the action that Q' values)."""
         with torch.no_grad():
-            target = q_learning_target(batch.reward, batch.terminated, self.q_target(batch.next_obs), self.config.gamma)
+            return q_learning_target(batch.reward, batch.terminated, self.q_target(batch.next_obs), self.config.gamma)
+
+    def update(self, batch: Batch) -> dict[str, torch.Tensor]:
+        target = self.td_target(batch)
         q = self.q(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
         loss = F.smooth_l1_loss(q, target)
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         torch.nn.utils.clip_grad_norm_(self.q.parameters(), self.config.max_grad_norm)
         self.optimizer.step()
+        self.updates += 1
         return {"losses/td": loss.detach(), "values/q": q.detach().mean()}
 
     def end_episode(self) -> dict[str, float]:
-        metrics = {"explore/epsilon": epsilon_at(self.env_steps, self.config), **mean_metrics(self.pending)}
+        metrics = {"explore/epsilon": epsilon_at(self.env_steps, self.config), "updates": float(self.updates),
+                   **mean_metrics(self.pending)}
         self.pending.clear()
         return metrics
 
@@ -106,7 +114,7 @@ class DQN:
     def state_dict(self) -> dict:
         return {"q": self.q.state_dict(), "q_target": self.q_target.state_dict(),
                 "optimizer": self.optimizer.state_dict(), "rng": self.rng.bit_generator.state,
-                "buffer": self.buffer.state_dict(), "env_steps": self.env_steps}
+                "buffer": self.buffer.state_dict(), "env_steps": self.env_steps, "updates": self.updates}
 
     def load_state_dict(self, state: dict) -> None:
         self.q.load_state_dict(state["q"])
@@ -115,3 +123,4 @@ class DQN:
         self.rng.bit_generator.state = state["rng"]
         self.buffer.load_state_dict(state["buffer"])
         self.env_steps = state["env_steps"]
+        self.updates = state.get("updates", 0)     # a count for the log only: older checkpoints did not keep it

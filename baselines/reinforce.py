@@ -39,6 +39,7 @@ class Reinforce:
         self.policy_optimizer = adam(self.policy.parameters(), config.policy_lr)
         self.value_optimizer = adam(self.value.parameters(), config.value_lr)
         self.episode = EpisodeBuffer()
+        self.updates = 0
 
     def act(self, obs: np.ndarray, explore: bool) -> int:
         return self.policy.act(torch.as_tensor(obs, dtype=torch.float32, device=self.device), explore)
@@ -68,7 +69,8 @@ class Reinforce:
         self.policy_optimizer.zero_grad(set_to_none=True)
         policy_loss.backward()
         self.policy_optimizer.step()
-        return {**metrics, "losses/policy": float(policy_loss.detach()), "policy/entropy": float(entropy.detach())}
+        self.updates += 1
+        return {**metrics, "updates": float(self.updates), "losses/policy": float(policy_loss.detach()), "policy/entropy": float(entropy.detach())}
 
     def policy_modules(self) -> dict[str, torch.nn.Module]:
         """What acting without exploration needs (stored alone as the run's policy.pt)."""
@@ -77,10 +79,11 @@ class Reinforce:
     def state_dict(self) -> dict:
         return {"policy": self.policy.state_dict(), "value": self.value.state_dict(),
                 "policy_optimizer": self.policy_optimizer.state_dict(),
-                "value_optimizer": self.value_optimizer.state_dict()}
+                "value_optimizer": self.value_optimizer.state_dict(), "updates": self.updates}
 
     def load_state_dict(self, state: dict) -> None:
         self.policy.load_state_dict(state["policy"])
         self.value.load_state_dict(state["value"])
         self.policy_optimizer.load_state_dict(state["policy_optimizer"])
         self.value_optimizer.load_state_dict(state["value_optimizer"])
+        self.updates = state.get("updates", 0)     # a count for the log only: older checkpoints did not keep it

@@ -45,6 +45,11 @@ class TD3(OffPolicyAgent):
             next_q1, next_q2 = self.critic_target(batch.next_obs, self.target_action(batch.next_obs))
             return Target(clipped_double_q_target(batch.reward, batch.terminated, next_q1, next_q2, self.config.gamma))
 
+    def actor_loss(self, batch: Batch) -> torch.Tensor:
+        """−Q1(s, μ(s)) averaged over the batch: the deterministic policy gradient's loss (a hook; called with
+        the critic frozen)."""
+        return -self.critic.q1(batch.obs, self.actor(batch.obs)).mean()
+
     def update(self, batch: Batch) -> dict[str, torch.Tensor]:
         target, target_metrics = self.critic_target_values(batch)
         q1, q2 = self.critic(batch.obs, batch.action)
@@ -56,7 +61,7 @@ class TD3(OffPolicyAgent):
                    "td/abs_error": (target - q1.detach()).abs().mean()}
         if (self.updates + 1) % self.config.policy_delay == 0:
             with frozen(self.critic):
-                actor_loss = -self.critic.q1(batch.obs, self.actor(batch.obs)).mean()
+                actor_loss = self.actor_loss(batch)
             self.actor_optimizer.zero_grad(set_to_none=True)
             actor_loss.backward()
             self.actor_optimizer.step()

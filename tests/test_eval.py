@@ -67,3 +67,15 @@ def test_load_policy_acts_as_the_stored_agent(results):
 def test_eval_of_something_that_is_not_a_run_exits_2(tmp_path):
     result = suite_cli("eval", str(tmp_path))
     assert result.returncode == 2 and "not a run directory" in result.stderr
+
+
+def test_eval_takes_the_path_suite_run_prints_and_a_method_directory_of_one_seed(results):
+    printed = suite_cli("run", "--algo", "td3", "--env", "InvertedPendulum-v5", "--profile", "smoke", "--results",
+                        str(results), "--set", *SMALL_NETS, check=True).stdout
+    run_dir = results / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0"
+    assert f"results in {run_dir.resolve()}" in printed
+    assert suite_cli("eval", str(run_dir.parent), "--episodes", "1").returncode == 0
+    (run_dir.parent / "seed-1").mkdir()
+    (run_dir.parent / "seed-1" / "config.json").write_text((run_dir / "config.json").read_text())
+    several = suite_cli("eval", str(run_dir.parent))
+    assert several.returncode == 2 and "holds 2 runs; give one of them" in several.stderr

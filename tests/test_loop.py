@@ -383,3 +383,21 @@ def test_the_viewer_shows_an_agent_that_does_not_explain_its_episodes(tmp_path):
     episodes = tables(spec, tmp_path)[1]
     series = recorded(spec.key.directory(tmp_path) / "run.rrd")
     assert series["/curves/train/return"] == list(zip(episodes["step"], episodes["return"]))
+
+
+def test_a_continuous_run_reports_progress_within_an_episode_without_changing_what_it_computes(tmp_path):
+    """InvertedPendulum's untrained episodes are short, HalfCheetah's one episode is 1,000 steps: `on_steps`
+    is called every STEP_PROGRESS_EVERY steps inside it, and the run's numbers are those of a run without it."""
+    from suite.run.loop import STEP_PROGRESS_EVERY, Run
+    from suite.run.runner import build_spec
+    import pandas as pd
+    spec = build_spec("td3", "HalfCheetah-v5", 0, "smoke", steps=600,
+                      overrides={"actor_hidden": [16], "critic_hidden": [16]})
+    seen = []
+    run = Run(spec, tmp_path / "a")
+    run.on_steps = seen.append
+    run.execute()
+    assert seen == list(range(STEP_PROGRESS_EVERY, 601, STEP_PROGRESS_EVERY))
+    Run(spec, tmp_path / "b").execute()
+    read = lambda root: pd.read_csv(spec.key.directory(root) / "eval.csv")
+    pd.testing.assert_frame_equal(read(tmp_path / "a"), read(tmp_path / "b"))

@@ -18,7 +18,9 @@ RENDER_ADVICE = ("MuJoCo renders headless with MUJOCO_GL=egl (or osmesa where OS
 
 def add_parser(commands) -> None:
     evaluate = commands.add_parser("eval", help="play a trained agent: its returns, a video (--video) or a window")
-    evaluate.add_argument("run_dir", type=Path, metavar="RUN_DIR", help="<results>/<profile>/<env>/<method>/seed-<n>")
+    evaluate.add_argument("run_dir", type=Path, metavar="RUN_DIR",
+                          help="<results>/<profile>/<env>/<method>/seed-<n>, or the method's directory when it holds "
+                               "one seed")
     evaluate.add_argument("--episodes", type=int, default=None,
                           help="episodes to play (default: as many as the run's evaluations)")
     evaluate.add_argument("--seed", type=int, default=None,
@@ -42,12 +44,28 @@ def _writer(path: Path, fps: int):
         raise UsageError(f"--video cannot write {path}: {error}; pip install 'imageio[ffmpeg]'") from None
 
 
+def _seed_directory(path: Path) -> Path:
+    """A run's directory: `path` itself, or the one seed-<n> run a method's directory holds (the path
+    `suite run` prints); several seeds are named for the user to choose."""
+    path = Path(path)
+    if (path / "config.json").exists() or not path.is_dir():
+        return path
+    seeds = sorted(p.parent for p in path.glob("seed-*/config.json"))
+    if len(seeds) == 1:
+        return seeds[0]
+    if seeds:
+        raise UsageError(f"{path} holds {len(seeds)} runs; give one of them: "
+                         + ", ".join(str(p) for p in seeds[:10]) + (" ..." if len(seeds) > 10 else ""))
+    return path
+
+
 def run(args) -> int:
     from suite.run.loop import evaluate
     from suite.run.policy import load_agent
     from suite.envs.registry import make_env
     from suite.run.store import read_table
 
+    args.run_dir = _seed_directory(args.run_dir)
     if args.episodes is not None and args.episodes < 1:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")
     if args.video is not None and args.render:

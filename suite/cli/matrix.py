@@ -66,7 +66,7 @@ def _print_conflicts(conflicts, results: Path, errors: Console) -> None:
 
 
 def print_plan(table, chosen, args, console: Console) -> None:
-    view = Table("env", "algo", "seed", "budget", "state", "rate /s", "core-h left")
+    view = Table("env", "algo", "seed", "budget", "state", "rate (units/s)", "core-h left")
     for row in table.itertuples():
         view.add_row(row.env, row.algo, str(row.seed), f"{row.budget} {row.unit}", row.state,
                      f"{row.rate:.1f} ({row.rate_source})", f"{row.core_seconds / 3600:.2f}")

@@ -109,6 +109,7 @@ def run(args) -> int:
                 with progress_bar(console) as bar:
                     task = bar.add_task(str(spec.key), total=spec.plan.budget, unit=spec.plan.unit)
                     state = execute(spec, args.results, on_progress=lambda done, total: bar.update(task, completed=done),
+                                    on_steps=(None if spec.discrete else lambda steps: bar.update(task, completed=steps)),
                                     stop_requested=stop.requested, retry=args.retry_failed)
             status = store.read_status(run_dir) or {}
             if state == RunState.STOPPED:
@@ -124,7 +125,8 @@ def run(args) -> int:
             else:
                 console.print(f"{state}: {spec.key}  final evaluation return {_last_eval(run_dir)}  "
                               f"({status.get('steps_per_second') or 0:.0f} env steps/s)", highlight=False)
-    console.print(f"results in {args.results.resolve()}/{profile_name}/{args.env}/{method.name}/")
+    for spec in specs:
+        console.print(f"results in {spec.key.directory(args.results).resolve()}", highlight=False)
     return 1 if failed else 0
 
 

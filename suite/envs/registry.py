@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from dataclasses import dataclass, field
 from functools import cache
@@ -35,6 +36,12 @@ class Profile:
     """Per-environment budgets of this profile, ahead of the registry's (an experiment's own profile)."""
     extends: str | None = None
     """The registry profile whose per-environment budgets this one inherits (an experiment's own profile)."""
+    max_episode_steps: int | None = None
+    """A cap on every environment's time limit under this profile (smoke: so that an Ant episode ends, and
+    the per-episode update schedule updates, within its 1,000-step budget)."""
+    set: dict = field(default_factory=dict, hash=False, compare=False)
+    """Config defaults under this profile, by field, for every algorithm whose config has the field (smoke:
+    DQN's learning start and training beat fit its budget); a method's and the user's overrides come after."""
 
 
 @dataclass(frozen=True)
@@ -185,6 +192,11 @@ def plan_env(env_id: str, prof: Profile | str, budget: int | None = None) -> Env
     eval_every = (prof.eval_every_episodes if discrete else prof.eval_every_steps) or spec.eval_every
     eval_episodes = prof.eval_episodes or spec.eval_episodes
     random_steps = spec.random_steps if prof.random_steps is None else min(spec.random_steps, prof.random_steps)
+    if prof.max_episode_steps is not None:
+        limit = spec.max_episode_steps if spec.max_episode_steps is not None else (
+            gym.spec(env_id).max_episode_steps if env_id in gym.registry else None)
+        if limit is None or limit > prof.max_episode_steps:
+            spec = dataclasses.replace(spec, max_episode_steps=prof.max_episode_steps)
     return EnvPlan(spec, budget, eval_every, eval_episodes, random_steps)
 
 

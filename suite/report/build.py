@@ -295,6 +295,15 @@ def _statistics(stored: Stored, found: Findings, out: Path) -> None:
                                             stored.budget_text(design.env))
 
 
+def _without_updates(episodes: pd.DataFrame) -> list[str]:
+    """The finished runs whose episodes.csv counts no gradient update (`updates` 0 at the end); runs that do
+    not log the count (stored before every agent logged it) are not judged."""
+    if episodes.empty or "updates" not in episodes:
+        return []
+    last = episodes.groupby(["env", "algo", "seed"])["updates"].max()
+    return [f"{env}/{algo}/seed-{seed}" for (env, algo, seed), count in last.items() if count == 0]
+
+
 def _first_logging(experiment: Experiment, episodes: pd.DataFrame, pattern) -> str | None:
     """The first method, in the experiment's order, whose episodes log a column that `pattern` matches (a
     method that has context switches to draw logs them; the report names no algorithm)."""
@@ -599,6 +608,8 @@ def _index(stored: Stored, found: Findings, out: Path) -> str:
     lines += [f"- no finished run: {entry}" for entry in absent] or ["- every panel has all its methods"]
     lines += [f"- {r.env}/{r.algo}/seed-{r.seed}: {r.state}" + (f" ({r.reason})" if r.reason else "")
               for r in not_done.itertuples()]
+    lines += [f"- took no gradient update (its curve is the untrained policy's): {', '.join(runs)}"
+              for runs in [_without_updates(stored.planned(stored.episodes))] if runs]
     every_stored = pd.concat([runs, stored.off_budget])
     started = set(zip(every_stored.env, every_stored.algo, every_stored.seed))
     not_started = [f"{env}/{method}/seed-{seed}" for env, method, seed in planned

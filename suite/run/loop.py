@@ -28,6 +28,9 @@ from suite.run.spec import RunSpec
 from suite.run.state import RunState
 from suite.viewer.rerun_log import FRAME_EVERY, RENDER_HELP, RunViewer
 
+STEP_PROGRESS_EVERY = 100
+"""How often, in environment steps, a continuous run reports progress within an episode (`Run.on_steps`): a
+run whose one episode is its whole budget would otherwise show nothing until it ends."""
 STATUS_EVERY_S = 2.0
 """How often a running run refreshes status.json (its progress, read by `suite status` and the matrix display)."""
 
@@ -105,7 +108,8 @@ def check_finite(metrics: dict, where: str) -> None:
 class Run:
     """One run of one agent on one environment with one seed, resumable from its directory.
 
-    Callbacks: `on_progress(spent, budget)` after every episode, `stop_requested()` polled after every
+    Callbacks: `on_progress(spent, budget)` after every episode, `on_steps(env_steps)` every STEP_PROGRESS_EVERY
+    steps of a continuous run (a progress display; it must not change what is computed), `stop_requested()` polled after every
     episode, `on_evaluation(evaluations)` after every evaluation (it may raise RunPruned)."""
 
     def __init__(self, spec: RunSpec, results: Path,
@@ -117,6 +121,7 @@ class Run:
         self.on_progress = on_progress or (lambda done, total: None)
         self.stop_requested = stop_requested or (lambda: False)
         self.on_evaluation = on_evaluation or (lambda evaluations: None)
+        self.on_steps: Callable[[int], None] | None = None
         self.viewer: RunViewer | None = None
         self.rendering = False
         self.starts = 0
@@ -276,6 +281,8 @@ class Run:
             next_obs, reward, terminated, truncated, _ = env.step(action)
             self.agent.observe(Transition(obs, action, float(reward), next_obs, bool(terminated), bool(truncated)))
             s.env_steps += 1
+            if self.on_steps is not None and not discrete and s.env_steps % STEP_PROGRESS_EVERY == 0:
+                self.on_steps(s.env_steps)
             episode_return += float(reward)
             length += 1
             obs = next_obs

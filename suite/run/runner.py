@@ -67,7 +67,9 @@ def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile 
     if env_kwargs:
         plan = dataclasses.replace(plan, spec=with_env_kwargs(plan.spec, env_kwargs))
     agent_class = entry.agent_class()
-    config = cfg.with_overrides(agent_class.Config(), {**method.overrides, **(overrides or {})})
+    fields = {f.name for f in dataclasses.fields(agent_class.Config)}
+    profile_defaults = {key: value for key, value in prof.set.items() if key in fields}
+    config = cfg.with_overrides(agent_class.Config(), {**profile_defaults, **method.overrides, **(overrides or {})})
     return RunSpec(key=RunKey(prof.name, env, method.name, seed), plan=plan, agent_class=agent_class,
                    config=config, method=method, device=resolve_device(device), threads=threads,
                    checkpoint_every_s=checkpoint_every_s, viewer=viewer, same_versions=same_versions)
@@ -135,7 +137,8 @@ def check_versions(spec: RunSpec, results: Path) -> None:
 
 def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None] | None = None,
             stop_requested: Callable[[], bool] | None = None,
-            on_evaluation: Callable[[list[dict]], None] | None = None, retry: bool = False) -> RunState:
+            on_evaluation: Callable[[list[dict]], None] | None = None, retry: bool = False,
+            on_steps: Callable[[int], None] | None = None) -> RunState:
     """Run (or resume) `spec` into `results`; returns the final state. Finished runs are not redone; a
     corrupt run is left alone unless `retry`; a run directory holding a link or a special file is never
     touched (`store.UnsafeRunDir`)."""
@@ -153,4 +156,6 @@ def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None
     if state == RunState.PARTIAL:
         check_versions(spec, results)
     record_config(spec, results)
-    return Run(spec, results, on_progress, stop_requested, on_evaluation).execute()
+    run = Run(spec, results, on_progress, stop_requested, on_evaluation)
+    run.on_steps = on_steps
+    return run.execute()
