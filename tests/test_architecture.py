@@ -146,3 +146,36 @@ def test_no_committed_report_cites_a_path_outside_the_repository():
     cited = [str(path.relative_to(ROOT)) for path in sorted((ROOT / "reports").rglob("README.md"))
              if "shared/" in path.read_text()]
     assert not cited, f"reports citing a path outside the repository: {cited}"
+
+
+def test_the_first_algorithm_recipe_in_docs_gives_a_working_double_dqn_as_written(tmp_path):
+    """docs/your-first-algorithm.md followed literally in a copy of the project: its module (under 30 lines),
+    its registry row and its test; then ddqn lists, its test passes, and on the smoke profile both it and
+    dqn take gradient updates and end with different evaluations (their targets differ)."""
+    import re
+    import subprocess
+    import sys
+    recipe = (ROOT / "docs" / "your-first-algorithm.md").read_text()
+    python_blocks = re.findall(r"```python\n(.*?)```", recipe, re.S)
+    toml_blocks = re.findall(r"```toml\n(.*?)```", recipe, re.S)
+    module, test = python_blocks[0], python_blocks[1]
+    assert len(module.strip().splitlines()) < 30
+    repo = tmp_path / "repo"
+    for folder in ("suite", "baselines", "algorithms", "experiments"):
+        shutil.copytree(ROOT / folder, repo / folder, ignore=shutil.ignore_patterns("__pycache__"))
+    (repo / "baselines" / "ddqn.py").write_text(module)
+    registry = repo / "suite" / "data" / "algorithms.toml"
+    registry.write_text(registry.read_text() + "\n" + toml_blocks[0])
+    (repo / "tests").mkdir()
+    (repo / "tests" / "test_ddqn.py").write_text(test)
+    tested = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_ddqn.py"],
+                            cwd=repo, capture_output=True, text=True, timeout=300)
+    assert tested.returncode == 0, tested.stdout + tested.stderr
+    assert "ddqn" in suite_cli("list", "algos", cwd=repo, check=True).stdout
+    results = tmp_path / "results"
+    for algo in ("ddqn", "dqn"):
+        suite_cli("run", "--algo", algo, "--env", "CartPole-v1", "--profile", "smoke", "--results", str(results),
+                  cwd=repo, check=True)
+    read = lambda algo, name: pd.read_csv(results / "smoke" / "CartPole-v1" / algo / "seed-0" / name)
+    assert read("ddqn", "episodes.csv")["updates"].max() > 0 and read("dqn", "episodes.csv")["updates"].max() > 0
+    assert not read("ddqn", "episodes.csv")["losses/td"].equals(read("dqn", "episodes.csv")["losses/td"])

@@ -160,3 +160,24 @@ def test_env_kwargs_reach_gymnasium_are_stored_and_a_rejected_one_exits_2(result
     assert make_env(spec).unwrapped._terminate_when_unhealthy is False     # what gymnasium was given
     rejected = suite_cli(*common, "--env-kwargs", "colour=3")
     assert rejected.returncode == 2 and "rejects --env-kwargs" in rejected.stderr and "colour" in rejected.stderr
+
+
+def test_docs_describe_every_key_the_experiment_parser_accepts_and_no_other():
+    import re
+    from conftest import ROOT
+    from suite.matrix.experiment import KEYS
+    rows = re.findall(r"^\| ([a-z.]+) \| `([a-z_]+)` \|", (ROOT / "docs" / "experiments.md").read_text(), re.M)
+    documented = {}
+    for table, key in rows:
+        documented.setdefault(table, set()).add(key)
+    assert documented == {table: set(keys) for table, keys in KEYS.items()}
+
+
+def test_the_minimal_experiment_in_the_docs_parses():
+    import re
+    import tomllib
+    from conftest import ROOT
+    from suite.matrix import experiment
+    block = re.search(r"```toml\n(.*?)```", (ROOT / "docs" / "experiments.md").read_text(), re.S).group(1)
+    parsed = experiment.parse(tomllib.loads(block), "minimal")
+    assert parsed.method_names() == ["td3", "ddpg"] and parsed.envs() == ["Hopper-v5"]

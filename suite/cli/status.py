@@ -84,8 +84,9 @@ def _summary(runs, results: Path) -> None:
         console.print(_run_table(attention.head(LISTED), results, title="going on, or needing a hand"))
         if len(attention) > LISTED:
             console.print(f"... and {len(attention) - LISTED} more", highlight=False)
-    console.print("every run: suite status --full (or --format json); an experiment's plan: --experiment NAME",
-                  highlight=False)
+    console.print("a store is a folder of runs (<results>/<profile>/ or a study's folder): it holds the runs of every "
+                  "experiment that uses its profile; one experiment's runs: suite status --experiment NAME; every "
+                  "run: suite status --full (or --format json)", highlight=False)
 
 
 def _status_of_experiment(args) -> int:

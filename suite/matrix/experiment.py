@@ -24,6 +24,18 @@ EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
 """The experiments shipped with the suite (the repository's experiments/ folder)."""
 DEFAULT_EXPERIMENT = "paper"
 FIGURE_KINDS = ("curves", "episodes-to-max", "final-scores")
+KEYS = {
+    "experiment": ("description", "profile", "seeds", "methods", "matrix", "figures", "compare", "claims", "factorial"),
+    "profile": ("name", "extends", "budgets", "description"),
+    "methods": ("algo", "display", "set"),
+    "matrix": ("envs", "methods", "seeds", "env_kwargs"),
+    "figures": ("name", "title", "envs", "methods", "kind", "metric"),
+    "claims": ("env", "method", "baseline", "paper", "family"),
+    "factorial": ("env", "rows", "columns", "cells"),
+    "factorial.rows": ("name", "levels"),
+}
+"""Every key an experiment file may hold, per table (docs/experiments.md describes each; a test keeps the two
+equal): any other key is an error naming the valid ones."""
 
 
 @dataclass(frozen=True)
@@ -171,7 +183,7 @@ def _profile(where: str, value, seeds) -> Profile:
         env_spec(env_id)
         if not isinstance(budget, int) or budget <= 0:
             raise UsageError(f"{where}: the budget of {env_id} must be a positive integer, got {budget!r}")
-    allowed = {"name", "extends", "budgets", "description"}
+    allowed = set(KEYS["profile"])
     if set(value) - allowed:
         raise unknown(f"key of {where}'s profile", sorted(set(value) - allowed)[0], allowed)
     return dataclasses.replace(base, name=value["name"], description=value.get("description", base.description),
@@ -198,7 +210,7 @@ def _registered_for(envs: tuple[str, ...], where: str) -> tuple[str, ...]:
 def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     """An experiment from its TOML table, every name checked against the registries."""
     where = str(source or name)
-    allowed = {"description", "profile", "seeds", "methods", "matrix", "figures", "compare", "claims", "factorial"}
+    allowed = set(KEYS["experiment"])
     for key in data:
         if key not in allowed:
             raise unknown(f"key of experiment {where}", key, allowed)
@@ -207,7 +219,7 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     methods: dict[str, Method] = {}
     for method_name, row in data.get("methods", {}).items():
         check_method_name(method_name, f"{where}: [methods] key")
-        _only(row, {"algo", "display", "set"}, f"{where}: method {method_name!r}")
+        _only(row, set(KEYS["methods"]), f"{where}: method {method_name!r}")
         if "algo" not in row:
             raise UsageError(f"{where}: method {method_name!r} needs algo = one of {', '.join(algorithms())}")
         algorithm(row["algo"])
@@ -216,7 +228,7 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     blocks = []
     for index, row in enumerate(data.get("matrix", [])):
         block_where = f"{where}: matrix block {index + 1}"
-        _only(row, {"envs", "methods", "seeds", "env_kwargs"}, block_where)
+        _only(row, set(KEYS["matrix"]), block_where)
         envs = _strings(f"{block_where} envs", row.get("envs"))
         names = (_strings(f"{block_where} methods", row["methods"]) if "methods" in row
                  else _registered_for(envs, block_where))
@@ -237,7 +249,7 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
         raise UsageError(f"{where}: an experiment needs at least one [[matrix]] block")
     figures = []
     for row in data.get("figures", []):
-        _only(row, {"name", "title", "envs", "methods", "kind", "metric"}, f"{where}: figure {row.get('name')!r}")
+        _only(row, set(KEYS["figures"]), f"{where}: figure {row.get('name')!r}")
         kind = row.get("kind", "curves")
         if kind not in FIGURE_KINDS:
             raise unknown(f"figure kind in {where}", kind, FIGURE_KINDS)
@@ -262,7 +274,7 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
         compare.append((pair[0], pair[1]))
     claims = []
     for row in data.get("claims", []):
-        _only(row, {"env", "method", "baseline", "paper", "family"}, f"{where}: claim")
+        _only(row, set(KEYS["claims"]), f"{where}: claim")
         if row.get("paper") not in CLAIM_DIRECTIONS or any(row.get(k) not in methods for k in ("method", "baseline")):
             raise UsageError(f"{where}: a claim needs env, method and baseline (methods of the experiment) and "
                              f"paper = one of {', '.join(CLAIM_DIRECTIONS)}; got {row!r}")
@@ -281,12 +293,12 @@ def _factor(value, where: str) -> Factor:
     if not isinstance(value, dict) or not isinstance(value.get("name"), str):
         raise UsageError(f"{where} must be a table with name and levels, e.g. {{ name = \"target\", levels = "
                          f"[\"one-step\", \"adaptive\"] }}; got {value!r}")
-    _only(value, {"name", "levels"}, where)
+    _only(value, set(KEYS["factorial.rows"]), where)
     return Factor(value["name"], _strings(f"{where} levels", value.get("levels")))
 
 
 def _factorial(row, where: str, blocks: list[Block]) -> Factorial:
-    _only(row, {"env", "rows", "columns", "cells"}, where)
+    _only(row, set(KEYS["factorial"]), where)
     env = row.get("env")
     env_spec(env)
     rows, columns = _factor(row.get("rows"), f"{where} rows"), _factor(row.get("columns"), f"{where} columns")
