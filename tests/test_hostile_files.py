@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from conftest import suite_cli
-from test_untrusted_results import ARGS, ENV, stopped_run
+from test_untrusted_results import ARGS, ENV, STEPS, stopped_run
 
 
 def done_run(results: Path) -> Path:
@@ -72,3 +72,50 @@ def test_a_stored_file_over_its_size_cap_is_not_read(tmp_path):
         store.read_json(big)
     big.write_text(json.dumps({"state": "done"}))
     assert store.read_json(big) == {"state": "done"}
+
+
+def test_one_bad_file_makes_its_run_corrupt_named_and_counted_never_a_crash_nor_a_number(tmp_path):
+    """Copies of one finished run, each with one bad file: a status that is a list, a string or names no state;
+    an eval.csv with text, inf or NaN in its return column or without it; a config.json naming another
+    environment than its directory. `suite status` counts and names every one as corrupt (json too), the
+    report excludes each with its reason and computes its tables from the good run alone."""
+    import shutil
+    import pandas as pd
+    results = tmp_path / "results"
+    at_profile_budget = [a for a in ARGS if a not in ("--steps", str(STEPS))]      # so that the report counts it
+    assert suite_cli("run", *at_profile_budget, "--results", str(results)).returncode == 0
+    good = results / "smoke" / ENV / "td3" / "seed-0"
+    eval_text = (good / "eval.csv").read_text()
+    header, first, *rest = eval_text.splitlines()
+    column = header.split(",").index("return_mean")
+    def with_return(value):
+        cells = rest[-1].split(",")
+        cells[column] = value
+        return "\n".join([header, first, *rest[:-1], ",".join(cells)]) + "\n"
+    bad = {1: ("status.json", "[1, 2]"), 2: ("status.json", '"done"'), 3: ("status.json", '{"env_steps": 5}'),
+           4: ("eval.csv", with_return("lots")), 5: ("eval.csv", with_return("inf")), 6: ("eval.csv", with_return("nan")),
+           7: ("eval.csv", eval_text.replace("return_mean", "return_avg")), 8: ("config.json", None)}
+    for seed, (name, text) in bad.items():
+        copy = good.parent / f"seed-{seed}"
+        shutil.copytree(good, copy, ignore=shutil.ignore_patterns("checkpoint", ".lock"))
+        config = json.loads((copy / "config.json").read_text())
+        config["run"]["seed"] = seed
+        if name == "config.json":
+            config["run"]["env"] = "Hopper-v5"
+        (copy / "config.json").write_text(json.dumps(config))
+        if text is not None:
+            (copy / name).write_text(text)
+    status = suite_cli("status", "--results", str(results), "--format", "json")
+    states = {Path(r["path"]).name: (r["state"], r["reason"]) for r in json.loads(status.stdout)}
+    assert states["seed-0"][0] == "done" and "Traceback" not in status.stderr
+    assert all(states[f"seed-{s}"][0] == "corrupt" for s in bad), [k for k, v in states.items() if v[0] != "corrupt"]
+    assert "names no state" in states["seed-3"][1] and "not a finite number" in states["seed-5"][1]
+    assert "no return_mean column" in states["seed-7"][1] and "env 'Hopper-v5'" in states["seed-8"][1]
+    summary = suite_cli("status", "--results", str(results))
+    assert "9" in summary.stdout and "corrupt" in summary.stdout
+    report = suite_cli("report", "--results", str(results), "--profile", "smoke", "--out", str(tmp_path / "r"))
+    assert report.returncode == 0 and "Traceback" not in report.stderr, report.stderr
+    readme = (tmp_path / "r" / "README.md").read_text()
+    assert all(f"td3/seed-{s}: corrupt" in readme for s in bad)
+    table = pd.read_csv(tmp_path / "r" / "table1.csv")
+    assert table.query("env == @ENV and algo == 'td3'")["seeds"].item() == 1

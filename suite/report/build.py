@@ -124,7 +124,7 @@ def _read(stores: list[Path], experiment: Experiment) -> Stored:
     runs = runs[runs.profile == profile]
     budgets = {env: plan_env(env, experiment.profile).budget for env in experiment.envs()}
     planned = runs.env.map(budgets)
-    off_budget = runs[planned.notna() & (runs.budget != planned)]
+    off_budget = runs[planned.notna() & runs.budget.notna() & (runs.budget != planned)]
     runs = runs.drop(off_budget.index)
     done = runs[runs.state == RunState.DONE]
     keep = lambda frame: frame if frame.empty else frame.merge(done[KEY])
@@ -504,7 +504,7 @@ def _index(stored: Stored, found: Findings, out: Path) -> str:
     """The report's README: what was measured and how, then every section in the order a reader needs it."""
     experiment, runs, display, env_names = stored.experiment, stored.runs, stored.cell, stored.env_names
     profile = experiment.profile
-    commits = sorted(set(runs["commit"]))
+    commits = sorted(set(runs["commit"].dropna()))
     seeds = sorted(set(runs.seed))
     planned = planned_runs(experiment)
     planned_seeds = sorted({seed for _, _, seed in planned})

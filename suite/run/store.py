@@ -199,8 +199,39 @@ def write_table(path: Path, rows: list[dict]) -> None:
 
 
 def read_status(run_dir: Path) -> dict | None:
+    """status.json as a dict naming a state (None where there is none yet); UnreadableFile otherwise."""
     path = Path(run_dir) / "status.json"
-    return read_json(path) if path.exists() or path.is_symlink() else None
+    if not (path.exists() or path.is_symlink()):
+        return None
+    status = read_json(path)
+    if not isinstance(status, dict):
+        raise UnreadableFile(f"{path} holds {_shown(status)}, not a run's status (a JSON object)")
+    if "state" not in status:
+        raise UnreadableFile(f"{path} names no state")
+    return status
+
+
+def _shown(value: Any) -> str:
+    """A stored value as an error shows it: its type and at most 60 characters of it."""
+    text = json.dumps(value, default=str)
+    return f"a {type(value).__name__} ({text[:60]}{'…' if len(text) > 60 else ''})"
+
+
+def _check_directory(run_dir: Path, config: dict) -> None:
+    """UnreadableFile where config.json describes another run than its directory's place says
+    (<profile>/<env>/<method>/seed-<n>: a copied or renamed run): profile, environment, method and seed
+    must agree."""
+    run, method = config["run"], config.get("method") or {}
+    stored = {"profile": run.get("profile"), "env": run.get("env"),
+              "method": method.get("name", run.get("algo")), "seed": run.get("seed")}
+    placed = {"profile": run_dir.parents[2].name, "env": run_dir.parents[1].name, "method": run_dir.parent.name,
+              "seed": run_dir.name.removeprefix("seed-")}
+    stored["seed"] = None if stored["seed"] is None else str(stored["seed"])
+    differ = [f"{name} {stored[name]!r} (its directory: {placed[name]!r})" for name in placed
+              if stored[name] is not None and stored[name] != placed[name]]
+    if differ:
+        raise UnreadableFile(f"{run_dir / 'config.json'} describes another run than its directory: "
+                             + ", ".join(differ))
 
 
 def _key_of(run_dir: Path, config: dict) -> RunKey:
@@ -253,14 +284,21 @@ def _alive_here(status: dict) -> bool:
 def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
     """One row per run: its key (algo: the method, a registered algorithm or a named variant), the
     algorithm, its display name, state, budget and timings. A `running` run whose process is gone is
-    `stale`; a run with an unreadable config.json or status.json is skipped with a warning."""
+    `stale`; a run whose config.json or status.json cannot be read, whose config.json describes another run
+    than its directory, or which is done but whose eval.csv cannot be trusted, is `corrupt`, with the reason
+    (and a warning naming it): counted and named, never dropped."""
     rows = []
     for key, run_dir in iter_run_dirs(results, nested):
         try:
             status = read_status(run_dir) or {"state": RunState.NEW}
             config = read_json(run_dir / "config.json")
+            if not isinstance(config, dict) or not isinstance(config.get("run"), dict):
+                raise UnreadableFile(f"{run_dir / 'config.json'} holds {_shown(config)}, not a run's configuration")
             run, method = config["run"], config.get("method", {})
+            _check_directory(run_dir, config)
             state = status.get("state")
+            if state == RunState.DONE:
+                read_table(run_dir, "eval.csv")
             if state == RunState.RUNNING and not _alive_here(status):
                 state = RunState.STALE
             rows.append({**_key_columns(key), "algorithm": run.get("algo", key.algo), "display": method.get("display"),
@@ -272,13 +310,17 @@ def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
                          "starts": status.get("starts"),
                          "commit": config["provenance"]["commit"],
                          "code_digest": config["provenance"].get("code_digest"), "path": str(run_dir)})
-        except (UnreadableFile, KeyError, TypeError) as error:
-            warn(f"skipping {run_dir}: {error}")
+        except (UnreadableFile, KeyError, TypeError, AttributeError) as error:
+            reason = str(error) if isinstance(error, UnreadableFile) else f"{type(error).__name__}: {error}"
+            warn(f"{run_dir} is corrupt: {reason}")
+            rows.append({**_key_columns(key), "state": RunState.CORRUPT, "reason": reason, "path": str(run_dir)})
     return pd.DataFrame(rows)
 
 
 RECORDED_ROWS = {"eval.csv": "evaluations", "episodes.csv": "episodes"}
 """The status field that a finished run's table must have as many rows as."""
+FINITE_COLUMNS = {"eval.csv": ("step", "return_mean"), "episodes.csv": ("step", "return")}
+"""The columns of a table that every reader relies on: present, numeric and finite in every row."""
 
 
 def read_table(run_dir: Path, name: str) -> pd.DataFrame | None:
@@ -294,6 +336,15 @@ def read_table(run_dir: Path, name: str) -> pd.DataFrame | None:
         table = pd.read_csv(io.BytesIO(data))
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as error:
         raise UnreadableFile(f"{path} is not a readable table ({type(error).__name__}: {error})") from None
+    for column in FINITE_COLUMNS.get(name, ()):
+        if column not in table:
+            raise UnreadableFile(f"{path} has no {column} column (its columns: {', '.join(map(str, table.columns))[:200]})")
+        values = pd.to_numeric(table[column], errors="coerce")
+        bad = ~np.isfinite(values.to_numpy(dtype=float))
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            raise UnreadableFile(f"{path}: {column} in row {row + 1} is {str(table[column].iloc[row])[:40]!r}, "
+                                 "not a finite number")
     status = read_status(run_dir) or {}
     recorded = status.get(RECORDED_ROWS.get(name, ""))
     if status.get("state") == RunState.DONE and recorded is not None and len(table) != recorded:
