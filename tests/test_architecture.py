@@ -161,16 +161,19 @@ def test_the_first_algorithm_recipe_in_docs_gives_a_working_double_dqn_as_writte
     module, test = python_blocks[0], python_blocks[1]
     assert len(module.strip().splitlines()) < 30
     repo = tmp_path / "repo"
-    for folder in ("suite", "baselines", "algorithms", "experiments"):
+    for folder in ("suite", "baselines", "algorithms", "experiments", "docs"):
         shutil.copytree(ROOT / folder, repo / folder, ignore=shutil.ignore_patterns("__pycache__"))
     (repo / "baselines" / "ddqn.py").write_text(module)
     registry = repo / "suite" / "data" / "algorithms.toml"
     registry.write_text(registry.read_text() + "\n" + toml_blocks[0])
-    (repo / "tests").mkdir()
+    shutil.copytree(ROOT / "tests", repo / "tests", ignore=shutil.ignore_patterns("__pycache__"))
     (repo / "tests" / "test_ddqn.py").write_text(test)
-    tested = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/test_ddqn.py"],
-                            cwd=repo, capture_output=True, text=True, timeout=300)
-    assert tested.returncode == 0, tested.stdout + tested.stderr
+    # its own test, and a fast selection of the suite's that runs over every registered algorithm
+    tested = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rA", "tests/test_ddqn.py",
+                             "tests/test_agent_state.py"],
+                            cwd=repo, capture_output=True, text=True, timeout=600)
+    assert tested.returncode == 0, tested.stdout[-3000:] + tested.stderr[-2000:]
+    assert "PASSED tests/test_agent_state.py" in tested.stdout and "[ddqn]" in tested.stdout
     assert "ddqn" in suite_cli("list", "algos", cwd=repo, check=True).stdout
     results = tmp_path / "results"
     for algo in ("ddqn", "dqn"):

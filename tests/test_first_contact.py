@@ -92,8 +92,8 @@ def test_an_unknown_environment_says_any_gymnasium_id_runs_and_suggests_close_on
     assert "Did you mean: Hopper-v5" in result.stderr and "valid choices" not in result.stderr
 
 
-def test_the_readme_and_tune_help_quote_the_default_search_space_of_the_code():
-    readme = (ROOT / "README.md").read_text()
+def test_the_cli_guide_and_tune_help_quote_the_default_search_space_of_the_code():
+    readme = (ROOT / "docs" / "cli.md").read_text()
     help_text = re.sub(r"\s+", " ", suite_cli("tune", "--help", check=True).stdout)
     for name, distribution in DEFAULT_SPACE.items():
         assert f"`{name}={distribution}`" in readme, name
