@@ -23,6 +23,7 @@ def test_td3_learns_to_balance_the_inverted_pendulum_for_a_while(results):
 
 def test_dqn_improves_on_cartpole(results):
     suite_cli("run", "--algo", "dqn", "--env", "CartPole-v1", "--profile", "smoke", "--episodes", "120",
-              "--results", str(results), "--set", "hidden=[64,64]", check=True)
+              "--results", str(results), "--set", "hidden=[64,64]", "learning_starts=1000", "train_every=256",
+              "gradient_steps=128", check=True)     # DQN's own schedule, not the smoke profile's
     returns = curve(results, "CartPole-v1", "dqn")["return_mean"]
     assert returns.max() >= 100 > returns.iloc[0] * 2

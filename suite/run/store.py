@@ -223,7 +223,7 @@ def _check_directory(run_dir: Path, config: dict) -> None:
     must agree."""
     run, method = config["run"], config.get("method") or {}
     stored = {"profile": run.get("profile"), "env": run.get("env"),
-              "method": method.get("name", run.get("algo")), "seed": run.get("seed")}
+              "method": method.get("name"), "seed": run.get("seed")}
     placed = {"profile": run_dir.parents[2].name, "env": run_dir.parents[1].name, "method": run_dir.parent.name,
               "seed": run_dir.name.removeprefix("seed-")}
     stored["seed"] = None if stored["seed"] is None else str(stored["seed"])
