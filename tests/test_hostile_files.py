@@ -119,3 +119,11 @@ def test_one_bad_file_makes_its_run_corrupt_named_and_counted_never_a_crash_nor_
     assert all(f"td3/seed-{s}: corrupt" in readme for s in bad)
     table = pd.read_csv(tmp_path / "r" / "table1.csv")
     assert table.query("env == @ENV and algo == 'td3'")["seeds"].item() == 1
+
+
+@pytest.mark.parametrize("name", ["td3\u202eevil", "td3\u200b", "\ufefftd3"])
+def test_a_name_with_an_invisible_or_direction_changing_character_is_refused(tmp_path, name):
+    result = suite_cli("run", "--algo", "td3", "--env", ENV, "--name", name, "--steps", "200",
+                       "--results", str(tmp_path / "results"))
+    assert result.returncode == 2 and "invisible or direction-changing character" in result.stderr
+    assert not (tmp_path / "results").exists() or not any((tmp_path / "results").rglob("config.json"))

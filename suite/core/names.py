@@ -10,6 +10,9 @@ from suite.core.errors import UsageError
 
 CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")
 """Control characters, newlines and Unicode line separators."""
+INVISIBLE = re.compile(r"[\u00ad\u061c\u115f\u1160\u180e\u200b-\u200f\u202a-\u202e\u2060-\u2069\u3164\ufeff\uffa0]")
+"""Invisible and direction-changing characters (zero-width spaces and joiners, the bidirectional marks,
+embeddings, overrides and isolates, the byte-order mark): a name that holds one reads as another name."""
 
 
 def check_one_line(text: str, what: str) -> str:
@@ -19,6 +22,10 @@ def check_one_line(text: str, what: str) -> str:
     bad = CONTROL.search(text)
     if bad:
         raise UsageError(f"{what} {text!r} must be one line without control characters (found {bad.group()!r})")
+    hidden = INVISIBLE.search(text)
+    if hidden:
+        raise UsageError(f"{what} {text!r} holds an invisible or direction-changing character "
+                         f"(U+{ord(hidden.group()):04X}): a name must read as what it is")
     return text
 
 
