@@ -127,3 +127,21 @@ def test_a_name_with_an_invisible_or_direction_changing_character_is_refused(tmp
                        "--results", str(tmp_path / "results"))
     assert result.returncode == 2 and "invisible or direction-changing character" in result.stderr
     assert not (tmp_path / "results").exists() or not any((tmp_path / "results").rglob("config.json"))
+
+
+def test_escape_sequences_in_stored_text_reach_neither_the_terminal_nor_the_report(tmp_path):
+    from test_report import write_run
+    from suite.run import store
+    results = tmp_path / "results"
+    write_run(results, "Hopper-v5", "td3", 0, [0, 100, 200, 300])
+    run_dir = results / "quick" / "Hopper-v5" / "td3" / "seed-0"
+    config = json.loads((run_dir / "config.json").read_text())
+    config["run"].update(profile="quick", env="Hopper-v5", seed=0)
+    store.write_json(run_dir / "config.json", config)
+    store.write_json(run_dir / "status.json", {"state": "failed", "reason": "boom\u001b[2J\ncleared | row"})
+    status = suite_cli("status", "--results", str(results), "--full")
+    assert "\u001b" not in status.stdout and "boom" in status.stdout
+    suite_cli("report", "--results", str(results), "--out", str(tmp_path / "r"), check=True)
+    readme = (tmp_path / "r" / "README.md").read_text()
+    line = next(l for l in readme.splitlines() if "boom" in l)
+    assert "\u001b" not in readme and "cleared" in line

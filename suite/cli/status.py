@@ -5,7 +5,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from rich.markup import escape
 from rich.table import Table
+
+from suite.core.names import one_line
 
 from suite.cli.common import console
 from suite.run import store
@@ -49,10 +52,10 @@ def _run_table(runs, results: Path, title: str | None = None) -> Table:
     table = Table("run", "state", "progress", "steps/s", "reason", title=title, title_justify="left")
     for row in runs.itertuples():
         done = row.episodes if row.unit == "episodes" else row.env_steps
-        table.add_row(str(Path(row.path).relative_to(results)), row.state or RunState.NEW,
+        table.add_row(escape(one_line(str(Path(row.path).relative_to(results)))), escape(one_line(str(row.state or RunState.NEW))),
                       f"{done or 0}/{row.budget} {row.unit}",
                       f"{row.steps_per_second:.0f}" if row.steps_per_second == row.steps_per_second
-                      and row.steps_per_second else "-", str(row.reason or ""))
+                      and row.steps_per_second else "-", escape(one_line(str(row.reason or ""))))
     return table
 
 

@@ -606,7 +606,7 @@ def _index(stored: Stored, found: Findings, out: Path) -> str:
         absent += [f"{env_names.get(env, env)} (Table 1): {display[m]}" for (env, m), c in cells.items()
                    if c is None and display[m] not in found.missing.get(env, [])]
     lines += [f"- no finished run: {entry}" for entry in absent] or ["- every panel has all its methods"]
-    lines += [f"- {r.env}/{r.algo}/seed-{r.seed}: {r.state}" + (f" ({r.reason})" if r.reason else "")
+    lines += [markdown_cell(f"- {r.env}/{r.algo}/seed-{r.seed}: {r.state}" + (f" ({r.reason})" if r.reason else ""))
               for r in not_done.itertuples()]
     lines += [f"- took no gradient update (its curve is the untrained policy's): {', '.join(runs)}"
               for runs in [_without_updates(stored.planned(stored.episodes))] if runs]
