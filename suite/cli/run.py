@@ -9,13 +9,13 @@ import os
 import signal
 from pathlib import Path
 
+from rich.markup import escape
+
 from suite.cli.common import console, errors, names_arg, seeds_arg
 from suite.cli.progress import progress_bar
 from suite.cli.view import add_viewer_arguments, viewer_options
 from suite.core import config as cfg
 from suite.core.errors import UsageError
-from rich.markup import escape
-
 from suite.run import store
 from suite.run.state import RETRIED, RunState
 
@@ -99,18 +99,16 @@ def run(args) -> int:
     with StopOnSignal() as stop:
         for spec in specs:
             run_dir = spec.key.directory(args.results)
-            try:
-                store.check_run_tree(args.results, run_dir)
-            except store.UnsafeRunDir as error:
-                failed.append(spec.key)
-                errors.print(f"[red]refused[/] {spec.key}: {escape(str(error))}", highlight=False, soft_wrap=True)
-                continue
-            with held(run_dir):
-                with progress_bar(console) as bar:
+            try:                    # the lock refuses a run directory holding a link or a special file
+                with held(run_dir), progress_bar(console) as bar:
                     task = bar.add_task(str(spec.key), total=spec.plan.budget, unit=spec.plan.unit)
                     state = execute(spec, args.results, on_progress=lambda done, total: bar.update(task, completed=done),
                                     on_steps=(None if spec.discrete else lambda steps: bar.update(task, completed=steps)),
                                     stop_requested=stop.requested, retry=args.retry_failed)
+            except store.UnsafeRunDir as error:
+                failed.append(spec.key)
+                errors.print(f"[red]refused[/] {spec.key}: {escape(str(error))}", highlight=False, soft_wrap=True)
+                continue
             status = store.read_status(run_dir) or {}
             if state == RunState.STOPPED:
                 console.print(f"stopped: {spec.key} at {status.get('env_steps')} steps, episode "

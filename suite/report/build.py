@@ -596,8 +596,7 @@ def _index(stored: Stored, found: Findings, out: Path) -> str:
     lines += identity.section(stored.planned(done), experiment.method_names(), experiment.envs(), display,
                               env_names)
     tests = [(c.env, c.method, c.baseline) for c in experiment.claims] + [
-        (r.env, r.method, r.baseline) for r in found.comparisons.itertuples()] if not found.comparisons.empty else [
-        (c.env, c.method, c.baseline) for c in experiment.claims]
+        (r.env, r.method, r.baseline) for r in found.comparisons.itertuples()]
     lines += identity.versions_section(stored.planned(done), tests, display, env_names)
     not_done = stored.planned(runs[runs.state != RunState.DONE])   # not another experiment's runs
     lines += ["## Missing, failed and excluded runs", ""]

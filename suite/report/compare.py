@@ -67,6 +67,15 @@ def rank_test_p(x: np.ndarray, y: np.ndarray) -> float:
     return min(1.0, int(counts[far].sum()) / splits)
 
 
+@cache
+def _untied_tail(n: int, total: int) -> np.ndarray:
+    """Without ties: the two-sided p of every distance d of the doubled rank sum from its mean (index d)."""
+    counts, splits = _rank_sum_null((1,) * total, n)
+    distance = np.abs(np.arange(len(counts)) - n * (total + 1))
+    at_distance = np.bincount(distance, weights=counts.astype(float), minlength=len(counts))
+    return np.cumsum(at_distance[::-1])[::-1] / splits
+
+
 def rank_test_p_rows(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """`rank_test_p` of every row of x (rows × n) against the same row of y (rows × m), at once where a row
     has no ties (one exact null distribution serves them all), one by one where it has."""
@@ -78,11 +87,8 @@ def rank_test_p_rows(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     tied = (np.diff(np.take_along_axis(pooled, order, axis=1), axis=1) == 0).any(axis=1)
     ranks = np.empty_like(order)
     np.put_along_axis(ranks, order, np.arange(1, total + 1)[None, :].repeat(len(pooled), 0), axis=1)
-    counts, splits = _rank_sum_null((1,) * total, n)
     centre2 = n * (total + 1)
-    distance = np.abs(np.arange(len(counts)) - centre2)
-    at_least = np.array([int(counts[distance >= d].sum()) for d in range(len(counts))]) / splits
-    p = np.minimum(1.0, at_least[np.abs(2 * ranks[:, :n].sum(axis=1) - centre2)])
+    p = np.minimum(1.0, _untied_tail(n, total)[np.abs(2 * ranks[:, :n].sum(axis=1) - centre2)])
     for row in np.flatnonzero(tied):
         p[row] = rank_test_p(x[row], y[row])
     return p

@@ -23,7 +23,7 @@ class RunLock:
         """Take the lock without waiting; False if another live process holds it. `store.UnsafeRunDir` where
         the run directory holds a link or a special file (the lock itself included: it is never followed)."""
         from suite.run.store import check_run_tree
-        check_run_tree(self.path.parent.parent.parent.parent.parent, self.path.parent)
+        check_run_tree(self.path.parent.parents[3], self.path.parent)    # <results>/<profile>/<env>/<method>/seed-<n>
         self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
             fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW | os.O_NONBLOCK, 0o666)
