@@ -9,6 +9,7 @@ copied every 10 steps, ε from 1 to 0.04 over the first 8,000 steps (16% of thei
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +23,7 @@ from baselines.common.replay import ReplayBuffer, replay_capacity
 from baselines.common.targets import q_learning_target
 from suite.core.agent import EnvInfo, Transition
 from suite.core.config import param
+from suite.core.errors import UsageError
 from suite.core.seeding import derive_seed
 
 
@@ -40,6 +42,17 @@ class DQNConfig:
     epsilon_end: float = param(0.04, "final exploration rate", low=0, high=1)
     epsilon_decay_steps: int = param(8000, "steps of the linear decay from start to end", low=1)
     max_grad_norm: float = param(10.0, "gradient-norm clip", low=0, low_open=True)
+
+    def check(self) -> None:
+        if self.batch_size > self.buffer_size:
+            raise UsageError(f"batch_size={self.batch_size} exceeds buffer_size={self.buffer_size}: a minibatch "
+                             "larger than the replay memory")
+
+    def steps_before_learning(self) -> int:
+        """The first training phase's step (the first multiple of train_every from learning_starts on), and
+        at least a minibatch of transitions (one larger than every transition a run stores is never useful)."""
+        first = max(math.ceil(self.learning_starts / self.train_every), 1) * self.train_every
+        return max(first, self.batch_size)
 
 
 def epsilon_at(step: int, config: DQNConfig) -> float:

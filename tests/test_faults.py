@@ -4,6 +4,7 @@ stop is clean, every failure says what and where."""
 import json
 import os
 import resource
+import shutil
 import signal
 import subprocess
 import sys
@@ -199,3 +200,54 @@ def test_run_files_have_the_usual_permissions(tmp_path):
     directory = tmp_path / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0"
     for name in ("config.json", "status.json", "eval.csv", "episodes.csv", "policy.pt"):
         assert (directory / name).stat().st_mode & 0o777 == 0o666 & ~umask, name
+
+
+def test_a_run_whose_results_directory_is_deleted_under_it_fails_and_recreates_nothing(tmp_path):
+    from suite.core import config as cfg
+    from suite.run.runner import build_spec, execute
+    from test_untrusted_results import ENV, STEPS
+    results = tmp_path / "results"
+    spec = build_spec("td3", ENV, 0, "smoke", steps=STEPS, overrides=cfg.parse_assignments(SMALL_NETS),
+                      checkpoint_every_s=0.0)
+    deleted = []
+
+    def delete_after_some_episodes(done, total):
+        if done >= 500 and not deleted:
+            shutil.rmtree(results)
+            deleted.append(done)
+    assert execute(spec, results, on_progress=delete_after_some_episodes) == "failed"
+    assert deleted and not results.exists()
+
+
+def test_a_status_without_its_config_is_a_corrupt_run_never_done_and_restarts_from_zero(tmp_path):
+    from test_untrusted_results import ARGS
+    results = tmp_path / "results"
+    suite_cli("run", *ARGS, "--results", str(results), check=True)
+    run_dir = next(results.glob("smoke/*/td3/seed-0"))
+    (run_dir / "config.json").unlink()
+    status = suite_cli("status", "--results", str(results), "--format", "json")
+    rows = json.loads(status.stdout)
+    assert [row["state"] for row in rows] == ["corrupt"] and "no config.json" in rows[0]["reason"]
+    again = suite_cli("run", *ARGS, "--results", str(results))
+    assert again.returncode == 1 and "corrupt" in again.stderr
+    retried = suite_cli("run", *ARGS, "--results", str(results), "--retry-failed")
+    assert retried.returncode == 0 and "restarting from zero" in retried.stdout
+    assert state(run_dir)["state"] == "done" and (run_dir / "config.json").exists()
+
+
+def test_the_matrix_says_which_runs_disappeared_under_it_and_exits_nonzero(tmp_path, capsys):
+    """What the matrix concludes after its runs' directories were removed while it ran: each named, exit 1."""
+    import argparse
+    from rich.console import Console
+    from suite.cli.matrix import _summary
+    from suite.matrix import experiment
+    from suite.matrix.plan import plan
+    chosen = experiment.load("paper").with_profile("smoke")
+    runs = plan(chosen, tmp_path, ["dqn"], ["CartPole-v1"], [0, 1])
+    (tmp_path / "smoke" / "CartPole-v1" / "dqn" / "seed-1").mkdir(parents=True)
+    (tmp_path / "smoke" / "CartPole-v1" / "dqn" / "seed-1" / "status.json").write_text('{"state": "done"}')
+    console = Console(file=__import__("io").StringIO(), width=300)
+    code = _summary(runs, chosen, argparse.Namespace(results=tmp_path), console, console, completed=True)
+    text = console.file.getvalue()
+    assert code == 1 and "2 gone" in text and "done" not in text.split("states:")[1].split("\n")[0]
+    assert "CartPole-v1/dqn/seed-0 (smoke): its run directory" in text and "disappeared" in text

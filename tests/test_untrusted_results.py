@@ -223,6 +223,7 @@ def test_a_status_write_on_a_full_disk_still_records_the_outcome(small_disk):
     from suite.run.rundir import RunDir
 
     run_dir = RunDir(small_disk / "run")
+    run_dir.path.mkdir()
     run_dir.write_status(RunState.RUNNING, env_steps=10)
     try:
         with open(small_disk / "filler", "wb") as handle:

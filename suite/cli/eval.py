@@ -68,6 +68,10 @@ def run(args) -> int:
     args.run_dir = _seed_directory(args.run_dir)
     if args.episodes is not None and args.episodes < 1:
         raise UsageError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.seed is not None and args.seed < 0:
+        raise UsageError(f"--seed must be >= 0 (gymnasium seeds an episode with a non-negative integer), got {args.seed}")
+    if args.fps < 1:
+        raise UsageError(f"--fps must be >= 1, got {args.fps}")
     if args.video is not None and args.render:
         raise UsageError("--video and --render human are exclusive: one renders offscreen, the other in a window")
     if args.video is not None and "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):

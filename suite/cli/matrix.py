@@ -114,8 +114,15 @@ def _summary(runs, chosen, args, console: Console, errors: Console, completed: b
     states = {}
     failed = []
     for run in runs:
-        status = store.read_status(run.key.directory(args.results)) or {}
-        state = RunState.CONFLICT if run.state == RunState.CONFLICT else RunDir(run.key.directory(args.results)).state()
+        run_dir = RunDir(run.key.directory(args.results))
+        stored = run.state != RunState.CONFLICT and (run.state != RunState.NEW or completed)   # ran, or held files
+        if run_dir.gone() and (stored or run_dir.path.exists()):
+            states["gone"] = states.get("gone", 0) + 1
+            failed.append((run.key, f"its run directory {run_dir.path} (or its config.json) disappeared while the "
+                                    "matrix ran: nothing of it is stored"))
+            continue
+        status = store.read_status(run_dir.path) or {}
+        state = RunState.CONFLICT if run.state == RunState.CONFLICT else run_dir.state()
         states[state] = states.get(state, 0) + 1
         if state in RETRIED:
             failed.append((run.key, f"{state}: {status.get('reason')}"))

@@ -24,8 +24,10 @@ def add_parser(commands) -> None:
 def run(args) -> int:
     from suite.matrix import experiment
     from suite.report.build import build_report
+    from suite.report.staging import check_out
     chosen = experiment.load(args.experiment).with_profile(args.profile)
     out = args.out or Path("reports") / chosen.report_dir_name()
+    check_out(out)
     console.print(f"report of experiment {chosen.name}, profile {chosen.profile.name}, from "
                   + ", ".join(str(results.resolve()) for results in args.results))
     started = time.monotonic()

@@ -80,12 +80,12 @@ def run(args) -> int:
     if not args.algo or not args.env:
         raise UsageError("suite run needs --algo and --env (or --all for the matrix)")
     from suite.methods.variant import variant
-    from suite.envs.registry import env_kwargs
+    from suite.envs.registry import DEFAULT_PROFILE, env_kwargs
 
     seeds = [s for group in args.seed or [[0]] for s in group]
     overrides = cfg.parse_assignments(args.overrides)
     method = variant(args.name, args.algo, overrides, args.display)
-    profile_name = args.profile or "quick"
+    profile_name = args.profile or DEFAULT_PROFILE
     specs = [build_spec(method, args.env, seed, profile_name, steps=args.steps, episodes=args.episodes,
                         overrides={} if args.name else overrides, device=args.device, threads=args.threads,
                         checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args),

@@ -14,7 +14,9 @@ from rich.console import Console
 
 from suite.cli.common import console, seeds_arg
 from suite.core import config as cfg
-from suite.core.errors import UsageError
+from suite.core.errors import UsageError, shown
+from suite.envs.registry import DEFAULT_PROFILE
+from suite.report.staging import check_out
 from suite.tune.space import DEFAULT_SPACE, OBJECTIVES, PRUNERS, SAMPLERS, build_space, field_of
 
 STUDY_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
@@ -25,7 +27,7 @@ def add_parser(commands) -> None:
     tune.add_argument("--algo", required=True, help="algorithm to tune (suite list algos)")
     tune.add_argument("--env", required=True, help="environment id")
     tune.add_argument("--trials", type=int, default=20, help="the study's total number of trials, over all workers")
-    tune.add_argument("--profile", default="quick", help="profile of the trial runs (default quick)")
+    tune.add_argument("--profile", default=DEFAULT_PROFILE, help=f"profile of the trial runs (default {DEFAULT_PROFILE})")
     budget = tune.add_mutually_exclusive_group()
     budget.add_argument("--steps", type=int, help="budget of each trial run in steps (continuous tasks)")
     budget.add_argument("--episodes", type=int, help="budget of each trial run in episodes (discrete tasks)")
@@ -90,7 +92,7 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
         raise UsageError(f"--max-failures must be >= 1, got {args.max_failures}")
     study_name = args.study or f"{args.algo}-{args.env}"
     if not STUDY_NAME.match(study_name):
-        raise UsageError(f"bad study name {study_name!r}: use letters, digits, '.', '_' and '-'")
+        raise UsageError(f"bad study name {shown(study_name)}: use letters, digits, '.', '_' and '-'")
     entry = algorithm(args.algo)
     params = [p.strip() for p in args.params.split(",") if p.strip()] if args.params is not None else None
     dimensions = build_space(entry.agent_class().Config, params, args.space)
@@ -108,6 +110,7 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
                     checkpoint_every_s=args.checkpoint_every, heartbeat_s=args.heartbeat, max_failures=args.max_failures,
                     sampler_seed=args.sampler_seed, startup_trials=args.startup_trials)
     make_sampler(spec.sampler, dimensions, None)
+    check_out(args.out or spec.trial_root / "report")           # before the study spends its compute
     open_storage(storage)
     console.print("[bold]resolved study[/]")
     console.print_json(json.dumps({**spec.definition(), "study": spec.study, "storage": storage,

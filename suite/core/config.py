@@ -13,7 +13,7 @@ import types
 import typing
 from typing import Any, ClassVar, Literal, Protocol
 
-from suite.core.errors import UsageError, unknown
+from suite.core.errors import UsageError, shown, unknown
 
 
 class Config(Protocol):
@@ -42,7 +42,7 @@ def _coerce(key: str, hint: Any, value: Any) -> Any:
     if origin is Literal:
         choices = typing.get_args(hint)
         if value not in choices:
-            raise UsageError(f"{key}={value!r} is not allowed; valid choices: {', '.join(map(str, choices))}")
+            raise UsageError(f"{key}={shown(value)} is not allowed; valid choices: {', '.join(map(str, choices))}")
         return value
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(hint) if a is not type(None)]
@@ -56,9 +56,9 @@ def _coerce(key: str, hint: Any, value: Any) -> Any:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             value = (value,)
         if not isinstance(value, (list, tuple)):
-            raise UsageError(f"{key}={value!r} must be a list such as [4] or [8,4,2,1]")
+            raise UsageError(f"{key}={shown(value)} must be a list such as [4] or [8,4,2,1]")
         if not value:
-            raise UsageError(f"{key}={value!r} must not be empty: give at least one value, e.g. [4]")
+            raise UsageError(f"{key}={shown(value)} must not be empty: give at least one value, e.g. [4]")
         return tuple(_coerce(key, item, v) for v in value)
     if hint is bool:
         if isinstance(value, bool):
@@ -68,30 +68,30 @@ def _coerce(key: str, hint: Any, value: Any) -> Any:
             return True
         if text in ("false", "0", "no", "off"):
             return False
-        raise UsageError(f"{key}={value!r} must be true or false")
+        raise UsageError(f"{key}={shown(value)} must be true or false")
     if hint is int:
         if isinstance(value, bool):
-            raise UsageError(f"{key}={value!r} must be an integer")
+            raise UsageError(f"{key}={shown(value)} must be an integer")
         if isinstance(value, str):
             try:
                 value = float(value.replace("_", "")) if any(c in value for c in ".eE") else int(value)
             except ValueError:
-                raise UsageError(f"{key}={value!r} must be an integer") from None
+                raise UsageError(f"{key}={shown(value)} must be an integer") from None
         if isinstance(value, float) and value.is_integer():
             value = int(value)
         if not isinstance(value, int):
-            raise UsageError(f"{key}={value!r} must be an integer")
+            raise UsageError(f"{key}={shown(value)} must be an integer")
         return value
     if hint is float:
         if isinstance(value, str):
             try:
                 value = float(value)
             except ValueError:
-                raise UsageError(f"{key}={value!r} must be a number") from None
+                raise UsageError(f"{key}={shown(value)} must be a number") from None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise UsageError(f"{key}={value!r} must be a number")
+            raise UsageError(f"{key}={shown(value)} must be a number")
         if not math.isfinite(value):
-            raise UsageError(f"{key}={value!r} must be a finite number")
+            raise UsageError(f"{key}={shown(value)} must be a finite number")
         return float(value)
     if hint is str:
         return str(value)
@@ -102,7 +102,7 @@ def _literal(key: str, text: str) -> Any:
     try:
         return ast.literal_eval(text)
     except (ValueError, SyntaxError):
-        raise UsageError(f"{key}={text!r} cannot be read as a value") from None
+        raise UsageError(f"{key}={shown(text)} cannot be read as a value") from None
 
 
 def _check_bounds(key: str, meta: dict, value: Any) -> None:
@@ -113,9 +113,9 @@ def _check_bounds(key: str, meta: dict, value: Any) -> None:
         low, high = meta.get("low"), meta.get("high")
         if low is not None and (v < low or (meta.get("low_open") and v == low)):
             op = ">" if meta.get("low_open") else ">="
-            raise UsageError(f"{key}={value!r} is out of range: it must be {op} {low}")
+            raise UsageError(f"{key}={shown(value)} is out of range: it must be {op} {low}")
         if high is not None and v > high:
-            raise UsageError(f"{key}={value!r} is out of range: it must be <= {high}")
+            raise UsageError(f"{key}={shown(value)} is out of range: it must be <= {high}")
 
 
 def validate(config) -> None:
@@ -134,8 +134,11 @@ def parse_assignments(assignments: list[str]) -> dict[str, str]:
     parsed = {}
     for item in assignments:
         key, sep, value = item.partition("=")
-        if not sep or not key:
-            raise UsageError(f"--set expects key=value, got {item!r}")
+        if not sep or not key.strip():
+            raise UsageError(f"--set expects key=value, got {shown(item)}")
+        if key.strip() in parsed:
+            raise UsageError(f"{shown(key.strip())} is given twice ({shown(key.strip() + '=' + parsed[key.strip()])} "
+                             f"and {shown(item)}): give each key once")
         parsed[key.strip()] = value.strip()
     return parsed
 

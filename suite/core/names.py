@@ -6,25 +6,28 @@ from __future__ import annotations
 
 import re
 
-from suite.core.errors import UsageError
+from suite.core.errors import UsageError, shown
 
 CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f\u2028\u2029]")
 """Control characters, newlines and Unicode line separators."""
 INVISIBLE = re.compile(r"[\u00ad\u061c\u115f\u1160\u180e\u200b-\u200f\u202a-\u202e\u2060-\u2069\u3164\ufeff\uffa0]")
 """Invisible and direction-changing characters (zero-width spaces and joiners, the bidirectional marks,
 embeddings, overrides and isolates, the byte-order mark): a name that holds one reads as another name."""
+MAX_NAME_BYTES = 100
+"""The longest path component a name may become, in UTF-8 bytes: well under the 255 of common filesystems,
+so that a run directory's own files (``.status.json.<random>.tmp``) still fit beside it."""
 
 
 def check_one_line(text: str, what: str) -> str:
     """`text` unchanged, or UsageError where it is not one line of printable characters."""
     if not isinstance(text, str):
-        raise UsageError(f"{what} must be a string, got {text!r}")
+        raise UsageError(f"{what} must be a string, got {shown(text)}")
     bad = CONTROL.search(text)
     if bad:
-        raise UsageError(f"{what} {text!r} must be one line without control characters (found {bad.group()!r})")
+        raise UsageError(f"{what} {shown(text)} must be one line without control characters (found {bad.group()!r})")
     hidden = INVISIBLE.search(text)
     if hidden:
-        raise UsageError(f"{what} {text!r} holds an invisible or direction-changing character "
+        raise UsageError(f"{what} {shown(text)} holds an invisible or direction-changing character "
                          f"(U+{ord(hidden.group()):04X}): a name must read as what it is")
     return text
 
@@ -33,8 +36,11 @@ def check_path_component(text: str, what: str) -> str:
     """`text` unchanged, or UsageError where it would not be exactly one directory name below its parent."""
     check_one_line(text, what)
     if not text or text in (".", "..") or text.startswith(".") or "/" in text or "\\" in text:
-        raise UsageError(f"{what} {text!r} must be one path component: not empty, no '/' or '\\', "
+        raise UsageError(f"{what} {shown(text)} must be one path component: not empty, no '/' or '\\', "
                          "not starting with '.'")
+    if len(text.encode()) > MAX_NAME_BYTES:
+        raise UsageError(f"{what} {shown(text)} is {len(text.encode())} bytes long: a name that becomes a "
+                         f"directory holds at most {MAX_NAME_BYTES}")
     return text
 
 

@@ -10,7 +10,7 @@ from importlib import resources
 
 import gymnasium as gym
 
-from suite.core.errors import UsageError, unknown
+from suite.core.errors import UsageError, shown, unknown
 from suite.core.names import check_path_component
 from suite.envs.simulator_warnings import route_mujoco_warnings
 from suite.envs.wrappers import WRAPPERS
@@ -81,8 +81,24 @@ class EnvPlan:
         return self.spec.budget_unit
 
 
+def max_transitions(plan: EnvPlan) -> int | None:
+    """The most environment steps a run of `plan` can take: its budget in steps, or its episodes times the
+    episode time limit (the profile's or gymnasium's registered one; None where there is none)."""
+    if plan.unit == "steps":
+        return plan.budget
+    limit = plan.spec.max_episode_steps
+    if limit is None and plan.spec.env_id in gym.registry:
+        limit = gym.registry[plan.spec.env_id].max_episode_steps
+    return plan.budget * limit if limit else None
+
+
 def _read(name: str) -> dict:
     return tomllib.loads(resources.files("suite.data").joinpath(name).read_text())
+
+
+DEFAULT_PROFILE = "quick"
+"""The profile of a single `suite run`, a tuning study and an experiment file that names none: the one place
+it is chosen."""
 
 
 @cache
@@ -143,8 +159,8 @@ def unregistered(env_id: str) -> UsageError:
     """Any id in gymnasium's registry runs; for another, the close ids there and in the suite's registry."""
     import difflib
     ids = sorted(set(gym.registry) | set(environments()))
-    close = difflib.get_close_matches(str(env_id), ids, n=5, cutoff=0.6)
-    return UsageError(f"unknown environment {env_id!r}: not in gymnasium's registry. Any registered gymnasium id "
+    close = difflib.get_close_matches(str(env_id), ids, n=5, cutoff=0.6) if len(str(env_id)) < 200 else []
+    return UsageError(f"unknown environment {shown(env_id)}: not in gymnasium's registry. Any registered gymnasium id "
                       f"runs (`python -c 'import gymnasium; gymnasium.pprint_registry()'` lists them); the paper's "
                       f"{len(environments())} are in `suite list envs`"
                       + (f". Did you mean: {', '.join(close)}?" if close else ""))

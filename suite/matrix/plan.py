@@ -18,7 +18,7 @@ import pandas as pd
 from suite.core.config import describe
 from suite.core.errors import UsageError, unknown
 from suite.envs.registry import profiles
-from suite.matrix.experiment import Experiment
+from suite.matrix.experiment import MAX_PLANNED_RUNS, Experiment
 from suite.methods.registry import algorithm
 from suite.run import store
 from suite.run.runner import build_spec, stored_state
@@ -28,9 +28,6 @@ from suite.run.state import RunState
 DEFAULT_RATES = {"continuous": 60.0, "discrete": 4.0}
 """Budget units per second per core when no run of a pairing has been measured yet: env steps/s of td3
 on Hopper-v5 and episodes/s of the discrete baselines on CartPole, on the project's 2-core machine."""
-MAX_PLANNED_RUNS = 10_000
-"""The most runs one plan may hold: a matrix beyond it is refused before any run is built (a typo in
---seeds must not take minutes and gigabytes to report)."""
 
 
 @dataclass(frozen=True)

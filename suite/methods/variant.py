@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from suite.core.errors import UsageError
+from suite.core.errors import UsageError, shown
 from suite.core.names import check_one_line, check_path_component
 from suite.methods.registry import algorithm, algorithms
 
@@ -38,14 +38,14 @@ def variant(name: str | None, algo: str, overrides: dict, display: str | None = 
         return registered_method(algo)
     check_method_name(name)
     if name in algorithms() and (name != algo or overrides):
-        raise UsageError(f"--name {name!r} is a registered algorithm's name; choose another name for a variant")
+        raise UsageError(f"--name {shown(name)} is a registered algorithm's name; choose another name for a variant")
     return Method(name, algo, check_display_name(display or name), dict(overrides))
 
 
 def check_method_name(name: str, what: str = "method name") -> None:
     check_path_component(name, what)
     if " " in name or name.startswith("seed-"):
-        raise UsageError(f"{what} {name!r} must be one path component without spaces, not starting with "
+        raise UsageError(f"{what} {shown(name)} must be one path component without spaces, not starting with "
                          "'seed-' (e.g. amtd-random)")
 
 

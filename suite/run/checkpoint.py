@@ -52,7 +52,7 @@ def save(checkpoint_dir: Path, loop_state: dict, agent_state: dict, rng: np.rand
         state["cuda_rng"] = torch.cuda.get_rng_state_all()
     check_plain(state)
     path = checkpoint_dir / LATEST
-    path.parent.mkdir(parents=True, exist_ok=True)
+    checkpoint_dir.mkdir(exist_ok=True)              # inside the run directory, never recreating it
     tmp = path.with_name(f".{LATEST}.tmp")
     try:
         torch.save(state, tmp)

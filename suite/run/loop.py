@@ -184,6 +184,10 @@ class Run:
             self.dir.mark(RunState.CORRUPT, str(error))   # the tables and the recorded progress stay as they were
             return RunState.CORRUPT
         except Exception as error:
+            if self.dir.gone():
+                print(f"{self.spec.key}: its run directory {self.dir.path} disappeared while it ran (removed under "
+                      f"it): nothing more is written there ({type(error).__name__}: {error})", flush=True)
+                return RunState.FAILED
             self._write_status(RunState.FAILED, reason=f"{type(error).__name__}: {error}",
                                traceback=traceback.format_exc())
             return RunState.FAILED

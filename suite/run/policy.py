@@ -24,6 +24,8 @@ from suite.run import checkpoint
 from suite.run import store
 from suite.run.rundir import POLICY_FILE
 
+RUN_FIELDS = {"algo": str, "env": str, "seed": int, "algo_config": dict}
+"""What a run's config.json must hold for its agent to be rebuilt."""
 
 
 def stored_run(run_dir: Path) -> tuple[dict, EnvSpec]:
@@ -32,7 +34,11 @@ def stored_run(run_dir: Path) -> tuple[dict, EnvSpec]:
     if not path.exists():
         raise UsageError(f"{run_dir} is not a run directory (no config.json); give <results>/<profile>/<env>/"
                          "<method>/seed-<n>")
-    run = store.read_json(path)["run"]
+    stored = store.read_json(path)
+    run = stored.get("run") if isinstance(stored, dict) else None
+    if not isinstance(run, dict) or not all(isinstance(run.get(key), want) for key, want in RUN_FIELDS.items()):
+        raise UsageError(f"{path} is not a run's configuration (it needs a run table with "
+                         f"{', '.join(RUN_FIELDS)}): {run_dir} is not a run directory of this suite")
     spec = env_spec(run["env"])
     spec = EnvSpec(**{**spec.__dict__, "max_episode_steps": run.get("max_episode_steps"),
                       "wrappers": tuple(run.get("wrappers", ())),
@@ -40,11 +46,23 @@ def stored_run(run_dir: Path) -> tuple[dict, EnvSpec]:
     return run, spec
 
 
+def _load_into(module: Any, state: dict, run: dict, source: Path) -> None:
+    """`state` into `module`, or CorruptCheckpoint where its tensors do not fit the agent that the run's
+    config.json describes (a checkpoint of another environment or configuration)."""
+    try:
+        module.load_state_dict(state)
+    except (RuntimeError, KeyError, TypeError) as error:
+        first = str(error).strip().splitlines()
+        raise checkpoint.CorruptCheckpoint(
+            f"{source} does not fit the {run['algo']} agent on {run['env']} that its run's config.json describes "
+            f"({first[-1].strip() if first else type(error).__name__}): it belongs to another run") from None
+
+
 def _fresh_agent(run: dict, spec: EnvSpec, workdir: Path, device: str = "cpu"):
     agent_class = algorithm(run["algo"]).agent_class()
     overrides = dict(run["algo_config"])
-    if "buffer_size" in overrides:
-        overrides["buffer_size"] = 1          # acting needs no replay: a one-row buffer in a scratch directory
+    if "buffer_size" in overrides:            # acting needs no replay: a one-row buffer in a scratch directory
+        overrides.update(buffer_size=1, **({"batch_size": 1} if "batch_size" in overrides else {}))
     config = cfg.with_overrides(agent_class.Config(), overrides)
     env = make_env(spec)
     try:
@@ -63,8 +81,12 @@ def load_agent(run_dir: Path, device: str = "cpu") -> tuple[Any, dict, EnvSpec, 
     if not path.exists():
         raise UsageError(f"{run_dir} has no checkpoint to load (checkpoint/state.pt): run it first")
     scratch = tempfile.TemporaryDirectory(prefix="suite-agent-")
-    agent = _fresh_agent(run, spec, Path(scratch.name), device)
-    agent.load_state_dict(checkpoint.read(path)["agent"])
+    try:
+        agent = _fresh_agent(run, spec, Path(scratch.name), device)
+        _load_into(agent, checkpoint.read(path)["agent"], run, path)
+    except BaseException:
+        scratch.cleanup()
+        raise
     return agent, run, spec, scratch
 
 
@@ -85,7 +107,7 @@ def load_policy(run_dir: Path, device: str = "cpu") -> Callable[[np.ndarray], An
     state = torch.load(path, weights_only=True, map_location=device)
     for name, module in agent.policy_modules().items():
         prefix = f"{name}."
-        module.load_state_dict({k.removeprefix(prefix): v for k, v in state.items() if k.startswith(prefix)})
+        _load_into(module, {k.removeprefix(prefix): v for k, v in state.items() if k.startswith(prefix)}, run, path)
 
     def policy(obs: np.ndarray, _keep=scratch) -> Any:
         return agent.act(obs, explore=False)

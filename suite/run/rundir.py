@@ -33,6 +33,10 @@ class RunDir:
     def config_path(self) -> Path:
         return self.path / "config.json"
 
+    @property
+    def status_path(self) -> Path:
+        return self.path / "status.json"
+
     def status(self) -> dict | None:
         return store.read_status(self.path)
 
@@ -74,8 +78,14 @@ class RunDir:
         return packages if isinstance(packages, dict) else {}
 
     def write_config(self, payload: dict) -> None:
-        """config.json, written once (the runner never rewrites a stored run's configuration)."""
+        """config.json, written once, when the run starts (the runner never rewrites a stored run's
+        configuration); the one write that creates the run directory."""
+        self.path.mkdir(parents=True, exist_ok=True)
         store.write_json(self.config_path, payload)
+
+    def gone(self) -> bool:
+        """The run directory, or its config.json, disappeared (removed while the run ran)."""
+        return not self.config_path.is_file()
 
     def _write_status_file(self, payload: dict) -> None:
         """status.json, atomically; on a full disk, over the old file's own blocks, so that a run that fails
@@ -107,6 +117,7 @@ class RunDir:
         store.write_table(self.path / "eval.csv", evaluations)
 
     def write_trace(self, episode: int, rows: list[dict]) -> None:
+        (self.path / "traces").mkdir(exist_ok=True)
         store.write_table(self.path / "traces" / f"episode-{episode}.csv", rows)
 
     def write_policy(self, state: dict[str, torch.Tensor]) -> None:

@@ -15,7 +15,7 @@ import torch
 
 from suite.core import config as cfg
 from suite.core.errors import UsageError
-from suite.envs.registry import Profile, env_spec, plan_env, profile, with_env_kwargs
+from suite.envs.registry import DEFAULT_PROFILE, Profile, env_spec, max_transitions, plan_env, profile, with_env_kwargs
 from suite.methods.registry import algorithm, check_compatible
 from suite.methods.variant import Method, registered_method
 from suite.run import checkpoint
@@ -41,7 +41,7 @@ def resolve_device(device: str) -> str:
     return device
 
 
-def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile | str = "quick", *,
+def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile | str = DEFAULT_PROFILE, *,
                steps: int | None = None, episodes: int | None = None, overrides: dict | None = None,
                device: str = "cpu", threads: int = 1, checkpoint_every_s: float = 60.0,
                viewer: ViewerOptions | None = None, env_kwargs: dict | None = None,
@@ -70,9 +70,23 @@ def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile 
     fields = {f.name for f in dataclasses.fields(agent_class.Config)}
     profile_defaults = {key: value for key, value in prof.set.items() if key in fields}
     config = cfg.with_overrides(agent_class.Config(), {**profile_defaults, **method.overrides, **(overrides or {})})
+    _check_learns_within(config, plan, env)
     return RunSpec(key=RunKey(prof.name, env, method.name, seed), plan=plan, agent_class=agent_class,
                    config=config, method=method, device=resolve_device(device), threads=threads,
                    checkpoint_every_s=checkpoint_every_s, viewer=viewer, same_versions=same_versions)
+
+
+def _check_learns_within(config, plan, env: str) -> None:
+    """UsageError where the agent's first update (its config's `steps_before_learning()`, where it says) comes
+    after the most steps the budget allows: such a run would end `done` having learnt nothing."""
+    needed = getattr(config, "steps_before_learning", None)
+    most = max_transitions(plan)
+    if needed is None or most is None or needed() <= most:
+        return
+    budget = f"{plan.budget:,} {plan.unit}" + (f" (at most {most:,} steps)" if plan.unit != "steps" else "")
+    raise UsageError(f"{type(config).__name__} on {env} first updates after {needed():,} environment steps, but the "
+                     f"budget of {budget} ends before: the run would learn nothing; lower batch_size (or "
+                     "learning_starts), or raise the budget")
 
 
 def config_differences(spec: RunSpec, results: Path) -> list[str]:
@@ -98,7 +112,7 @@ def stored_state(spec: RunSpec, results: Path) -> RunState:
     except store.UnsafeRunDir:
         return RunState.CORRUPT
     if not run_dir.config_path.exists():
-        return RunState.NEW
+        return RunState.CORRUPT if run_dir.status_path.exists() else RunState.NEW
     if config_differences(spec, results):
         return RunState.CONFLICT
     state = run_dir.state()
@@ -151,8 +165,12 @@ def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None
     if state == RunState.CORRUPT:
         if not retry:
             return state
-        print(f"{spec.key}: restarting from {checkpoint.recover_corrupt(RunDir(spec.key.directory(results)))}",
-              flush=True)
+        run_dir = RunDir(spec.key.directory(results))
+        if not run_dir.config_path.exists():        # nothing tells what its files were computed with
+            run_dir.forget_progress()
+            print(f"{spec.key}: restarting from zero (its config.json was lost)", flush=True)
+        else:
+            print(f"{spec.key}: restarting from {checkpoint.recover_corrupt(run_dir)}", flush=True)
     if state == RunState.PARTIAL:
         check_versions(spec, results)
     record_config(spec, results)

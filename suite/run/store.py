@@ -31,6 +31,7 @@ import numpy as np
 import pandas as pd
 
 from suite.core.errors import UsageError
+from suite.core.names import one_line
 from suite.run.state import RunState
 
 class UnreadableFile(UsageError):
@@ -105,8 +106,9 @@ def check_run_tree(results: Path, run_dir: Path) -> None:
 
 
 def warn(message: str) -> None:
-    """One line on stderr for a stored run that a reader skips."""
-    print(f"warning: {message}", file=sys.stderr, flush=True)
+    """One line on stderr for a stored run that a reader skips (control characters of stored names and text
+    made spaces: a folder name must not move the cursor or clear the terminal)."""
+    print(f"warning: {one_line(message)}", file=sys.stderr, flush=True)
 
 
 @dataclass(frozen=True, order=True)
@@ -135,7 +137,9 @@ would make results unreadable to the others on a shared filesystem)."""
 
 
 def write_atomic(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
+    """`data` as `path`, atomically, in a folder that exists: a writer never recreates a folder deleted under
+    it (a run whose results directory is removed while it runs fails, FileNotFoundError, instead of
+    leaving a run directory of a status and no configuration)."""
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         os.fchmod(fd, FILE_MODE)
@@ -240,19 +244,22 @@ def _key_of(run_dir: Path, config: dict) -> RunKey:
 
 
 def iter_run_dirs(results: Path, nested: bool = False) -> Iterator[tuple[RunKey, Path]]:
-    """Every run directory under `results` (those with a config.json), in a stable order: at the store's
-    own depth (<profile>/<env>/<method>/seed-<n>), or with `nested` at any depth (tuning trials, copies).
-    A run whose config.json cannot be read is skipped with a warning naming it."""
+    """Every run directory under `results` (those with a config.json, or a status.json that lost its
+    config.json: a corrupt run, named by its readers), in a stable order: at the store's own depth
+    (<profile>/<env>/<method>/seed-<n>), or with `nested` at any depth (tuning trials, copies). With `nested`,
+    a run whose config.json cannot be read is skipped with a warning naming it."""
     results = Path(results)
-    found = results.rglob("seed-*/config.json") if nested else results.glob("*/*/*/seed-*/config.json")
-    for config in sorted(found):
-        run_dir = config.parent
+    pattern = "seed-*/{}" if nested else "*/*/*/seed-*/{}"
+    glob = results.rglob if nested else results.glob
+    found = {path.parent for name in ("config.json", "status.json") for path in glob(pattern.format(name))}
+    for run_dir in sorted(found):
+        config = run_dir / "config.json"
         if nested:
             try:
                 yield _key_of(run_dir, read_json(config)), run_dir
-            except (UnreadableFile, KeyError, ValueError, TypeError) as error:
-                warn(f"skipping {run_dir}: {error}")
-            continue
+                continue
+            except (UnreadableFile, KeyError, ValueError, TypeError, AttributeError):
+                pass                # named by its place, as at the store's depth; its reader says it is corrupt
         algo_dir = run_dir.parent
         env_dir = algo_dir.parent
         try:
@@ -261,6 +268,10 @@ def iter_run_dirs(results: Path, nested: bool = False) -> Iterator[tuple[RunKey,
             warn(f"skipping {run_dir}: not a seed-<n> directory")
             continue
         yield RunKey(env_dir.parent.name, env_dir.name, algo_dir.name, seed), run_dir
+
+
+LOST_CONFIG = ("{run_dir} holds a status.json but no config.json (removed while the run ran, or cut from a copy): "
+               "what it computed cannot be told; `suite run --all --retry-failed` runs it again from zero")
 
 
 def _key_columns(key: RunKey) -> dict:
@@ -291,6 +302,8 @@ def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
     for key, run_dir in iter_run_dirs(results, nested):
         try:
             status = read_status(run_dir) or {"state": RunState.NEW}
+            if not (run_dir / "config.json").exists():
+                raise UnreadableFile(LOST_CONFIG.format(run_dir=run_dir))
             config = read_json(run_dir / "config.json")
             if not isinstance(config, dict) or not isinstance(config.get("run"), dict):
                 raise UnreadableFile(f"{run_dir / 'config.json'} holds {_shown(config)}, not a run's configuration")
@@ -308,6 +321,7 @@ def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
                          "wall_time_s": status.get("wall_time_s"),
                          "steps_per_second": status.get("steps_per_second"),
                          "starts": status.get("starts"),
+                         "episodes_to_max_return": status.get("episodes_to_max_return"),
                          "commit": config["provenance"]["commit"],
                          "code_digest": config["provenance"].get("code_digest"), "path": str(run_dir)})
         except (UnreadableFile, KeyError, TypeError, AttributeError) as error:

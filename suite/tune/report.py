@@ -17,6 +17,7 @@ from matplotlib.ticker import MaxNLocator  # noqa: E402
 from optuna.trial import TrialState  # noqa: E402
 
 from suite.envs.registry import env_spec  # noqa: E402
+from suite.report.staging import staged  # noqa: E402
 from suite.run.provenance import git_commit  # noqa: E402
 from suite.tune.space import OBJECTIVE_NAMES  # noqa: E402
 from suite.tune.study import TuneSpec  # noqa: E402
@@ -68,7 +69,13 @@ def repeated_settings(study: optuna.Study) -> list[tuple[int, int]]:
 
 
 def write_outputs(study: optuna.Study, spec: TuneSpec, out: Path) -> list[Path]:
-    out.mkdir(parents=True, exist_ok=True)
+    """The study's report in `out`, written whole or not at all (`suite.report.staging`)."""
+    with staged(Path(out)) as folder:
+        written = _write(study, spec, folder)
+    return [Path(out) / path.relative_to(folder) for path in written]
+
+
+def _write(study: optuna.Study, spec: TuneSpec, out: Path) -> list[Path]:
     written: list[Path] = []
     trials = study.trials_dataframe(attrs=("number", "value", "state", "params", "user_attrs", "duration"))
     trials.to_csv(out / "trials.csv", index=False)

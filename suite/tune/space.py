@@ -13,7 +13,7 @@ import re
 from dataclasses import dataclass
 
 from suite.core import config as cfg
-from suite.core.errors import UsageError
+from suite.core.errors import UsageError, shown
 
 DISTRIBUTIONS = ("uniform", "loguniform", "int", "logint", "choice")
 SAMPLERS = ("tpe", "random", "grid")
@@ -75,31 +75,31 @@ class Dimension:
 def parse_dimension(text: str) -> Dimension:
     match = _PATTERN.match(text)
     if not match:
-        raise UsageError(f"bad search space {text!r}: write NAME=DISTRIBUTION(ARGS), e.g. 'beta=loguniform(1e-3,10)'"
+        raise UsageError(f"bad search space {shown(text)}: write NAME=DISTRIBUTION(ARGS), e.g. 'beta=loguniform(1e-3,10)'"
                          f"; distributions: {', '.join(DISTRIBUTIONS)}")
     name, distribution, body = match.groups()
     name = dimension_of(name)
     if distribution not in DISTRIBUTIONS:
-        raise UsageError(f"unknown distribution {distribution!r} in {text!r}; valid choices: {', '.join(DISTRIBUTIONS)}")
+        raise UsageError(f"unknown distribution {shown(distribution)} in {shown(text)}; valid choices: {', '.join(DISTRIBUTIONS)}")
     try:
         arguments = ast.literal_eval(f"({body},)") if body.strip() else ()
     except (ValueError, SyntaxError):
-        raise UsageError(f"bad arguments in {text!r}: {body!r} is not a comma-separated list of numbers or strings") \
+        raise UsageError(f"bad arguments in {shown(text)}: {shown(body)} is not a comma-separated list of numbers or strings") \
             from None
     if distribution == "choice":
         if not arguments:
-            raise UsageError(f"choice(...) in {text!r} needs at least one value")
+            raise UsageError(f"choice(...) in {shown(text)} needs at least one value")
         return Dimension(name, distribution, tuple(arguments))
     if len(arguments) != 2 or not all(isinstance(a, (int, float)) and not isinstance(a, bool) for a in arguments):
-        raise UsageError(f"{distribution}(...) in {text!r} needs two numbers, low and high")
+        raise UsageError(f"{distribution}(...) in {shown(text)} needs two numbers, low and high")
     low, high = arguments
     if not low < high:
-        raise UsageError(f"{distribution}(...) in {text!r}: low must be below high")
+        raise UsageError(f"{distribution}(...) in {shown(text)}: low must be below high")
     if distribution.startswith("log") and low <= 0:
-        raise UsageError(f"{distribution}(...) in {text!r}: a log scale needs low > 0")
+        raise UsageError(f"{distribution}(...) in {shown(text)}: a log scale needs low > 0")
     if distribution in ("int", "logint"):
         if not all(isinstance(a, int) for a in arguments):
-            raise UsageError(f"{distribution}(...) in {text!r} needs integer bounds")
+            raise UsageError(f"{distribution}(...) in {shown(text)} needs integer bounds")
     else:
         low, high = float(low), float(high)
     return Dimension(name, distribution, (low, high))
@@ -119,7 +119,7 @@ def build_space(config_class, params: list[str] | None, spaces: list[str]) -> li
               else [dimension_of(p) for p in params])
     for name in chosen:
         if name not in DEFAULT_SPACE:
-            raise UsageError(f"--params: {name!r} has no default range; valid choices: intervals (or K), beta; "
+            raise UsageError(f"--params: {shown(name)} has no default range; valid choices: intervals (or K), beta; "
                              "give any other field with --space NAME=DISTRIBUTION(...)")
         dimensions[name] = parse_dimension(f"{name}={DEFAULT_SPACE[name]}")
     for text in spaces:
@@ -131,7 +131,7 @@ def build_space(config_class, params: list[str] | None, spaces: list[str]) -> li
     for dimension in dimensions.values():
         field = field_of(dimension.name)
         if field not in fields:
-            raise UsageError(f"{config_class.__name__} has no field {field!r}; valid fields: {', '.join(sorted(fields))}")
+            raise UsageError(f"{config_class.__name__} has no field {shown(field)}; valid fields: {', '.join(sorted(fields))}")
         for value in dimension.extremes():
             cfg.with_overrides(config_class(), to_overrides({dimension.name: value}))
     return list(dimensions.values())

@@ -142,9 +142,16 @@ class RunViewer:
             self.evaluation(row)
 
     def close(self) -> None:
-        self.flush()
-        self.stream.flush()
-        self.stream.disconnect()
+        """Send what is pending and disconnect. A viewer that cannot be reached (`connect` to a closed port)
+        costs the run nothing: it is said in one line and the run's own outcome stands."""
+        try:
+            self.flush()
+            self.stream.flush()
+            self.stream.disconnect()
+        except Exception as error:  # noqa: BLE001 - whatever the sink raises, the run is stored already
+            where = self.options.address if self.options.mode == "connect" else self.options.mode
+            print(f"rerun: the viewer ({where}) did not receive this run's data ({type(error).__name__}: "
+                  f"{str(error)[:200]}); the run itself is stored in its run directory", flush=True)
 
 
 
