@@ -43,6 +43,7 @@ class AMTDConfig(TD3Config, SelectionConfig):
     classifier_lr: float = param(1e-3, "Adam learning rate of the context classifier", low=0, low_open=True)
 
     def check(self) -> None:
+        super().check()
         if self.policy_term == "gaussian" and self.exploration_noise == 0:
             raise UsageError("policy_term=gaussian needs exploration_noise > 0 (log π of a Gaussian of zero width "
                              "is undefined); use policy_term=dpg, or score_terms=td")
@@ -50,9 +51,16 @@ class AMTDConfig(TD3Config, SelectionConfig):
             raise UsageError("amtd selects its samples at each episode end, so schedule must be per-episode "
                              f"(got schedule={self.schedule!r})")
 
+    def steps_before_learning(self) -> int:
+        """A minibatch of kept steps: one step of each interval of K is stored, K at least min(intervals)."""
+        return self.batch_size * min(self.intervals)
+
 
 class AMTD(SelectsSteps, TD3):
     Config = AMTDConfig
+    FIGURE_COLUMNS = {"context": r"context/b\d+_on", "target": "target/adaptive_minus_one_step"}
+    """The episodes.csv columns of its own figures: the fraction of sampled backups b_j switched on (j ≥ 2),
+    and the batch mean of (adaptive target − one-step target) that the factorial reads."""
 
     def __init__(self, config: AMTDConfig, info):
         super().__init__(config, info)

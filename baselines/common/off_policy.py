@@ -1,7 +1,8 @@
 """The skeleton every deterministic-actor off-policy agent shares (DDPG, TD3, active multi-step TD).
 
 It owns acting with Gaussian exploration, the replay buffer, the training schedule and the state
-hand-over; a subclass only says how one gradient update goes (`update`).
+hand-over; a subclass overrides the hooks `OffPolicyAgent` lists (at the least `update`, how one gradient
+update goes; TD3 also its critic, active multi-step TD its buffer, storage and sampling too).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from baselines.common.networks import DeterministicActor, TwinCritic, adam
 from baselines.common.replay import ReplayBuffer, replay_capacity
 from suite.core.agent import EnvInfo, Transition
 from suite.core.config import param
+from suite.core.errors import UsageError
 from suite.core.seeding import derive_seed
 
 Schedule = Literal["per-episode", "per-step"]
@@ -44,6 +46,15 @@ class OffPolicyConfig:
     buffer_size: int = param(1_000_000, "replay capacity in transitions", low=1)
     schedule: Schedule = param(DEFAULT_SCHEDULE, "per-episode: at each episode end, one update per step of the "
                                "episode (2018 TD3 code); per-step: one update after every step")
+
+    def check(self) -> None:
+        if self.batch_size > self.buffer_size:
+            raise UsageError(f"batch_size={self.batch_size} exceeds buffer_size={self.buffer_size}: the agent updates "
+                             "once its replay holds a minibatch, which it never would")
+
+    def steps_before_learning(self) -> int:
+        """The fewest environment steps before the first update: a minibatch of stored transitions."""
+        return self.batch_size
 
 
 class OffPolicyAgent(abc.ABC):

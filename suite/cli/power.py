@@ -45,6 +45,6 @@ def run(args) -> int:
         return 0
     console.print(f"power of experiment {chosen.name} ({simulations} simulated families per number of seeds, "
                   f"target {args.target:g}, model: {power.MODEL})", highlight=False)
-    console.print("\n".join(power.render(table, stored.display, stored.env_names, args.target, args.max_seeds)),
+    console.print("\n".join(power.render(table, stored.names, stored.task_names, args.target, args.max_seeds)),
                   highlight=False, markup=False)
     return 0

@@ -52,7 +52,12 @@ class Agent(Protocol):
     says, and owns its randomness (seeded from `info.seed`, saved in its state)."""
 
     Config: ClassVar[type]
-    """The agent's typed configuration: a frozen dataclass of `suite.core.config.param` fields."""
+    """The agent's typed configuration: a frozen dataclass of `suite.core.config.param` fields. It may define
+    `check()` (refuse combinations of values, UsageError) and `steps_before_learning()` (the fewest environment
+    steps before its first update: a run whose budget ends sooner is refused). Optional too, outside the
+    protocol: a class attribute `FIGURE_COLUMNS`, the episodes.csv columns the report's own figures of this
+    agent read, by figure (e.g. {"context": "context/b[0-9]+_on"}, a regular expression), so that the report
+    names no algorithm and no column of its own."""
 
     def __init__(self, config: Any, info: EnvInfo) -> None:
         ...

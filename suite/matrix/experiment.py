@@ -10,12 +10,14 @@ with per-environment budgets), its methods, its matrix (blocks of environments Ã
 from __future__ import annotations
 
 import dataclasses
+import functools
 import tomllib
+from importlib import resources
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from suite.core.errors import UsageError, unknown
-from suite.envs.registry import Profile, env_spec, profile
+from suite.core.errors import UsageError, shown, unknown
+from suite.envs.registry import DEFAULT_PROFILE, Profile, env_spec, profile
 from suite.methods.registry import algorithm, algorithms, of_kind
 from suite.core.names import check_path_component
 from suite.methods.variant import Method, check_display_name, check_method_name, registered_method
@@ -23,9 +25,20 @@ from suite.methods.variant import Method, check_display_name, check_method_name,
 EXPERIMENTS_DIR = Path(__file__).resolve().parents[2] / "experiments"
 """The experiments shipped with the suite (the repository's experiments/ folder)."""
 DEFAULT_EXPERIMENT = "paper"
-FIGURE_KINDS = ("curves", "episodes-to-max", "final-scores")
+
+
+@functools.cache
+def figure_kinds() -> dict[str, dict]:
+    """The figure-kind registry (suite/data/figure_kinds.toml): kind â†’ its row (`draw`, `description`)."""
+    return tomllib.loads(resources.files("suite.data").joinpath("figure_kinds.toml").read_text())
+
+
+MAX_PLANNED_RUNS = 10_000
+"""The most runs one experiment or plan may hold: a larger one is refused before any run or method is built
+(a typo in --seeds or a generated file must not take minutes and gigabytes to report)."""
 KEYS = {
-    "experiment": ("description", "profile", "seeds", "methods", "matrix", "figures", "compare", "claims", "factorial"),
+    "experiment": ("description", "profile", "seeds", "methods", "matrix", "figures", "compare", "claims", "factorial",
+                   "milestones"),
     "profile": ("name", "extends", "budgets", "description"),
     "methods": ("algo", "display", "set"),
     "matrix": ("envs", "methods", "seeds", "env_kwargs"),
@@ -110,6 +123,8 @@ class Experiment:
     claims: tuple[Claim, ...] = ()
     source: Path | None = None
     factorial: Factorial | None = None
+    milestones: tuple[int, ...] = ()
+    """Budget points (environment steps or episodes) at which the report compares each claim."""
 
     @property
     def seeds(self) -> tuple[int, ...]:
@@ -145,7 +160,7 @@ def find(name_or_path: str | Path | None) -> Path:
         if path.is_file():
             return path
     shipped = sorted(p.stem for p in EXPERIMENTS_DIR.glob("*.toml"))
-    raise UsageError(f"no experiment file {text!r} (looked for {', '.join(map(str, candidates))}); "
+    raise UsageError(f"no experiment file {shown(text)} (looked for {', '.join(map(str, candidates))}); "
                      f"the suite's experiments: {', '.join(shipped) or 'none'}")
 
 
@@ -154,20 +169,49 @@ def load(name_or_path: str | Path | None = None) -> Experiment:
     try:
         data = tomllib.loads(path.read_text())
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-        raise UsageError(f"{path}: not a valid TOML file ({error})") from None
+        raise UsageError(f"{path}: not a valid TOML file ({shown(str(error), 300)})") from None
+    except RecursionError:
+        raise UsageError(f"{path}: its arrays or tables are nested too deeply to read (an experiment nests "
+                         "two or three levels)") from None
     return parse(data, path.stem, path)
+
+
+def _what(value) -> str:
+    kind = "table" if isinstance(value, dict) else type(value).__name__
+    return f"{'an' if kind[0] in 'aeiou' else 'a'} {kind} ({shown(value)})"
 
 
 def _strings(where: str, value) -> tuple[str, ...]:
     if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
-        raise UsageError(f"{where} must be a non-empty list of names, got {value!r}")
+        raise UsageError(f"{where} must be a non-empty list of names, got {_what(value)}")
     return tuple(value)
 
 
 def _seeds(where: str, value) -> tuple[int, ...]:
-    if not isinstance(value, list) or not value or not all(isinstance(v, int) and v >= 0 for v in value):
-        raise UsageError(f"{where} must be a non-empty list of seeds >= 0, got {value!r}")
+    if (not isinstance(value, list) or not value
+            or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value)):
+        raise UsageError(f"{where} must be a non-empty list of seeds (integers >= 0), got {_what(value)}")
     return tuple(value)
+
+
+def _table(where: str, value, example: str) -> dict:
+    """`value` where it is a TOML table, else UsageError naming the key and showing its form."""
+    if not isinstance(value, dict):
+        raise UsageError(f"{where} must be a table, e.g. {example}; got {_what(value)}")
+    return value
+
+
+def _tables(where: str, value, header: str) -> list[dict]:
+    """`value` where it is an array of tables (`[[header]]` blocks), else UsageError."""
+    if not isinstance(value, list) or not all(isinstance(row, dict) for row in value):
+        raise UsageError(f"{where} must be an array of tables, each under a [[{header}]] header; got {_what(value)}")
+    return value
+
+
+def _text(where: str, value) -> str:
+    if not isinstance(value, str):
+        raise UsageError(f"{where} must be a string, got {_what(value)}")
+    return value
 
 
 def _profile(where: str, value, seeds) -> Profile:
@@ -177,16 +221,17 @@ def _profile(where: str, value, seeds) -> Profile:
     if not isinstance(value, dict) or "name" not in value or "extends" not in value:
         raise UsageError(f"{where}: profile must be a profile's name or a table with name, extends and budgets")
     check_path_component(value["name"], f"{where}: [profile] name")
-    base = profile(value["extends"])
-    budgets = value.get("budgets", {})
+    base = profile(_text(f"{where}: [profile] extends", value["extends"]))
+    budgets = _table(f"{where}: [profile] budgets", value.get("budgets", {}), '{ "Hopper-v5" = 100000 }')
     for env_id, budget in budgets.items():
         env_spec(env_id)
         if not isinstance(budget, int) or budget <= 0:
-            raise UsageError(f"{where}: the budget of {env_id} must be a positive integer, got {budget!r}")
+            raise UsageError(f"{where}: the budget of {env_id} must be a positive integer, got {_what(budget)}")
     allowed = set(KEYS["profile"])
     if set(value) - allowed:
         raise unknown(f"key of {where}'s profile", sorted(set(value) - allowed)[0], allowed)
-    return dataclasses.replace(base, name=value["name"], description=value.get("description", base.description),
+    description = _text(f"{where}: [profile] description", value.get("description", base.description))
+    return dataclasses.replace(base, name=value["name"], description=description,
                                seeds=seeds or base.seeds, budgets=dict(budgets), extends=base.name)
 
 
@@ -196,6 +241,20 @@ def _only(row: dict, allowed: set[str], where: str) -> None:
     for key in row:
         if key not in allowed:
             raise unknown(f"key of {where} (a top-level key must come before the first [table])", key, allowed)
+
+
+def _check_size(where: str, methods: dict, rows: list[dict], seeds: tuple[int, ...]) -> None:
+    """UsageError where the file defines more methods, or its blocks more runs, than MAX_PLANNED_RUNS: counted
+    from the lists' lengths, before any method or run is built."""
+    if len(methods) > MAX_PLANNED_RUNS:
+        raise UsageError(f"{where} defines {len(methods):,} methods, more than the limit of {MAX_PLANNED_RUNS:,} runs "
+                         "an experiment may plan")
+    runs = sum(len(set(map(repr, row.get("envs") or ()))) * len(set(map(repr, row.get("methods") or algorithms())))
+               * len(set(map(repr, row.get("seeds") or seeds)))
+               for row in rows if all(isinstance(row.get(k, []), list) for k in ("envs", "methods", "seeds")))
+    if runs > MAX_PLANNED_RUNS:
+        raise UsageError(f"{where}: its matrix blocks plan {runs:,} runs, more than the limit of "
+                         f"{MAX_PLANNED_RUNS:,}: split the experiment or narrow its blocks")
 
 
 def _registered_for(envs: tuple[str, ...], where: str) -> tuple[str, ...]:
@@ -214,19 +273,25 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     for key in data:
         if key not in allowed:
             raise unknown(f"key of experiment {where}", key, allowed)
+    description = _text(f"{where}: description", data.get("description", ""))
     seeds = _seeds(f"{where}: seeds", data["seeds"]) if "seeds" in data else None
-    prof = _profile(where, data.get("profile", "quick"), seeds)
+    prof = _profile(where, data.get("profile", DEFAULT_PROFILE), seeds)
+    method_rows = _table(f"{where}: methods", data.get("methods", {}), '[methods.amtd-k8] with algo = "amtd"')
+    rows = _tables(f"{where}: matrix", data.get("matrix", []), "matrix")
+    _check_size(where, method_rows, rows, prof.seeds)
     methods: dict[str, Method] = {}
-    for method_name, row in data.get("methods", {}).items():
+    for method_name, row in method_rows.items():
         check_method_name(method_name, f"{where}: [methods] key")
+        row = _table(f"{where}: [methods.{method_name}]", row, 'algo = "amtd" and set = { intervals = [8] }')
         _only(row, set(KEYS["methods"]), f"{where}: method {method_name!r}")
         if "algo" not in row:
-            raise UsageError(f"{where}: method {method_name!r} needs algo = one of {', '.join(algorithms())}")
-        algorithm(row["algo"])
+            raise UsageError(f"{where}: method {shown(method_name)} needs algo = one of {', '.join(algorithms())}")
+        algorithm(_text(f"{where}: [methods.{method_name}] algo", row["algo"]))
         display = check_display_name(row.get("display", method_name), f"{where}: [methods.{method_name}] display")
-        methods[method_name] = Method(method_name, row["algo"], display, dict(row.get("set", {})))
+        overrides = _table(f"{where}: [methods.{method_name}] set", row.get("set", {}), "{ intervals = [8] }")
+        methods[method_name] = Method(method_name, row["algo"], display, dict(overrides))
     blocks = []
-    for index, row in enumerate(data.get("matrix", [])):
+    for index, row in enumerate(rows):
         block_where = f"{where}: matrix block {index + 1}"
         _only(row, set(KEYS["matrix"]), block_where)
         envs = _strings(f"{block_where} envs", row.get("envs"))
@@ -243,61 +308,80 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
             wrong = [m for m in names if methods[m].kind != kind]
             if wrong:
                 raise UsageError(f"{block_where}: {', '.join(wrong)} cannot run on {env_id} ({kind})")
+        env_kwargs = _table(f"{block_where} env_kwargs", row.get("env_kwargs", {}), "{ terminate_when_unhealthy = false }")
         blocks.append(Block(envs, names, _seeds(f"{block_where} seeds", row["seeds"]) if "seeds" in row else None,
-                            dict(row.get("env_kwargs", {}))))
+                            dict(env_kwargs)))
     if not blocks:
         raise UsageError(f"{where}: an experiment needs at least one [[matrix]] block")
+    planned_envs = list(dict.fromkeys(env for block in blocks for env in block.envs))
     figures = []
-    for row in data.get("figures", []):
-        _only(row, set(KEYS["figures"]), f"{where}: figure {row.get('name')!r}")
+    for row in _tables(f"{where}: figures", data.get("figures", []), "figures"):
+        _only(row, set(KEYS["figures"]), f"{where}: figure {shown(row.get('name'))}")
         kind = row.get("kind", "curves")
-        if kind not in FIGURE_KINDS:
-            raise unknown(f"figure kind in {where}", kind, FIGURE_KINDS)
+        if kind not in figure_kinds():
+            raise unknown(f"figure kind in {where}", kind, figure_kinds())
         metric = row.get("metric")
         if metric is not None and (kind != "curves" or not isinstance(metric, str) or not metric):
             raise UsageError(f"{where}: figure {row.get('name')!r}: metric must be the name of an episodes.csv "
                              f"column (e.g. \"policy/entropy\"), on a figure of kind \"curves\"; got metric = "
                              f"{metric!r} on kind {kind!r}")
         envs = _strings(f"{where}: figure envs", row.get("envs"))
+        for env_id in envs:
+            if env_id not in planned_envs:
+                raise unknown(f"environment of figure {shown(row.get('name'))} in {where} (a figure draws the "
+                              "matrix's environments)", env_id, planned_envs)
         names = (_strings(f"{where}: figure methods", row["methods"]) if "methods" in row
                  else tuple(dict.fromkeys(m for block in blocks if set(block.envs) & set(envs) for m in block.methods)))
         for method_name in names:
             if method_name not in methods:
                 raise unknown(f"method of figure {row.get('name')!r} in {where}", method_name, methods)
         figure_name = check_path_component(row.get("name", f"fig_{len(figures) + 1}"), f"{where}: figure name")
-        figures.append(Figure(figure_name, row.get("title", ""), envs, names, kind, metric))
+        if any(f.name == figure_name for f in figures):
+            raise UsageError(f"{where}: two figures are named {shown(figure_name)}: each figure is a file of the report "
+                             "and needs its own name")
+        title = _text(f"{where}: figure {figure_name!r} title", row.get("title", ""))
+        figures.append(Figure(figure_name, title, envs, names, kind, metric))
     compare = []
-    for pair in data.get("compare", []):
+    pairs = data.get("compare", [])
+    if not isinstance(pairs, list):
+        raise UsageError(f"{where}: compare must be a list of pairs, e.g. [[\"amtd\", \"td3\"]]; got {_what(pairs)}")
+    for pair in pairs:
         if not isinstance(pair, list) or len(pair) != 2 or any(m not in methods for m in pair):
             raise UsageError(f"{where}: compare takes pairs of the experiment's methods, e.g. [\"amtd\", \"td3\"]; "
-                             f"got {pair!r}")
+                             f"got {shown(pair)}")
         compare.append((pair[0], pair[1]))
     claims = []
-    for row in data.get("claims", []):
+    for row in _tables(f"{where}: claims", data.get("claims", []), "claims"):
         _only(row, set(KEYS["claims"]), f"{where}: claim")
         if row.get("paper") not in CLAIM_DIRECTIONS or any(row.get(k) not in methods for k in ("method", "baseline")):
             raise UsageError(f"{where}: a claim needs env, method and baseline (methods of the experiment) and "
-                             f"paper = one of {', '.join(CLAIM_DIRECTIONS)}; got {row!r}")
+                             f"paper = one of {', '.join(CLAIM_DIRECTIONS)}; got {shown(row)}")
         env_spec(row["env"])
         family = row.get("family", DEFAULT_FAMILY)
         if not isinstance(family, str) or not family.strip() or "\n" in family:
             raise UsageError(f"{where}: a claim's family is a one-line name (e.g. \"Table 1, against TD3\"); "
-                             f"got {family!r}")
+                             f"got {_what(family)}")
         claims.append(Claim(row["env"], row["method"], row["baseline"], row["paper"], family.strip()))
     factorial = _factorial(data["factorial"], f"{where}: [factorial]", blocks) if "factorial" in data else None
-    return Experiment(name, data.get("description", ""), prof, methods, tuple(blocks), tuple(figures),
-                      tuple(compare), tuple(claims), source, factorial)
+    milestones = data.get("milestones", [])
+    if (not isinstance(milestones, list) or not all(isinstance(m, int) and not isinstance(m, bool) and m > 0
+                                                     for m in milestones) or milestones != sorted(set(milestones))):
+        raise UsageError(f"{where}: milestones must be budget points in increasing order, e.g. [100000, 1000000]; "
+                         f"got {_what(milestones)}")
+    return Experiment(name, description, prof, methods, tuple(blocks), tuple(figures),
+                      tuple(compare), tuple(claims), source, factorial, tuple(milestones))
 
 
 def _factor(value, where: str) -> Factor:
     if not isinstance(value, dict) or not isinstance(value.get("name"), str):
         raise UsageError(f"{where} must be a table with name and levels, e.g. {{ name = \"target\", levels = "
-                         f"[\"one-step\", \"adaptive\"] }}; got {value!r}")
+                         f"[\"one-step\", \"adaptive\"] }}; got {_what(value)}")
     _only(value, set(KEYS["factorial.rows"]), where)
     return Factor(value["name"], _strings(f"{where} levels", value.get("levels")))
 
 
 def _factorial(row, where: str, blocks: list[Block]) -> Factorial:
+    _table(where, row, '{ env = "Hopper-v5", rows = {...}, columns = {...}, cells = [[...]] }')
     _only(row, set(KEYS["factorial"]), where)
     env = row.get("env")
     env_spec(env)
@@ -306,7 +390,7 @@ def _factorial(row, where: str, blocks: list[Block]) -> Factorial:
     if (not isinstance(cells, list) or len(cells) != len(rows.levels)
             or any(not isinstance(r, list) or len(r) != len(columns.levels) for r in cells)):
         raise UsageError(f"{where}: cells must be {len(rows.levels)} lists (one per level of {rows.name!r}) of "
-                         f"{len(columns.levels)} methods (one per level of {columns.name!r}); got {cells!r}")
+                         f"{len(columns.levels)} methods (one per level of {columns.name!r}); got {shown(cells)}")
     planned = {m for block in blocks if env in block.envs for m in block.methods}
     for method_name in (m for r in cells for m in r):
         if method_name not in planned:

@@ -16,7 +16,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
-from suite.report.metrics import SPREAD_DDOF, mean_and_std  # noqa: E402
+from suite.report.metrics import SPREAD_DDOF, mean_and_std, of_method  # noqa: E402
 
 SMOOTHING = 10
 LETTERS = "abcdefgh"
@@ -24,11 +24,16 @@ LINESTYLES = ("-", "--", ":", "-.")
 """Curves drawn on one axes that may coincide (the context figure's b2 and b3) differ in style, not only colour."""
 
 
+TAB10_ORDER = (0, 1, 2, 3, 4, 5, 8, 9, 7, 6)
+"""tab10 with its olive and cyan before its pink and grey: the seventh registered algorithm (DQN) drawn pink
+beside the fifth (actor-critic) in purple read as one colour."""
+
+
 def palette(methods: list[str], fixed: list[str] = ()) -> dict[str, str]:
     """One colour per method for every figure of a report: the i-th of `fixed` (the registered algorithms, in
     the registry's order) always takes the i-th colour, so that TD3 is the same colour in every report; every
     other method takes, in order, the colours no method of this report holds. No colour stands for two methods."""
-    colours = [plt.get_cmap("tab10")(i) for i in range(10)] + [plt.get_cmap("tab20")(2 * i + 1) for i in range(10)]
+    colours = [plt.get_cmap("tab10")(i) for i in TAB10_ORDER] + [plt.get_cmap("tab20")(2 * i + 1) for i in range(10)]
     chosen = {m: colours[i] for i, m in enumerate(fixed) if m in methods and i < len(colours)}
     free = [c for i, c in enumerate(colours) if c not in chosen.values()]
     for method in methods:
@@ -55,8 +60,7 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours:
         if method in hidden_under and len(hidden_under) < len(stats) - 1:
             label += f"; under {display[hidden_under[method]]}"
         ax.plot(curve.index, curve["mean"], color=colours[method], label=label + ")")
-        ax.fill_between(curve.index, curve["mean"] - curve["std"], curve["mean"] + curve["std"],
-                        color=colours[method], alpha=0.2)
+        ax.fill_between(curve.index, band_low(curve), band_high(curve), color=colours[method], alpha=0.2)
     if missing:
         note = textwrap.fill("no finished run yet: " + "; ".join(missing), width=48)   # inside the axes
         ax.text(0.98, 0.03, note, transform=ax.transAxes, ha="right", va="bottom", color="crimson", fontsize=7,
@@ -76,6 +80,16 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours:
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=legend_columns, frameon=False)
     ax.grid(alpha=0.3)
     return missing
+
+
+def band_low(curve: pd.DataFrame) -> pd.Series:
+    """The lower edge of a curve's band: mean − 1 sample std, never below the lowest seed (a return band that
+    crossed what the task allows, CartPole below 0 or above 500, said nothing any run did)."""
+    return np.maximum(curve["mean"] - curve["std"], curve["low"])
+
+
+def band_high(curve: pd.DataFrame) -> pd.Series:
+    return np.minimum(curve["mean"] + curve["std"], curve["high"])
 
 
 def coinciding(curves: dict[str, pd.Series]) -> list[list[str]]:
@@ -121,8 +135,8 @@ def spread_note(seed_counts: set[int]) -> str:
     if seed_counts == {1}:
         return "\n(one seed each: no spread to show)"
     if min(seed_counts) > 1:
-        return "\n(shaded: ± 1 sample std over seeds)"
-    return "\n(shaded: ± 1 sample std over seeds, where a method has more than one)"
+        return "\n(shaded: ± 1 sample std over seeds, cut to the seeds' own range)"
+    return "\n(shaded: ± 1 sample std over seeds, cut to the seeds' own range, where a method has more than one)"
 
 
 def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.DataFrame]], display: dict[str, str],
@@ -156,7 +170,7 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
         seeds |= {int(f["seed"].nunique()) for f in drawn.values() if not f.empty}
     fig.suptitle(suptitle + spread_note(seeds))
     fig.tight_layout()
-    _save(fig, path)
+    save(fig, path)
     return missing
 
 
@@ -166,13 +180,15 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
     Where no run reached the maximum, (a) and (b) would be empty axes: the figure is the curves alone, and the
     report's table of episodes to the maximum says that none reached it."""
     smoothed = {m: smoothed_training(f) if not f.empty else f for m, f in episodes.items()}
-    ylabel = f"training return (smoothed over {SMOOTHING})"
+    ylabel = f"training return (smoothed over {SMOOTHING}; exploring)"
     if to_max["episodes_to_max_return"].isna().all():
         fig, ax = plt.subplots(figsize=(7.0, 6.0))
         missing = _draw(ax, smoothed, display, colours, "episode", "smoothed",
-                        f"{name} (no run reached a training return of {max_return:g})", "episode", ylabel, 1)
+                        f"{name}: smoothed training return\n(no run reached a training return of {max_return:g})",
+                        "episode", ylabel, 1)
+        _cut_first_episodes(ax, smoothed)
         fig.tight_layout()
-        _save(fig, path)
+        save(fig, path)
         return missing
     fig, axes = plt.subplots(1, 3, figsize=(15.6, 4.8))
     methods = list(episodes)
@@ -202,13 +218,34 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
     ax.set_title("(b) per seed")
     ax.grid(alpha=0.3)
     missing = _draw(axes[2], smoothed, display, colours, "episode", "smoothed", f"(c) {name}", "episode", ylabel)
+    _cut_first_episodes(axes[2], smoothed)
     fig.suptitle(name)
     fig.tight_layout()
-    _save(fig, path)
+    save(fig, path)
     return missing
 
 
-def _save(fig, path: Path) -> None:
+EARLY_EPISODES = 50
+"""Episodes a training-return axis may leave below its lower edge (said on the axes)."""
+
+
+def _cut_first_episodes(ax, smoothed: dict[str, pd.DataFrame]) -> None:
+    """The y-axis from the smoothed returns after the first EARLY_EPISODES (a few raw, exploring episodes:
+    CliffWalking's first ones fall to −2,800 where the learnt ones end near −20), saying where it was cut."""
+    later = [f.loc[f["episode"] >= EARLY_EPISODES, "smoothed"] for f in smoothed.values() if not f.empty]
+    later = pd.concat(later) if later else pd.Series(dtype=float)
+    if later.empty:
+        return
+    low, high = ax.get_ylim()
+    floor = float(later.min())
+    if floor > low:
+        margin = 0.05 * (high - floor)
+        ax.set_ylim(floor - margin, high)
+        ax.text(0.98, 0.5, f"axis cut at {floor - margin:.0f}:\nthe first {EARLY_EPISODES} episodes go lower",
+                transform=ax.transAxes, fontsize=7, color="dimgrey", ha="right")
+
+
+def save(fig, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     # "tight": the saved canvas grows to hold a long title or legend (a one-panel figure clipped both)
     fig.savefig(path.with_suffix(".png"), dpi=150, bbox_inches="tight")      # 8-pt legends stay legible
@@ -217,13 +254,18 @@ def _save(fig, path: Path) -> None:
 
 
 def aggregate_figure(groups: dict[str, tuple[pd.DataFrame, dict[str, np.ndarray]]], display: dict[str, str],
-                     colours: dict[str, str], thresholds: np.ndarray, path: Path) -> None:
-    """Per group of tasks: IQM of normalised scores with 95% CIs, and the performance profiles. A method run on
-    fewer of the group's tasks than the others is drawn hollow and dashed and its task count named, so that
-    it is not read against the others on equal terms."""
-    fig, axes = plt.subplots(1, 2 * len(groups), figsize=(5.6 * 2 * len(groups), 4.8), squeeze=False)
+                     colours: dict[str, str], thresholds: np.ndarray, path: Path, order: list[str] = ()) -> None:
+    """Per group of tasks, one row: IQM of normalised scores with 95% CIs, and the performance profiles, the
+    methods in `order` (the experiment's) top to bottom and in the legend. A method run on fewer of the
+    group's tasks than the others is drawn hollow and dashed and its task count named, so that it is not read
+    against the others on equal terms; profiles that coincide say which one hides which."""
+    rank = {m: i for i, m in enumerate(order)}
+    fig, axes = plt.subplots(len(groups), 2, figsize=(12.0, 4.6 * len(groups)), squeeze=False)
     for column, (name, (summary, profiles)) in enumerate(groups.items()):
-        ax = axes[0, 2 * column]
+        summary = summary.assign(rank=summary["algo"].map(rank).fillna(len(rank))).sort_values(
+            ["rank", "algo"], ascending=False) if not summary.empty else summary    # the first method on top
+        profiles = dict(sorted(profiles.items(), key=lambda item: (rank.get(item[0], len(rank)), item[0])))
+        ax = axes[column, 0]
         all_tasks = int(summary["tasks"].max()) if not summary.empty else 0
         partial = {r.algo for r in summary.itertuples() if r.tasks < all_tasks}
         if summary.empty:
@@ -240,26 +282,30 @@ def aggregate_figure(groups: dict[str, tuple[pd.DataFrame, dict[str, np.ndarray]
         ax.set_xlim(low - 0.05, high + 0.05)
         ax.set_xlabel("IQM of normalised score (95% stratified bootstrap CI)")
         single = not summary.empty and (summary["runs"] == summary["tasks"]).all()
-        ax.set_title(f"({LETTERS[2 * column]}) {name}: interquartile mean"
+        ax.set_title(f"({LETTERS[2 * column]}) {name} tasks: interquartile mean"
                      + ("\n(one seed per task: the interval has no width)" if single else "")
                      + (f"\n(hollow: on fewer than the group's {all_tasks} tasks)" if partial else ""), fontsize=10)
         ax.grid(alpha=0.3)
-        ax = axes[0, 2 * column + 1]
+        ax = axes[column, 1]
         tasks = dict(zip(summary["algo"], summary["tasks"])) if not summary.empty else {}
+        hidden_under = {m: group[-1] for group in coinciding({m: pd.Series(f, index=thresholds)
+                                                              for m, f in profiles.items()}) for m in group[:-1]}
         for algo, fractions in profiles.items():
-            ax.plot(thresholds, fractions, color=colours[algo], ls="--" if algo in partial else "-",
-                    label=display[algo] + (f" ({_plural(tasks[algo], 'task')} only)" if algo in partial else ""))
+            label = display[algo] + (f" ({_plural(tasks[algo], 'task')} only)" if algo in partial else "")
+            if algo in hidden_under:
+                label += f" (under {display[hidden_under[algo]]}: the same profile)"
+            ax.plot(thresholds, fractions, color=colours[algo], ls="--" if algo in partial else "-", label=label)
         if not profiles:
             ax.text(0.5, 0.5, "missing: no finished runs", transform=ax.transAxes, ha="center", color="crimson")
-        ax.set_xlabel("normalised score τ")
+        ax.set_xlabel("normalised score τ (lines meet at 0 where no run of them scores above τ)")
         ax.set_ylabel("fraction of runs with score > τ")
         ax.set_ylim(-0.02, 1.02)
-        ax.set_title(f"({LETTERS[2 * column + 1]}) {name}: performance profile", fontsize=10)
+        ax.set_title(f"({LETTERS[2 * column + 1]}) {name} tasks: performance profile", fontsize=10)
         if profiles:      # below the axes: inside, it covered the curves
             ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.16), ncol=1, frameon=False)
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    _save(fig, path)
+    save(fig, path)
 
 
 def final_scores_figure(panels: list[tuple[str, str]], scores: pd.DataFrame, methods: list[str],
@@ -274,7 +320,7 @@ def final_scores_figure(panels: list[tuple[str, str]], scores: pd.DataFrame, met
     for letter, ax, (env, name) in zip(LETTERS, axes[0], panels):
         missing[env] = []
         for i, method in enumerate(methods):
-            values = scores[(scores.env == env) & (scores.algo == method)]["score"].to_numpy(dtype=float)
+            values = of_method(scores, env, method)["score"].to_numpy(dtype=float)
             if not len(values):
                 missing[env].append(display[method])
                 ax.text(i, 0.03, "no run", transform=ax.get_xaxis_transform(), ha="center", color="crimson",
@@ -293,7 +339,7 @@ def final_scores_figure(panels: list[tuple[str, str]], scores: pd.DataFrame, met
         ax.grid(alpha=0.3, axis="y")
     fig.suptitle(suptitle + "\n(points: one per seed; bars: mean ± sample std)", fontsize=11)
     fig.tight_layout()
-    _save(fig, path)
+    save(fig, path)
     return missing
 
 
@@ -320,16 +366,14 @@ def seed_mean_on_grid(runs: pd.DataFrame, column: str) -> tuple[np.ndarray, np.n
     return grid, values.mean(axis=0), len(per_seed)
 
 
-CONTEXT_COLUMNS = re.compile(r"context/b\d+_on")
-"""The per-episode fraction of sampled backups j switched on, that a method with a context classifier logs."""
-
-
-def context_figure(episodes: pd.DataFrame, method: str, path: Path, env_names: dict[str, str] | None = None) -> list[str]:
-    """The fraction of each backup b_j switched on over training (amtd), mean over seeds per environment, one
-    panel per environment in the order of `env_names` (the experiment's); environments whose runs have not
-    updated yet are named, not drawn empty. Returns the environments drawn (none: no figure written)."""
+def context_figure(episodes: pd.DataFrame, method: str, path: Path, env_names: dict[str, str] | None = None,
+                   pattern: str = r"context/b\d+_on") -> list[str]:
+    """The fraction of each backup b_j switched on over training (the episodes.csv columns `pattern` matches,
+    as the method's agent declares them), mean over seeds per environment, one panel per environment in the
+    order of `env_names` (the experiment's); environments whose runs have not updated yet are named, not drawn
+    empty. Returns the environments drawn (none: no figure written)."""
     env_names = env_names or {}
-    columns = sorted(c for c in episodes.columns if CONTEXT_COLUMNS.fullmatch(c))
+    columns = sorted(c for c in episodes.columns if re.fullmatch(pattern, c))
     if episodes.empty or not columns:
         return []
     present = set(episodes["env"])
@@ -346,9 +390,9 @@ def context_figure(episodes: pd.DataFrame, method: str, path: Path, env_names: d
             steps, mean, seeds = seed_mean_on_grid(runs, column)
             if not seeds:
                 continue
-            j = column.removeprefix("context/b").removesuffix("_on")
+            j = re.findall(r"\d+", column)[-1]
             ax.plot(steps, mean, ls=style, marker="o" if len(steps) < SMOOTHING else None,
-                    label=f"b{j}: the {j}-segment backup R({j}), mean of {_plural(seeds, 'seed')}")
+                    label=f"b{j}: the {j}-step return kept in the target ({_plural(seeds, 'seed')})")
             if len(steps) == 1:
                 ax.set_xlim(steps[0] * 0.5, steps[0] * 1.5 + 1)
         ax.set_ylim(0, 1.05)
@@ -360,10 +404,11 @@ def context_figure(episodes: pd.DataFrame, method: str, path: Path, env_names: d
     for ax in axes.flat[len(drawn):]:
         ax.set_visible(False)
     waiting = [env_names.get(env, env) for env in envs if env not in drawn]
-    fig.suptitle(f"{method}: how often the classifier keeps backup j on (b_j = 1; b_1 is always on)"
+    fig.suptitle(f"{method}: how often the context classifier keeps each n-step return in the averaged target "
+                 "(b_j = 1: kept; the 1-step return is always kept; mean over seeds)"
                  + (f"\n(no update yet, so nothing to show: {', '.join(waiting)})" if waiting else ""), fontsize=10)
     fig.tight_layout()
-    _save(fig, path)
+    save(fig, path)
     return drawn
 
 
@@ -386,7 +431,7 @@ def selection_figure(trace: pd.DataFrame, title: str, path: Path) -> None:
         if informative.any():
             hits = trace.groupby(chunk)[column].idxmax().to_numpy() == kept.index.to_numpy()
             agree[name] = float(hits[informative].mean())
-    normalised = "td_score" in trace          # traces stored before round 2 hold the raw sum only
+    normalised = "td_score" in trace          # traces stored before the normalised score hold the raw sum only
     td_share = trace["td_score"] if normalised else trace["td_term"]
     policy_share = trace["policy_score"] if normalised else trace["score"] - trace["td_term"]
     names = ("N(δ²)", "β·N(policy term)") if normalised else ("δ²", "β·policy term (raw sum)")
@@ -408,8 +453,12 @@ def selection_figure(trace: pd.DataFrame, title: str, path: Path) -> None:
     ax = axes[1]
     shown = min(ZOOM_INTERVALS, int(chunk.max()) + 1)
     near = trace["t"] < shown * interval
-    ax.bar(trace["t"][near], td_share[near], color="tab:blue", label=names[0])
-    ax.bar(trace["t"][near], policy_share[near], bottom=td_share[near], color="tab:orange", label=names[1])
+    shares = {name: share[near] for name, share in zip(names, (td_share, policy_share))}
+    tallest = float((td_share[near] + policy_share[near]).max()) if near.any() else 0.0
+    label = {name: name + (f" (too small to see: at most {float(s.max()):.2g})"
+                           if tallest > 0 and float(s.max()) < 0.01 * tallest else "") for name, s in shares.items()}
+    ax.bar(trace["t"][near], td_share[near], color="tab:blue", label=label[names[0]])
+    ax.bar(trace["t"][near], policy_share[near], bottom=td_share[near], color="tab:orange", label=label[names[1]])
     near_kept = kept[kept["t"] < shown * interval]
     ax.scatter(near_kept["t"], near_kept["score"] * 1.05 + 1e-3, marker="v", color="crimson", zorder=3,
                label="kept")
@@ -422,4 +471,4 @@ def selection_figure(trace: pd.DataFrame, title: str, path: Path) -> None:
     ax.grid(alpha=0.3, axis="y")
     fig.suptitle(title)
     fig.tight_layout()
-    _save(fig, path)
+    save(fig, path)

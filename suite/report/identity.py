@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import pandas as pd
 
+from suite.report.metrics import of_method
 from suite.run.provenance import COMPUTING_PACKAGES, digest_at_commit
 
 UNCOMMITTED = "unknown: uncommitted changes at its commit"
@@ -68,7 +69,7 @@ def section(runs: pd.DataFrame, methods: list[str], envs: list[str], display, en
     lines += ["", "| task | method | version per seed |", "|---|---|---|"]
     for env in envs:
         for method in methods:
-            of = runs[(runs.env == env) & (runs.algo == method)].sort_values("seed")
+            of = of_method(runs, env, method).sort_values("seed")
             if not of.empty:
                 lines.append(f"| {env_names.get(env, env)} | {display[method]} | "
                              + ", ".join(f"{r.seed}: {names.get(r.digest, 'unknown')}" for r in of.itertuples()) + " |")

@@ -1,5 +1,5 @@
-"""The numbers computed from evaluation curves, in one place: the report's tables and figures and the
-tuner's objective all read them from here.
+"""The numbers computed from evaluation curves (Max Average Return, the mean and spread over seeds, the area
+under a curve), for the report's tables and figures and the tuner's objective.
 
 Curves of several seeds are compared only at the points (steps, or episodes on discrete tasks) that every
 seed reached, so a seed whose curve is shorter shortens the average instead of biasing it.
@@ -28,16 +28,22 @@ class Cell:
     budget: int
 
 
+def of_method(frame: pd.DataFrame, env: str, method: str) -> pd.DataFrame:
+    """The rows of one method on one task: the one filter every table, figure and statistic uses."""
+    return frame[(frame.env == env) & (frame.algo == method)]
+
+
 def seed_table(curves: pd.DataFrame, x: str, y: str = "return_mean") -> pd.DataFrame:
     """`y` with one column per seed and one row per `x` that every seed reached, in order of `x`."""
     return curves.pivot_table(index=x, columns="seed", values=y).sort_index().dropna()
 
 
 def mean_and_std(curves: pd.DataFrame, x: str, y: str) -> pd.DataFrame:
-    """Mean and sample std over seeds at every x that all seeds reached, and the number of seeds."""
+    """Mean and sample std over seeds at every x that all seeds reached, the seeds' lowest and highest value
+    there, and the number of seeds."""
     table = seed_table(curves, x, y)
     return pd.DataFrame({"mean": table.mean(axis=1), "std": table.std(axis=1, ddof=SPREAD_DDOF),
-                         "seeds": table.shape[1]})
+                         "low": table.min(axis=1), "high": table.max(axis=1), "seeds": table.shape[1]})
 
 
 def max_average_return(curves: pd.DataFrame, x: str = "step") -> Cell | None:

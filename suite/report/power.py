@@ -28,6 +28,7 @@ import pandas as pd
 
 from suite.matrix.experiment import Experiment
 from suite.report import compare, factorial
+from suite.report.metrics import of_method
 
 SIMULATIONS = 500
 """Simulated families per number of seeds: the power's standard error is at most 0.5/√500 ≈ 0.022."""
@@ -133,7 +134,7 @@ def hours_per_run(experiment: Experiment, stores: list[Path]) -> Callable[[str, 
 
 
 def _scores(scores: pd.DataFrame, env: str, method: str) -> np.ndarray:
-    return scores.loc[(scores.env == env) & (scores.algo == method), "score"].to_numpy(float)
+    return of_method(scores, env, method)["score"].to_numpy(float)
 
 
 def analyse(scores: pd.DataFrame, questions: list[Question], max_seeds: int, target: float,

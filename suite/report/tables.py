@@ -10,7 +10,7 @@ from importlib import resources
 import numpy as np
 import pandas as pd
 
-from suite.report.metrics import Cell, max_average_return
+from suite.report.metrics import Cell, max_average_return, of_method
 
 PAPER_SEEDS = 5
 
@@ -20,9 +20,7 @@ def table1(evaluations: pd.DataFrame, envs, methods, x: str = "step") -> dict[tu
     cells = {}
     for env in envs:
         for method in methods:
-            rows = evaluations[(evaluations.env == env) & (evaluations.algo == method)] if not evaluations.empty \
-                else evaluations
-            cells[(env, method)] = max_average_return(rows, x)
+            cells[(env, method)] = max_average_return(of_method(evaluations, env, method), x)
     return cells
 
 
@@ -111,8 +109,10 @@ def cells_frame(cells: dict, display: dict[str, str]) -> pd.DataFrame:
                           "best": method in best.get(env, ())} for (env, method), c in cells.items()])
 
 
-def render_published(fmt: str) -> str:
+def render_published(fmt: str, tasks: list[str] | None = None) -> str:
+    """The published table in the paper's layout, of `tasks` (display names) only where given."""
     frame = published()
+    frame = frame if tasks is None else frame[frame.env.isin(tasks)]
     envs = list(dict.fromkeys(frame["env"]))
     methods = list(dict.fromkeys(frame["method"]))
     text = lambda r: f"{r['max_average_return']:g}" + ("" if pd.isna(r['std']) else f" ± {r['std']:g}")

@@ -1,0 +1,18 @@
+"""Which code and which package versions computed the runs (suite.report.identity)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from suite.report import identity
+from suite.report.record import Record
+from suite.report.sections import Part
+from suite.report.sections.comparisons import comparisons
+
+
+def write(record: Record, out: Path) -> Part:
+    experiment, done = record.experiment, record.planned(record.done)
+    lines = identity.section(done, experiment.method_names(), experiment.envs(), record.md_names, record.task_names)
+    tests = [(c.env, c.method, c.baseline) for c in experiment.claims] + [
+        (r.env, r.method, r.baseline) for r in comparisons(record).itertuples()]
+    return Part(lines + identity.versions_section(done, tests, record.md_names, record.task_names))

@@ -1,0 +1,15 @@
+"""What more seeds would resolve: the power of the suite's own verdict rule per question (suite.report.power)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from suite.report import power
+from suite.report.record import Record
+from suite.report.sections import Part
+
+
+def write(record: Record, out: Path) -> Part:
+    lines, files = power.section(record.experiment, record.planned(record.scores), record.stores, record.md_names,
+                                 record.task_names, out)
+    return Part(lines, files)
