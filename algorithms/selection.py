@@ -1,7 +1,9 @@
 """Active sample selection (Algorithm 1): keep the most significant step of every interval of K steps.
 
-Pure functions over one episode's per-step tensors, so that the scores of a whole episode are computed
-in one batched pass at its end (the same choice as the per-step loop of Algorithm 1).
+Functions over one episode's per-step tensors, so that the scores of a whole episode are computed in one
+batched pass at its end (the same choice as the per-step loop of Algorithm 1); `IntervalSelector`,
+`ActiveSelection` and the `SelectsSteps` mixin hold the state across episodes (the K of each episode, the
+random generator, the last trace) for the agents that select.
 """
 
 from __future__ import annotations

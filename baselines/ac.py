@@ -9,7 +9,8 @@ default are in docs/method.md, "The discrete actor-critic's schedule"):
   learning rates under A2C's RMSprop and gradient clipping (what made it reach CliffWalking's optimum on
   every seed, as A2C does; Adam without clipping stays on the safe detour);
 - `episode`: at each episode end, `epochs` passes over that episode's transitions in consecutive batches
-  of `batch_size` (the suite's reading before round 3; passes 2 and on use samples of an older policy).
+  of `batch_size` (an earlier reading of the paper, kept to compare; passes 2 and on use samples of an older
+  policy).
 
 Both learn on-policy from the current episode only: replaying old transitions without importance weights
 lets −log π(a|s)·δ of actions the policy has since abandoned grow without bound (the suite's first
@@ -49,8 +50,8 @@ class ACConfig:
     critic_lr: float = param(1e-2, "learning rate of the critic (paper)", low=0, low_open=True)
     schedule: Schedule = param("step", "step: one TD(0) update on each transition as it arrives (the paper's "
                                "vanilla actor-critic; the default, measured: docs/method.md); episode: at each "
-                               "episode end, `epochs` passes over the episode in batches of `batch_size` (the "
-                               "suite's reading before round 3)")
+                               "episode end, `epochs` passes over the episode in batches of `batch_size` (an "
+                               "earlier reading of the paper)")
     batch_size: int = param(100, "transitions per gradient step under the episode schedule (paper)", low=1)
     epochs: int = param(4, "passes over each episode's transitions at its end, episode schedule (docs/method.md)",
                         low=1)

@@ -167,13 +167,14 @@ def test_the_first_algorithm_recipe_in_docs_gives_a_working_double_dqn_as_writte
     registry = repo / "suite" / "data" / "algorithms.toml"
     registry.write_text(registry.read_text() + "\n" + toml_blocks[0])
     shutil.copytree(ROOT / "tests", repo / "tests", ignore=shutil.ignore_patterns("__pycache__"))
-    (repo / "tests" / "test_ddqn.py").write_text(test)
+    shutil.copy(ROOT / "pyproject.toml", repo / "pyproject.toml")         # the tests' paths and markers
+    (repo / "tests" / "baselines" / "test_ddqn.py").write_text(test)
     # its own test, and a fast selection of the suite's that runs over every registered algorithm
-    tested = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rA", "tests/test_ddqn.py",
-                             "tests/test_agent_state.py"],
+    tested = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rA", "tests/baselines/test_ddqn.py",
+                             "tests/run/test_agent_state.py"],
                             cwd=repo, capture_output=True, text=True, timeout=600)
     assert tested.returncode == 0, tested.stdout[-3000:] + tested.stderr[-2000:]
-    assert "PASSED tests/test_agent_state.py" in tested.stdout and "[ddqn]" in tested.stdout
+    assert "PASSED tests/run/test_agent_state.py" in tested.stdout and "[ddqn]" in tested.stdout
     assert "ddqn" in suite_cli("list", "algos", cwd=repo, check=True).stdout
     results = tmp_path / "results"
     for algo in ("ddqn", "dqn"):
@@ -182,3 +183,60 @@ def test_the_first_algorithm_recipe_in_docs_gives_a_working_double_dqn_as_writte
     read = lambda algo, name: pd.read_csv(results / "smoke" / "CartPole-v1" / algo / "seed-0" / name)
     assert read("ddqn", "episodes.csv")["updates"].max() > 0 and read("dqn", "episodes.csv")["updates"].max() > 0
     assert not read("ddqn", "episodes.csv")["losses/td"].equals(read("dqn", "episodes.csv")["losses/td"])
+
+
+NAMED_HERE = {("suite/envs/registry.py", "quick"): "DEFAULT_PROFILE, the one place the default profile is chosen",
+              ("suite/matrix/experiment.py", "paper"): "the default experiment's name, and a claim's `paper` key"}
+"""The only string constants of suite/ that spell a registered algorithm or profile, and why."""
+
+
+def test_suite_code_names_no_algorithm_and_no_profile():
+    """Methods, profiles and experiments are data: an algorithm's own columns come from its agent
+    (FIGURE_COLUMNS), the default profile from one constant; no other line of suite/ names one."""
+    from suite.envs.registry import profiles
+    from suite.methods.registry import algorithms
+    names = set(algorithms()) | set(profiles())
+    found = []
+    for path in sorted((ROOT / "suite").rglob("*.py")):
+        where = str(path.relative_to(ROOT))
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Constant) and node.value in names and (where, node.value) not in NAMED_HERE:
+                found.append(f"{where}:{node.lineno} names {node.value!r}")
+    assert not found, "\n".join(found)
+
+
+def test_the_figure_kinds_an_experiment_accepts_are_exactly_the_registered_drawers():
+    from suite.matrix.experiment import figure_kinds
+    from suite.report import kinds
+    registered = figure_kinds()
+    assert registered and all(callable(kinds.drawer(kind)) for kind in registered)
+    for kind, row in registered.items():
+        assert set(row) == {"draw", "description"}, kind
+
+
+def draw_scatter_of_scores(record, figure, path):
+    """A figure kind as a user adds one: a function and a registry row."""
+    import matplotlib.pyplot as plt
+    from suite.report.kinds import Drawn
+    fig, ax = plt.subplots()
+    ax.scatter(record.scores.seed, record.scores.score)
+    fig.savefig(path.with_suffix(".png"))
+    fig.savefig(path.with_suffix(".pdf"))
+    plt.close(fig)
+    return Drawn(notes=[f"{len(record.scores)} final scores scattered"])
+
+
+def test_a_figure_kind_joins_by_one_registry_row(tmp_path, monkeypatch):
+    from test_report import write_run
+    from suite.matrix import experiment
+    from suite.report.build import build_report
+    rows = {**experiment.figure_kinds(), "scatter": {"draw": "test_architecture:draw_scatter_of_scores",
+                                                     "description": "every final score against its seed"}}
+    monkeypatch.setattr(experiment, "figure_kinds", lambda: rows)
+    monkeypatch.setattr("suite.report.kinds.figure_kinds", lambda: rows)
+    write_run(tmp_path / "results", "Hopper-v5", "td3", 0, [0, 100, 200, 300])
+    chosen = experiment.parse({"matrix": [{"envs": ["Hopper-v5"], "methods": ["td3"]}],
+                               "figures": [{"name": "fig_scatter", "kind": "scatter", "envs": ["Hopper-v5"]}]}, "mine")
+    build_report(tmp_path / "results", chosen, tmp_path / "report")
+    assert (tmp_path / "report" / "fig_scatter.png").stat().st_size > 0
+    assert "1 final scores scattered" in (tmp_path / "report" / "README.md").read_text()

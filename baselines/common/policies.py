@@ -53,8 +53,3 @@ def td0_target(reward: torch.Tensor, terminated: torch.Tensor, next_value: torch
     """The one-step TD target r + γ (1 − terminated) V(s′) (`eq:deltat` without the −V(s))."""
     return reward + gamma * (1.0 - terminated) * next_value
 
-
-def td0_error(reward: torch.Tensor, terminated: torch.Tensor, value: torch.Tensor, next_value: torch.Tensor,
-              gamma: float) -> torch.Tensor:
-    """δ_t = r_t + γ (1 − terminated) V(s_{t+1}) − V(s_t) (`eq:deltat`): the actor-critic's advantage."""
-    return td0_target(reward, terminated, next_value, gamma) - value

@@ -16,6 +16,8 @@ from suite.core import config as cfg
 from suite.core.agent import EnvInfo, Transition
 from suite.methods.registry import algorithm
 
+pytestmark = pytest.mark.pinned
+
 OBS, ACT = 3, 2
 BOX = gym.spaces.Box(-2.0, 2.0, (ACT,), np.float32)          # a half-range of 2: a forgotten scale shows
 

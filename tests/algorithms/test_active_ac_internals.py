@@ -11,6 +11,8 @@ from algorithms.selection import argmax_in_intervals, selection_score
 from algorithms.thinning import gaps_and_accumulated_rewards
 from test_ac_step_schedule import agent_of, transition
 
+pytestmark = pytest.mark.pinned
+
 
 def rewarded(t: int, terminated: bool = False):
     """transition(t) with a reward that differs per step, so that δ² differs per step."""

@@ -107,6 +107,7 @@ def test_a_changed_file_an_alien_file_and_garbage_are_each_refused_by_name(tmp_p
 
 def run_dir_with_two_checkpoints(tmp_path) -> RunDir:
     run_dir = RunDir(tmp_path / "run")
+    run_dir.path.mkdir()
     rng = np.random.default_rng(0)
     save_at(run_dir.checkpoint, 100, rng)
     save_at(run_dir.checkpoint, 200, rng)

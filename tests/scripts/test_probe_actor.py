@@ -16,7 +16,7 @@ from suite.envs.registry import make_env
 from suite.run import checkpoint
 from suite.run.policy import load_agent, stored_run
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "probe_actor.py"
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "probe_actor.py"
 
 
 def smoke_run(results: Path, algo: str, env: str, *sets: str) -> Path:

@@ -12,6 +12,8 @@ from baselines.common.metrics import mean_metrics
 from baselines.common.networks import DeterministicActor, adam
 from test_ac_step_schedule import agent_of, hand_set, transition
 
+pytestmark = pytest.mark.pinned
+
 
 def test_the_actor_critic_losses_are_the_td0_regression_and_minus_log_pi_delta_minus_c_entropy(tmp_path):
     """Catches: the entropy bonus with the wrong sign, δ dividing log π, or a metric under another name.
@@ -75,7 +77,7 @@ def test_ddpg_regresses_on_its_target_networks_one_step_value_and_steps_the_acto
     import copy
 
     from baselines.common.batch import Batch
-    from test_updates_pinned import OBS as OBS_C, agent_of as continuous_agent
+    from test_updates import OBS as OBS_C, agent_of as continuous_agent
     agent = continuous_agent("ddpg", tmp_path, gamma=0.5, actor_lr=1e-4)
     with torch.no_grad():                                          # online ≠ target networks
         for p in [*agent.critic.parameters(), *agent.actor.parameters()]:
@@ -213,7 +215,7 @@ def test_dqn_explores_from_its_own_seed_only_when_asked_and_logs_its_epsilon(tmp
 
 def test_off_policy_metrics_are_the_mean_of_the_updates_that_report_them(tmp_path):
     """Catches: a metric summed, subtracted or counted wrongly over an episode's updates."""
-    from test_updates_pinned import agent_of as continuous_agent
+    from test_updates import agent_of as continuous_agent
     agent = continuous_agent("td3", tmp_path)
     values = iter([{"a": torch.tensor(1.0), "b": torch.tensor(4.0)}, {"a": torch.tensor(2.0)},
                    {"a": torch.tensor(6.0), "b": torch.tensor(8.0)}])

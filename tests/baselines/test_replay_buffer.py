@@ -9,6 +9,8 @@ import torch
 
 from baselines.common.replay import ReplayBuffer, replay_capacity
 
+pytestmark = pytest.mark.pinned
+
 FIELDS = {"obs": ((2,), np.float32), "reward": ((), np.float32)}
 
 

@@ -122,6 +122,7 @@ def test_the_estimate_takes_rates_from_the_same_profile_then_a_stand_in_never_fr
     def finished(profile: str, steps: int, seconds: float, method: str = "td3", algo: str = "td3",
                  env: str = "Hopper-v5") -> None:
         directory = tmp_path / profile / env / method / "seed-0"
+        directory.mkdir(parents=True, exist_ok=True)
         store.write_json(directory / "config.json", {"run": {"budget": steps, "unit": "steps", "algo": algo},
                                                      "provenance": {"commit": "abc"}})
         store.write_json(directory / "status.json", {"state": "done", "env_steps": steps, "episodes": 1,

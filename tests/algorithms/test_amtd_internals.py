@@ -11,7 +11,9 @@ import torch.nn.functional as F
 from algorithms.adaptive_target import adaptive_target, multi_step_backups
 from suite.core.agent import EnvInfo
 from test_amtd import agent_with_two_episodes, targets
-from test_updates_pinned import BOX, OBS, agent_of, transitions
+from test_updates import BOX, OBS, agent_of, transitions
+
+pytestmark = pytest.mark.pinned
 
 
 @pytest.mark.parametrize("context, lookahead, has_classifier", [("on", 3, True), ("on", 2, True), ("off", 3, False),

@@ -2,7 +2,7 @@
 
 import torch
 
-from baselines.common.policies import returns_to_go, td0_error, td0_target
+from baselines.common.policies import returns_to_go, td0_target
 from baselines.common.targets import q_learning_target
 from baselines.dqn import DQNConfig, epsilon_at
 
@@ -13,12 +13,11 @@ def test_returns_to_go_discount_each_later_reward():
     torch.testing.assert_close(returns_to_go(rewards, 0.5), torch.tensor([1.375, 0.75, 1.5, -1.0]))
 
 
-def test_td0_target_and_advantage():
+def test_td0_target_bootstraps_until_termination():
     reward, terminated = torch.tensor([1.0, 1.0]), torch.tensor([0.0, 1.0])
-    value, next_value = torch.tensor([5.0, 2.0]), torch.tensor([4.0, 4.0])
-    # bootstrap: 1 + 0.9*4 = 4.6, δ = 4.6 - 5 = -0.4 ; terminated: 1, δ = 1 - 2 = -1
+    next_value = torch.tensor([4.0, 4.0])
+    # bootstrap: 1 + 0.9*4 = 4.6; terminated: 1
     torch.testing.assert_close(td0_target(reward, terminated, next_value, 0.9), torch.tensor([4.6, 1.0]))
-    torch.testing.assert_close(td0_error(reward, terminated, value, next_value, 0.9), torch.tensor([-0.4, -1.0]))
 
 
 def test_dqn_target_stops_at_termination_but_bootstraps_after_truncation():

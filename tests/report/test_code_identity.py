@@ -9,7 +9,7 @@ import pytest
 from suite.report.identity import NOT_HERE, UNCOMMITTED, section, with_digests
 from suite.run.provenance import COMPUTE_PATHS, digest_at_commit, running_code_digest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _head() -> str:

@@ -123,7 +123,7 @@ def test_provenance_is_clean_after_a_report_and_names_changed_code(tmp_path):
     for folder in ("suite/run", "reports"):
         (repo / folder).mkdir(parents=True)
     (repo / "suite" / "x.py").write_text("a = 1\n")
-    (repo / "suite" / "run" / "provenance.py").write_text((Path(__file__).resolve().parents[1] / "suite" / "run" / "provenance.py")
+    (repo / "suite" / "run" / "provenance.py").write_text((Path(__file__).resolve().parents[2] / "suite" / "run" / "provenance.py")
                                                   .read_text())
     (repo / "reports" / "index.md").write_text("old\n")
     git = lambda *args: subprocess.run(["git", "-c", "user.email=t@t", "-c", "user.name=t", *args], cwd=repo,

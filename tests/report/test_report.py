@@ -24,6 +24,7 @@ CURVES = {
 def write_run(results: Path, env: str, algo: str, seed: int, returns: list[float], step: int = 5000) -> None:
     run_dir = results / "quick" / env / algo / f"seed-{seed}"
     budget = step * (len(returns) - 1)
+    run_dir.mkdir(parents=True)
     store.write_json(run_dir / "config.json", {"run": {"budget": 20_000, "unit": "steps", "algo": algo},
                                                "provenance": {"commit": "abc123"}})
     store.write_json(run_dir / "status.json", {"state": "done", "env_steps": budget, "episodes": 10,
@@ -78,6 +79,7 @@ def test_report_marks_the_best_in_bold_and_labels_the_published_block(synthetic,
 def test_the_selection_figure_is_drawn_from_a_stored_amtd_trace(synthetic, tmp_path):
     trace = [{"t": t, "interval": 4, "td_term": 1.0 + t % 4, "policy_term": 2.0, "score": 1.2 + t % 4,
               "selected": t % 4 == 3} for t in range(20)]
+    (synthetic / "quick" / "Hopper-v5" / "amtd" / "seed-0" / "traces").mkdir()
     store.write_table(synthetic / "quick" / "Hopper-v5" / "amtd" / "seed-0" / "traces" / "episode-7.csv", trace)
     out = tmp_path / "report"
     suite_cli("report", "--results", str(synthetic), "--profile", "quick", "--out", str(out), check=True)
@@ -264,7 +266,7 @@ def test_a_flat_curve_is_not_magnified_into_apparent_learning():
 def test_a_curves_figure_says_what_its_bands_are_from_the_seeds_it_has():
     from suite.report.figures import spread_note
     assert spread_note({1}) == "\n(one seed each: no spread to show)"
-    assert spread_note({3, 5}) == "\n(shaded: ± 1 sample std over seeds)"
+    assert spread_note({3, 5}) == "\n(shaded: ± 1 sample std over seeds, cut to the seeds' own range)"
     assert "where a method has more than one" in spread_note({1, 3}) and spread_note(set()) == ""
 
 
@@ -400,3 +402,53 @@ def test_blocks_that_share_a_task_or_a_method_are_one_table1_with_the_best_over_
                         "| DDPG | 939.90 ± 1.00 | missing |"]
     assert joined([continuous, discrete, others | {("CartPole-v1", "ddpg"): cell(9.0)}]) == [
         continuous | discrete | others | {("CartPole-v1", "ddpg"): cell(9.0)}]     # one block joins two tables
+
+
+def test_a_band_never_shows_a_return_no_seed_had():
+    from suite.report.figures import band_high, band_low
+    from suite.report.metrics import mean_and_std
+    # CartPole-like: two seeds at 500 and one at 20: mean 340, std 277 → the band would reach 617 and 63
+    curves = pd.DataFrame({"seed": [0, 1, 2], "step": [1, 1, 1], "return_mean": [500.0, 500.0, 20.0]})
+    stats = mean_and_std(curves, "step", "return_mean")
+    assert band_high(stats).item() == 500.0 and band_low(stats).item() == pytest.approx(340 - 277.128, abs=1e-3)
+
+
+def test_the_registered_methods_colours_are_far_apart():
+    import itertools
+    import matplotlib.colors
+    from suite.methods.registry import algorithms
+    from suite.report.figures import palette
+    colours = palette(list(algorithms()), fixed=list(algorithms()))
+    rgb = {m: np.array(matplotlib.colors.to_rgb(c)) for m, c in colours.items()}
+    closest = min(np.abs(rgb[a] - rgb[b]).sum() for a, b in itertools.combinations(rgb, 2))
+    assert closest > 0.3          # actor-critic's purple and DQN's pink were 0.27 apart
+
+
+def test_a_discrete_only_report_shows_no_published_continuous_table_and_no_nan_spread(tmp_path):
+    from suite.matrix import experiment
+    from suite.report.build import build_report
+    results = tmp_path / "results"
+    for algo, seed, returns in (("dqn", 0, [10, 200, 300, 400]), ("ac", 0, [10, 20, 30, 40])):
+        write_run(results, "CartPole-v1", algo, seed, returns)
+    chosen = experiment.parse({"profile": {"name": "quick", "extends": "quick", "budgets": {"CartPole-v1": 20_000}},
+                               "compare": [["dqn", "ac"]],
+                               "matrix": [{"envs": ["CartPole-v1"], "methods": ["dqn", "ac"]}]}, "discrete-only")
+    build_report(results, chosen, tmp_path / "report")
+    readme = (tmp_path / "report" / "README.md").read_text()
+    assert "has none of this experiment's tasks" in readme and "Method (published)" not in readme
+    assert not (tmp_path / "report" / "table1_published.md").exists()
+    assert "± nan" not in readme
+
+
+def test_the_untrained_evaluation_stands_beside_each_task(synthetic, tmp_path):
+    from suite.matrix import experiment
+    from suite.report.build import build_report
+    write_run(synthetic, "Ant-v5", "td3", 0, [990, 700, 750, 760])       # ends below its own start
+    write_run(synthetic, "Ant-v5", "td3", 1, [980, 1000, 1100, 1200])
+    chosen = experiment.parse({"profile": {"name": "quick", "extends": "quick",
+                                           "budgets": {"Ant-v5": 20_000, "Hopper-v5": 20_000}},
+                               "matrix": [{"envs": ["Hopper-v5", "Ant-v5"], "methods": ["amtd", "td3"]}]}, "start")
+    build_report(synthetic, chosen, tmp_path / "report")
+    readme = (tmp_path / "report" / "README.md").read_text()
+    line = next(l for l in readme.splitlines() if l.startswith("| Ant |") and "to" in l)
+    assert "980.0 to 990.0" in line and line.endswith("| 1 of 2 |")

@@ -8,7 +8,9 @@ import torch
 
 from algorithms.selection import IntervalSelector, argmax_in_intervals, selection_score
 from baselines.common.batch import Batch
-from test_updates_pinned import ACT, OBS, agent_of, transitions
+from test_updates import ACT, OBS, agent_of, transitions
+
+pytestmark = pytest.mark.pinned
 
 
 def one_episode(count: int = 7, seed: int = 3) -> Batch:
