@@ -97,7 +97,7 @@ def test_a_finished_table_cut_in_half_is_skipped_by_every_reader_with_its_name(t
 
 def test_a_run_with_no_finished_episode_is_reported_without_a_crash(tmp_path):
     suite_cli("run", "--algo", "td3", "--env", "InvertedPendulum-v5", "--profile", "smoke", "--steps", "10",
-              "--results", str(tmp_path), "--set", *SMALL_NETS, check=True)
+              "--results", str(tmp_path), "--set", *SMALL_NETS, "batch_size=5", check=True)  # a batch the budget holds
     report = suite_cli("report", "--results", str(tmp_path), "--profile", "smoke", "--out", str(tmp_path / "r"))
     assert report.returncode == 0, report.stderr
 

@@ -17,7 +17,7 @@ from suite.core import config as cfg
 from suite.core.errors import UsageError, shown
 from suite.envs.registry import DEFAULT_PROFILE
 from suite.report.staging import check_out
-from suite.tune.space import DEFAULT_SPACE, OBJECTIVES, PRUNERS, SAMPLERS, build_space, field_of
+from suite.tune.space import DEFAULT_SPACE, OBJECTIVES, PRUNERS, SAMPLERS, build_space, field_of, to_overrides
 
 STUDY_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
@@ -102,6 +102,13 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
             raise UsageError(f"{name} is both searched and fixed with --set; drop one")
     unit = [build_spec(args.algo, args.env, seed, args.profile, steps=args.steps, episodes=args.episodes,
                        overrides=fixed, device=args.device, threads=args.threads).plan.unit for seed in seeds][0]
+    for dimension in dimensions:        # every trial must be able to learn within the budget, its extremes too
+        for value in dimension.extremes():
+            try:
+                build_spec(args.algo, args.env, seeds[0], args.profile, steps=args.steps, episodes=args.episodes,
+                           overrides={**fixed, **to_overrides({dimension.name: value})})
+            except UsageError as error:
+                raise UsageError(f"the search space's {dimension.name} = {value}: {error}; narrow it with --space") from None
     storage = args.storage or f"sqlite:///{args.results / 'tune' / 'optuna.db'}"
     spec = TuneSpec(algo=args.algo, env=args.env, profile=args.profile, steps=args.steps, episodes=args.episodes,
                     seeds=tuple(seeds), dimensions=tuple(dimensions), fixed=fixed, study=study_name, storage=storage,

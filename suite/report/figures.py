@@ -404,9 +404,10 @@ def context_figure(episodes: pd.DataFrame, method: str, path: Path, env_names: d
     for ax in axes.flat[len(drawn):]:
         ax.set_visible(False)
     waiting = [env_names.get(env, env) for env in envs if env not in drawn]
-    fig.suptitle(f"{method}: how often the context classifier keeps each n-step return in the averaged target "
-                 "(b_j = 1: kept; the 1-step return is always kept; mean over seeds)"
-                 + (f"\n(no update yet, so nothing to show: {', '.join(waiting)})" if waiting else ""), fontsize=10)
+    title = textwrap.fill(f"{method}: how often the context classifier keeps each n-step return in the averaged "
+                          "target (b_j = 1: kept; the 1-step return is always kept; mean over seeds)", 60 * ncols)
+    fig.suptitle(title + (f"\n(no update yet, so nothing to show: {', '.join(waiting)})" if waiting else ""),
+                 fontsize=10)
     fig.tight_layout()
     save(fig, path)
     return drawn

@@ -196,8 +196,11 @@ class Run:
                 self.viewer.close()
 
     def _start(self) -> None:
-        """Seed, build the environments and the agent, and resume from the latest checkpoint if any."""
+        """Seed, build the environments and the agent, and resume from the latest checkpoint if any. The run's
+        start is the one moment its directory is made (a replay into a scratch store needs it); no later write
+        recreates it."""
         spec, plan, seed = self.spec, self.spec.plan, self.spec.key.seed
+        self.dir.path.mkdir(parents=True, exist_ok=True)
         torch.manual_seed(derive_seed(seed, "torch"))
         self.rng = np.random.default_rng(derive_seed(seed, "harness"))
         self.rendering = spec.viewer is not None and spec.viewer.frames

@@ -138,6 +138,7 @@ def claim_trial_root(spec: "TuneSpec") -> None:
                              f"its trial directories are not this storage's ({mine}): choose another --study, "
                              "another --results, or that --storage")
         return
+    spec.trial_root.mkdir(parents=True, exist_ok=True)
     store.write_json(owner, {"storage": mine, "study": spec.study})
 
 

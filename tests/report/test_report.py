@@ -303,7 +303,7 @@ def test_a_metric_figure_draws_the_smoothed_column_and_names_who_does_not_record
     panel, not drawn as a missing run); a method without runs is the usual missing one."""
     from suite.report import figures
     drawn = {}
-    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.setdefault("fig", fig))
+    monkeypatch.setattr(figures, "save", lambda fig, path: drawn.setdefault("fig", fig))
     runs = pd.DataFrame([{"seed": seed, "episode": e, "return": 1.0, "policy/entropy": float(e + 10 * seed)}
                          for seed in (0, 1) for e in range(1, 21)])
     dqn = runs.drop(columns="policy/entropy").assign(**{"explore/epsilon": 0.1})
@@ -360,7 +360,7 @@ def test_a_curve_hidden_under_another_is_named_in_the_legend_and_all_coinciding_
     so the two under it say so in the legend; when every curve coincides one note says that instead."""
     from suite.report import figures
     drawn = []
-    monkeypatch.setattr(figures, "_save", lambda fig, path: drawn.append(fig))
+    monkeypatch.setattr(figures, "save", lambda fig, path: drawn.append(fig))
     flat = pd.DataFrame([{"seed": seed, "episode": e, "return": -200.0} for seed in (0, 1) for e in range(1, 21)])
     learning = flat.assign(**{"return": flat["episode"] * 5.0 - 200.0})
     display = {"active-ac": "Active TD", "ac": "AC", "reinforce": "R", "dqn": "DQN"}

@@ -26,7 +26,7 @@ DISCRETE = dict(budget=7, eval_every=3, eval_episodes=2)
 
 
 def continuous_spec(algo: str = "td3", sets: tuple[str, ...] = (), seed: int = 0, **plan):
-    spec = build_spec(algo, "InvertedPendulum-v5", seed, "smoke", steps=100, checkpoint_every_s=1e9,
+    spec = build_spec(algo, "InvertedPendulum-v5", seed, "smoke", steps=CONTINUOUS["budget"], checkpoint_every_s=1e9,
                       overrides=cfg.parse_assignments(["actor_hidden=[16]", "critic_hidden=[16]",
                                                        "batch_size=32", *sets]))
     return dataclasses.replace(spec, plan=dataclasses.replace(spec.plan, **{**CONTINUOUS, **plan}))

@@ -22,7 +22,8 @@ from suite.tune.space import build_space, parse_dimension, to_overrides
 from suite.tune.study import trial_value
 
 # Tiny trials: TD3-family runs of 1,000 steps on InvertedPendulum (smoke profile: evaluation every 500 steps).
-TRIAL = ["--env", "InvertedPendulum-v5", "--profile", "smoke", "--set", *SMALL_NETS]
+TRIAL = ["--env", "InvertedPendulum-v5", "--profile", "smoke", "--set", *SMALL_NETS, "batch_size=32"]
+"""A minibatch that K = 16 (the default space's largest) still fills within 1,000 steps."""
 
 
 def tune(*args: str, results: Path) -> subprocess.CompletedProcess:
