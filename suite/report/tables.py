@@ -53,7 +53,8 @@ def best_per_env(cells: dict) -> dict[str, set[str]]:
 
 
 def published() -> pd.DataFrame:
-    """The paper's Table 1, as published (suite/data/published_results.csv, copied from the paper's table)."""
+    """The paper's Table 1, as published (suite/data/published_results.csv, copied from the paper's table):
+    `env` the paper's name of a task, `task` the suite's environment id it is compared with (the join key)."""
     with resources.files("suite.data").joinpath("published_results.csv").open() as handle:
         return pd.read_csv(handle)
 
@@ -83,7 +84,7 @@ def render(cells: dict, display: dict[str, str], env_names: dict[str, str], fmt:
     best = best_per_env(cells)
     budgets = paper_budgets()
     latex = fmt == "latex"
-    rows = [[display[m]] + [_cell_text(cells[(e, m)], budgets.get(env_names[e]), m in best.get(e, ()), latex)
+    rows = [[display[m]] + [_cell_text(cells[(e, m)], budgets.get(e), m in best.get(e, ()), latex)
                             if (e, m) in cells else "—" for e in envs] for m in methods]
     header = ["Method"] + [env_names[e] for e in envs]
     if latex:
@@ -96,8 +97,9 @@ def render(cells: dict, display: dict[str, str], env_names: dict[str, str], fmt:
 
 
 def paper_budgets() -> dict[str, int]:
+    """Environment id → the paper's budget for it."""
     frame = published()
-    return dict(zip(frame["env"], frame["budget_steps"]))
+    return dict(zip(frame["task"], frame["budget_steps"]))
 
 
 def cells_frame(cells: dict, display: dict[str, str]) -> pd.DataFrame:
@@ -110,9 +112,9 @@ def cells_frame(cells: dict, display: dict[str, str]) -> pd.DataFrame:
 
 
 def render_published(fmt: str, tasks: list[str] | None = None) -> str:
-    """The published table in the paper's layout, of `tasks` (display names) only where given."""
+    """The published table in the paper's layout, of `tasks` (environment ids) only where given."""
     frame = published()
-    frame = frame if tasks is None else frame[frame.env.isin(tasks)]
+    frame = frame if tasks is None else frame[frame.task.isin(tasks)]
     envs = list(dict.fromkeys(frame["env"]))
     methods = list(dict.fromkeys(frame["method"]))
     text = lambda r: f"{r['max_average_return']:g}" + ("" if pd.isna(r['std']) else f" ± {r['std']:g}")

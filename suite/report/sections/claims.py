@@ -67,7 +67,7 @@ def _claim_row(record: Record, published: pd.DataFrame, claim, r, verdicts: list
     """One claim's row of its table; its verdict appended to `verdicts`."""
     name = record.task_names.get(claim.env, claim.env)
     method, baseline = record.md_names[claim.method], record.md_names[claim.baseline]
-    rows = published[published.env == name].set_index("method")
+    rows = published[published.task == claim.env].set_index("method")
     text = lambda m: (f"{rows.loc[m, 'max_average_return']:g}" + ("" if pd.isna(rows.loc[m, 'std'])
                       else f" ± {rows.loc[m, 'std']:g}")) if m in rows.index else "—"
     said = f"{method} {'beats' if claim.paper == 'gain' else 'loses to'} {baseline} on {name}"

@@ -47,5 +47,4 @@ def write(record: Record, out: Path) -> Part:
 
 
 def _published(record: Record) -> bool:
-    tasks = {record.task_names[env] for env in record.experiment.envs()}
-    return bool(set(tables.published().env) & tasks)
+    return bool(set(tables.published().task) & set(record.experiment.envs()))

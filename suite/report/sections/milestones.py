@@ -130,7 +130,7 @@ def write(record: Record, out: Path) -> Part:
     published = tables.published()
     for (env, method, baseline), rows in found.groupby(["env", "method", "baseline"], sort=False):
         name, names = record.task_names[env], record.md_names
-        shown = published[published.env == name].set_index("method")
+        shown = published[published.task == env].set_index("method")
         text = lambda m: (f"{shown.loc[record.names[m], 'max_average_return']:g} at "
                           f"{int(shown.loc[record.names[m], 'budget_steps']):,} steps"
                           if record.names[m] in shown.index else "—")

@@ -46,9 +46,9 @@ def _untrained(record: Record) -> list[str]:
 def write(record: Record, out: Path) -> Part:
     blocks = cells_per_table(record)
     measured_md = "\n".join(tables.render(c, record.md_names, record.task_names, "markdown") for c in blocks)
-    tasks = [record.task_names[env] for env in record.experiment.envs()]
+    tasks = record.experiment.envs()
     published = tables.published()
-    published = published[published.env.isin(tasks)]
+    published = published[published.task.isin(tasks)]
     for name, text in (("table1.md", measured_md),
                        ("table1.tex", "\n".join(tables.render(c, record.names, record.task_names, "latex")
                                                 for c in blocks))):
