@@ -147,15 +147,29 @@ def rate_of(rates: pd.DataFrame, spec) -> tuple[float, str]:
     return DEFAULT_RATES[spec.plan.spec.kind], "default"
 
 
+def _progress(run: PlannedRun, results: Path) -> int:
+    """What a resumable run has done already, in its budget's unit, as its status records it (0 where
+    nothing is stored or it cannot be read: the estimate then counts the whole budget)."""
+    if run.state != RunState.PARTIAL:
+        return 0
+    try:
+        status = store.read_status(run.key.directory(results)) or {}
+    except store.UnreadableFile:
+        return 0
+    done = status.get("episodes" if run.spec.plan.unit == "episodes" else "env_steps")
+    return int(done) if isinstance(done, int) and not isinstance(done, bool) and done > 0 else 0
+
+
 def estimate(runs: list[PlannedRun], results: Path) -> pd.DataFrame:
-    """Remaining compute per run in core-seconds: measured rates where they exist (`rate_of`), else
-    DEFAULT_RATES."""
+    """Remaining compute per run in core-seconds: what is left of its budget (a partial run's progress
+    counted off) at measured rates where they exist (`rate_of`), else DEFAULT_RATES."""
     rates = measured_rates(results)
     rows = []
     for run in runs:
         spec = run.spec
         rate, source = rate_of(rates, spec)
-        remaining = 0 if run.state in (RunState.DONE, RunState.CONFLICT) else spec.plan.budget
+        remaining = (0 if run.state in (RunState.DONE, RunState.CONFLICT)
+                     else max(spec.plan.budget - _progress(run, results), 0))
         rows.append({"env": spec.key.env, "algo": spec.key.algo, "seed": spec.key.seed, "budget": spec.plan.budget,
                      "unit": spec.plan.unit, "state": run.state, "rate": rate, "rate_source": source,
                      "core_seconds": remaining / rate})

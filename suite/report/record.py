@@ -25,8 +25,7 @@ from suite.run.state import RunState
 
 KEY = ["profile", "env", "algo", "seed"]
 COLUMNS = {
-    "runs": [*KEY, "algorithm", "display", "state", "reason", "budget", "unit", "env_steps", "episodes",
-             "wall_time_s", "steps_per_second", "starts", "commit", "code_digest", "path", "episodes_to_max_return"],
+    "runs": store.RUN_COLUMNS,
     "evaluations": [*KEY, "step", "episode", "return_mean"],
     "episodes": [*KEY, "episode", "step", "return"],
     "scores": ["env", "algo", "seed", "score"],

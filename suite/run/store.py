@@ -292,6 +292,12 @@ def _alive_here(status: dict) -> bool:
     return True
 
 
+RUN_COLUMNS = ["profile", "env", "algo", "seed", "algorithm", "display", "state", "reason", "budget", "unit",
+               "env_steps", "episodes", "wall_time_s", "steps_per_second", "starts", "commit", "code_digest", "path",
+               "episodes_to_max_return"]
+"""The columns of `load_runs`, every one present whatever the store holds (a store of corrupt runs only too)."""
+
+
 def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
     """One row per run: its key (algo: the method, a registered algorithm or a named variant), the
     algorithm, its display name, state, budget and timings. A `running` run whose process is gone is
@@ -328,7 +334,7 @@ def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
             reason = str(error) if isinstance(error, UnreadableFile) else f"{type(error).__name__}: {error}"
             warn(f"{run_dir} is corrupt: {reason}")
             rows.append({**_key_columns(key), "state": RunState.CORRUPT, "reason": reason, "path": str(run_dir)})
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=RUN_COLUMNS)
 
 
 RECORDED_ROWS = {"eval.csv": "evaluations", "episodes.csv": "episodes"}

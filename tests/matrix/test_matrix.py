@@ -170,3 +170,19 @@ def test_every_method_takes_gradient_updates_within_the_smoke_budget(tmp_path):
     for episodes in results.glob("smoke/*/*/seed-0/episodes.csv"):
         counted[episodes.parent.parent.name] = pd.read_csv(episodes)["updates"].max()
     assert set(counted) == set(algorithms()) and all(count > 0 for count in counted.values()), counted
+
+
+def test_the_estimate_counts_only_what_a_partial_run_has_left(tmp_path):
+    from suite.matrix.plan import DEFAULT_RATES, PlannedRun, estimate
+    from suite.run import store
+    from suite.run.runner import build_spec
+    from suite.run.state import RunState
+    spec = build_spec("td3", "Hopper-v5", 0, "smoke", steps=10_000)
+    directory = spec.key.directory(tmp_path)
+    directory.mkdir(parents=True)
+    store.write_json(directory / "status.json", {"state": "running", "env_steps": 4_000, "episodes": 30})
+    rows = estimate([PlannedRun(spec, RunState.PARTIAL), PlannedRun(spec, RunState.NEW)], tmp_path)
+    rate = DEFAULT_RATES["continuous"]
+    assert rows.core_seconds.tolist() == [pytest.approx(6_000 / rate), pytest.approx(10_000 / rate)]
+    store.write_json(directory / "status.json", {"state": "running", "env_steps": "garbage"})
+    assert estimate([PlannedRun(spec, RunState.PARTIAL)], tmp_path).core_seconds.item() == pytest.approx(10_000 / rate)
