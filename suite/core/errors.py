@@ -14,6 +14,13 @@ def shown(value: object, limit: int = SHOWN_CHARACTERS) -> str:
     return text if len(text) <= limit else f"{text[:limit]}… ({len(text):,} characters)"
 
 
+def described(value: object) -> str:
+    """A bad value's kind and the value, cut: 'a list ([1, 2])', 'a table ({...})' (a dict is a TOML or
+    JSON table)."""
+    kind = "table" if isinstance(value, dict) else type(value).__name__
+    return f"{'an' if kind[0] in 'aeiou' else 'a'} {kind} ({shown(value)})"
+
+
 def unknown(what: str, value: object, choices) -> UsageError:
     listed = ", ".join(sorted(str(c) for c in choices))
     if len(listed) > 20 * SHOWN_CHARACTERS:

@@ -16,7 +16,7 @@ from importlib import resources
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from suite.core.errors import UsageError, shown, unknown
+from suite.core.errors import UsageError, described, shown, unknown
 from suite.envs.registry import DEFAULT_PROFILE, Profile, env_spec, profile
 from suite.methods.registry import algorithm, algorithms, of_kind
 from suite.core.names import check_path_component
@@ -176,41 +176,36 @@ def load(name_or_path: str | Path | None = None) -> Experiment:
     return parse(data, path.stem, path)
 
 
-def _what(value) -> str:
-    kind = "table" if isinstance(value, dict) else type(value).__name__
-    return f"{'an' if kind[0] in 'aeiou' else 'a'} {kind} ({shown(value)})"
-
-
 def _strings(where: str, value) -> tuple[str, ...]:
     if not isinstance(value, list) or not value or not all(isinstance(v, str) for v in value):
-        raise UsageError(f"{where} must be a non-empty list of names, got {_what(value)}")
+        raise UsageError(f"{where} must be a non-empty list of names, got {described(value)}")
     return tuple(value)
 
 
 def _seeds(where: str, value) -> tuple[int, ...]:
     if (not isinstance(value, list) or not value
             or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in value)):
-        raise UsageError(f"{where} must be a non-empty list of seeds (integers >= 0), got {_what(value)}")
+        raise UsageError(f"{where} must be a non-empty list of seeds (integers >= 0), got {described(value)}")
     return tuple(value)
 
 
 def _table(where: str, value, example: str) -> dict:
     """`value` where it is a TOML table, else UsageError naming the key and showing its form."""
     if not isinstance(value, dict):
-        raise UsageError(f"{where} must be a table, e.g. {example}; got {_what(value)}")
+        raise UsageError(f"{where} must be a table, e.g. {example}; got {described(value)}")
     return value
 
 
 def _tables(where: str, value, header: str) -> list[dict]:
     """`value` where it is an array of tables (`[[header]]` blocks), else UsageError."""
     if not isinstance(value, list) or not all(isinstance(row, dict) for row in value):
-        raise UsageError(f"{where} must be an array of tables, each under a [[{header}]] header; got {_what(value)}")
+        raise UsageError(f"{where} must be an array of tables, each under a [[{header}]] header; got {described(value)}")
     return value
 
 
 def _text(where: str, value) -> str:
     if not isinstance(value, str):
-        raise UsageError(f"{where} must be a string, got {_what(value)}")
+        raise UsageError(f"{where} must be a string, got {described(value)}")
     return value
 
 
@@ -226,7 +221,7 @@ def _profile(where: str, value, seeds) -> Profile:
     for env_id, budget in budgets.items():
         env_spec(env_id)
         if not isinstance(budget, int) or budget <= 0:
-            raise UsageError(f"{where}: the budget of {env_id} must be a positive integer, got {_what(budget)}")
+            raise UsageError(f"{where}: the budget of {env_id} must be a positive integer, got {described(budget)}")
     allowed = set(KEYS["profile"])
     if set(value) - allowed:
         raise unknown(f"key of {where}'s profile", sorted(set(value) - allowed)[0], allowed)
@@ -344,7 +339,7 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
     compare = []
     pairs = data.get("compare", [])
     if not isinstance(pairs, list):
-        raise UsageError(f"{where}: compare must be a list of pairs, e.g. [[\"amtd\", \"td3\"]]; got {_what(pairs)}")
+        raise UsageError(f"{where}: compare must be a list of pairs, e.g. [[\"amtd\", \"td3\"]]; got {described(pairs)}")
     for pair in pairs:
         if not isinstance(pair, list) or len(pair) != 2 or any(m not in methods for m in pair):
             raise UsageError(f"{where}: compare takes pairs of the experiment's methods, e.g. [\"amtd\", \"td3\"]; "
@@ -360,14 +355,14 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
         family = row.get("family", DEFAULT_FAMILY)
         if not isinstance(family, str) or not family.strip() or "\n" in family:
             raise UsageError(f"{where}: a claim's family is a one-line name (e.g. \"Table 1, against TD3\"); "
-                             f"got {_what(family)}")
+                             f"got {described(family)}")
         claims.append(Claim(row["env"], row["method"], row["baseline"], row["paper"], family.strip()))
     factorial = _factorial(data["factorial"], f"{where}: [factorial]", blocks) if "factorial" in data else None
     milestones = data.get("milestones", [])
     if (not isinstance(milestones, list) or not all(isinstance(m, int) and not isinstance(m, bool) and m > 0
                                                      for m in milestones) or milestones != sorted(set(milestones))):
         raise UsageError(f"{where}: milestones must be budget points in increasing order, e.g. [100000, 1000000]; "
-                         f"got {_what(milestones)}")
+                         f"got {described(milestones)}")
     return Experiment(name, description, prof, methods, tuple(blocks), tuple(figures),
                       tuple(compare), tuple(claims), source, factorial, tuple(milestones))
 
@@ -375,7 +370,7 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
 def _factor(value, where: str) -> Factor:
     if not isinstance(value, dict) or not isinstance(value.get("name"), str):
         raise UsageError(f"{where} must be a table with name and levels, e.g. {{ name = \"target\", levels = "
-                         f"[\"one-step\", \"adaptive\"] }}; got {_what(value)}")
+                         f"[\"one-step\", \"adaptive\"] }}; got {described(value)}")
     _only(value, set(KEYS["factorial.rows"]), where)
     return Factor(value["name"], _strings(f"{where} levels", value.get("levels")))
 

@@ -30,7 +30,7 @@ from typing import Any, Iterator
 import numpy as np
 import pandas as pd
 
-from suite.core.errors import UsageError
+from suite.core.errors import UsageError, described
 from suite.core.names import one_line
 from suite.run.state import RunState
 
@@ -209,16 +209,10 @@ def read_status(run_dir: Path) -> dict | None:
         return None
     status = read_json(path)
     if not isinstance(status, dict):
-        raise UnreadableFile(f"{path} holds {_shown(status)}, not a run's status (a JSON object)")
+        raise UnreadableFile(f"{path} holds {described(status)}, not a run's status (a JSON object)")
     if "state" not in status:
         raise UnreadableFile(f"{path} names no state")
     return status
-
-
-def _shown(value: Any) -> str:
-    """A stored value as an error shows it: its type and at most 60 characters of it."""
-    text = json.dumps(value, default=str)
-    return f"a {type(value).__name__} ({text[:60]}{'…' if len(text) > 60 else ''})"
 
 
 def _check_directory(run_dir: Path, config: dict) -> None:
@@ -312,7 +306,7 @@ def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
                 raise UnreadableFile(LOST_CONFIG.format(run_dir=run_dir))
             config = read_json(run_dir / "config.json")
             if not isinstance(config, dict) or not isinstance(config.get("run"), dict):
-                raise UnreadableFile(f"{run_dir / 'config.json'} holds {_shown(config)}, not a run's configuration")
+                raise UnreadableFile(f"{run_dir / 'config.json'} holds {described(config)}, not a run's configuration")
             run, method = config["run"], config.get("method", {})
             _check_directory(run_dir, config)
             state = status.get("state")
