@@ -81,6 +81,15 @@ def print_plan(table, chosen, args, console: Console) -> None:
                   f"{DEFAULT_RATES['discrete']:.0f} episodes/s (discrete) per core. Nothing was written.")
 
 
+def live_progress(status: dict, unit: str, since: float) -> int | None:
+    """A running run's progress in its budget's unit, from a status written since `since` (None otherwise): a
+    killed run's last status still says `running`, ahead of the checkpoint its resume rewinds to, until the
+    resumed process writes its own."""
+    if status.get("state") != RunState.RUNNING or status.get("updated", 0) < since:
+        return None
+    return status.get("episodes" if unit == "episodes" else "env_steps", 0)
+
+
 def _run_with_display(executor, todo, results: Path, console: Console, retry: bool) -> bool:
     progress = progress_bar(console)
     overall = progress.add_task("all runs", total=len(todo), unit="runs")
@@ -90,10 +99,9 @@ def _run_with_display(executor, todo, results: Path, console: Console, retry: bo
     def tick(active) -> None:
         active_keys = {spec.key for spec in active}
         for spec in active:
-            status = store.read_status(spec.key.directory(results)) or {}
-            if status.get("state") != RunState.RUNNING:
+            done = live_progress(store.read_status(spec.key.directory(results)) or {}, spec.plan.unit, started)
+            if done is None:
                 continue
-            done = status.get("episodes" if spec.plan.unit == "episodes" else "env_steps", 0)
             if spec.key not in tasks:
                 tasks[spec.key] = progress.add_task(f"  {spec.key.env}/{spec.key.algo}/seed-{spec.key.seed}",
                                                     total=spec.plan.budget, unit=spec.plan.unit)

@@ -46,6 +46,9 @@ class LoggedProgress(Progress):
             if not task.finished:
                 return
         last_time, last_done = self._logged[task_id]
+        if task.completed < last_done:                 # went back (a resume from an older checkpoint): a new window
+            self._logged[task_id] = (now, task.completed)
+            return
         if task_id in self._finished or (now - last_time < LOG_EVERY_S and not task.finished):
             return
         if task.finished:
