@@ -25,7 +25,8 @@ def add_parser(commands) -> None:
                           help="episodes to play (default: as many as the run's evaluations)")
     evaluate.add_argument("--seed", type=int, default=None,
                           help="seed of the first episode, the next ones +1 (default: the seeds of the run's last "
-                               "evaluation, so that a finished run's returns repeat it)")
+                               "evaluation, so that a finished run's returns repeat it where its agent learnt nothing "
+                               "since; eval says when it did)")
     evaluate.add_argument("--video", nargs="?", const="", default=None, metavar="PATH",
                           help="write the episodes as an MP4 (default PATH: RUN_DIR/videos/eval.mp4)")
     evaluate.add_argument("--render", choices=("human",), default=None, help="human: show the episodes in a window")
@@ -57,6 +58,22 @@ def _seed_directory(path: Path) -> Path:
         raise UsageError(f"{path} holds {len(seeds)} runs; give one of them: "
                          + ", ".join(str(p) for p in seeds[:10]) + (" ..." if len(seeds) > 10 else ""))
     return path
+
+
+def _since_last_evaluation(run_dir: Path, last, replayed: float) -> str:
+    """Why the stored agent may not score its run's last evaluation on the same seeds: the episode in progress
+    at that evaluation ended after it (the budget ended on its last step), and an agent that learns at an
+    episode's end (the per-episode schedule) learnt once more; else other versions than the run's."""
+    from suite.run.store import read_table
+    episodes = read_table(run_dir, "episodes.csv")
+    if episodes is not None and len(episodes) and int(episodes["episode"].iloc[-1]) >= int(last["episode"]):
+        return (f"; it was taken before the end of the run's last episode ({int(episodes['episode'].iloc[-1])}, at "
+                f"step {int(episodes['step'].iloc[-1])}), where an agent that learns at an episode's end (the "
+                "per-episode schedule) learnt once more: this is the final agent, not the one evaluated")
+    if replayed != float(last["return_mean"]):
+        return ("; this agent scores otherwise on the same seeds: the run was made under other package versions "
+                "or CPU kernels than these (its segments.json says which), or its files were changed")
+    return ""
 
 
 def run(args) -> int:
@@ -122,8 +139,9 @@ def run(args) -> int:
                   f"(min {result['return_min']:.2f}, max {result['return_max']:.2f}), mean length "
                   f"{result['length_mean']:.1f}", highlight=False)
     if seeds is None and evaluations is not None and len(evaluations):
-        console.print(f"the run's last evaluation (step {int(evaluations['step'].iloc[-1])}, same seeds): "
-                      f"{evaluations['return_mean'].iloc[-1]:.2f}", highlight=False)
+        last = evaluations.iloc[-1]
+        console.print(f"the run's last evaluation (step {int(last['step'])}, same seeds): {last['return_mean']:.2f}"
+                      + _since_last_evaluation(args.run_dir, last, result["return_mean"]), highlight=False)
     if writer is not None:
         console.print(f"video: {path} ({frames} frames at {args.fps} fps)")
     return 0

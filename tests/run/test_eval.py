@@ -25,6 +25,20 @@ def test_eval_repeats_the_last_evaluation_of_a_finished_run(algo, env, sets, res
     last = pd.read_csv(run_dir / "eval.csv")["return_mean"].iloc[-1]
     result = suite_cli("eval", str(run_dir), check=True)
     assert f"return {last:.2f}" in result.stdout and f"same seeds): {last:.2f}" in result.stdout
+    assert "final agent" not in result.stdout and "otherwise" not in result.stdout
+
+
+def test_eval_says_when_the_final_agent_learnt_after_the_last_evaluation(results):
+    """Reacher's 50-step episodes end on the budget's last step, after the evaluation taken there: the
+    per-episode schedule then learns from that episode, so the stored agent is not the one evaluated."""
+    smoke_run(results, "td3", "Reacher-v5", *SMALL_NETS)
+    run_dir = results / "smoke" / "Reacher-v5" / "td3" / "seed-0"
+    last = pd.read_csv(run_dir / "eval.csv").iloc[-1]
+    final_episode = pd.read_csv(run_dir / "episodes.csv").iloc[-1]
+    assert last["step"] == final_episode["step"] == 1000 and last["episode"] == final_episode["episode"]
+    result = suite_cli("eval", str(run_dir), check=True)
+    assert f"same seeds): {last['return_mean']:.2f}; it was taken before the end of the run's last episode" \
+        in " ".join(result.stdout.split()) and "not the one evaluated" in result.stdout
 
 
 def test_eval_writes_a_video_that_decodes_to_every_frame(results, tmp_path):
