@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import re
 import textwrap
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -17,6 +18,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 from suite.report.metrics import SPREAD_DDOF, mean_and_std, of_method  # noqa: E402
+from suite.report.words import plural  # noqa: E402
 
 SMOOTHING = 10
 LETTERS = "abcdefgh"
@@ -42,21 +44,34 @@ def palette(methods: list[str], fixed: list[str] = ()) -> dict[str, str]:
     return {method: matplotlib.colors.to_hex(chosen[method]) for method in methods}
 
 
-def _plural(count: int, word: str) -> str:
-    return f"{count} {word}" + ("" if count == 1 else "s")
+@dataclass(frozen=True)
+class Plotted:
+    """What a curves panel plots: its x and y columns and their labels."""
+    x: str
+    y: str
+    xlabel: str
+    ylabel: str
 
 
-def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours: dict[str, str], x: str, y: str,
-          title: str, xlabel: str, ylabel: str, legend_columns: int = 2, returns: bool = True) -> list[str]:
+EVALUATION = Plotted("step", "return_mean", "environment steps", "average evaluation return")
+
+
+def training(ylabel: str) -> Plotted:
+    """Smoothed per-episode values (`smoothed_training`) by episode."""
+    return Plotted("episode", "smoothed", "episode", ylabel)
+
+
+def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours: dict[str, str], plotted: Plotted,
+          title: str, legend_columns: int = 2, returns: bool = True) -> list[str]:
     """Mean ± std over seeds per method; the legend below the axes (it never covers a curve). Curves that
     coincide show only the one drawn last: the legend names it beside each one it hides, or a note says that
     every curve coincides. `returns`: the y axis is a return, kept to a readable span (`_keep_a_readable_span`)."""
     missing = [display[m] for m, frame in curves.items() if frame.empty]
-    stats = {m: mean_and_std(frame, x, y) for m, frame in curves.items() if not frame.empty}
+    stats = {m: mean_and_std(frame, plotted.x, plotted.y) for m, frame in curves.items() if not frame.empty}
     hidden_under = {m: group[-1] for group in coinciding({m: s["mean"] for m, s in stats.items()})
                     for m in group[:-1]}
     for method, curve in stats.items():
-        label = f"{display[method]} ({_plural(int(curve['seeds'].iloc[0]), 'seed')}"
+        label = f"{display[method]} ({plural(int(curve['seeds'].iloc[0]), 'seed')}"
         if method in hidden_under and len(hidden_under) < len(stats) - 1:
             label += f"; under {display[hidden_under[method]]}"
         ax.plot(curve.index, curve["mean"], color=colours[method], label=label + ")")
@@ -72,9 +87,9 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours:
     if stats and returns:
         _keep_a_readable_span(ax, np.concatenate([s["mean"].to_numpy() for s in stats.values()]))
     ax.set_title(title)
-    ax.set_xlabel(xlabel)
-    ax.set_ylabel(ylabel)
-    if x == "episode":
+    ax.set_xlabel(plotted.xlabel)
+    ax.set_ylabel(plotted.ylabel)
+    if plotted.x == "episode":
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     if len(missing) < len(curves):
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=legend_columns, frameon=False)
@@ -154,14 +169,13 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
         title = name if len(panels) == 1 else f"({letter}) {name}"     # one panel needs no letter
         if kind == "continuous" and metric is None:
             drawn = data[env]
-            missing[env] = _draw(ax, drawn, display, colours, "step", "return_mean", title,
-                                 "environment steps", "average evaluation return", 1 if single else 2)
+            missing[env] = _draw(ax, drawn, display, colours, EVALUATION, title, 1 if single else 2)
         else:
             drawn = {m: f for m, f in data[env].items() if f.empty or (column in f and f[column].notna().any())}
             smoothed = {m: smoothed_training(f, column) if not f.empty else f for m, f in drawn.items()}
             ylabel = f"{metric or 'training return'} (smoothed over {SMOOTHING})"
-            missing[env] = _draw(ax, smoothed, display, colours, "episode", "smoothed", title, "episode", ylabel,
-                                 1 if single else 2, returns=metric is None)
+            missing[env] = _draw(ax, smoothed, display, colours, training(ylabel), title, 1 if single else 2,
+                                 returns=metric is None)
             unrecorded = [display[m] for m in data[env] if m not in drawn]
             if unrecorded:
                 ax.text(0.98, 0.97, textwrap.fill(f"not recorded by: {'; '.join(unrecorded)}", width=48),
@@ -183,9 +197,8 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
     ylabel = f"training return (smoothed over {SMOOTHING}; exploring)"
     if to_max["episodes_to_max_return"].isna().all():
         fig, ax = plt.subplots(figsize=(7.0, 6.0))
-        missing = _draw(ax, smoothed, display, colours, "episode", "smoothed",
-                        f"{name}: smoothed training return\n(no run reached a training return of {max_return:g})",
-                        "episode", ylabel, 1)
+        missing = _draw(ax, smoothed, display, colours, training(ylabel),
+                        f"{name}: smoothed training return\n(no run reached a training return of {max_return:g})", 1)
         _cut_first_episodes(ax, smoothed)
         fig.tight_layout()
         save(fig, path)
@@ -217,7 +230,7 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
     ax.set_ylabel("episodes, per seed")
     ax.set_title("(b) per seed")
     ax.grid(alpha=0.3)
-    missing = _draw(axes[2], smoothed, display, colours, "episode", "smoothed", f"(c) {name}", "episode", ylabel)
+    missing = _draw(axes[2], smoothed, display, colours, training(ylabel), f"(c) {name}")
     _cut_first_episodes(axes[2], smoothed)
     fig.suptitle(name)
     fig.tight_layout()
@@ -274,7 +287,7 @@ def aggregate_figure(groups: dict[str, tuple[pd.DataFrame, dict[str, np.ndarray]
             ax.errorbar(row.iqm, i, xerr=[[row.iqm - row.ci_low], [row.ci_high - row.iqm]], fmt="o", capsize=4,
                         color=colours[row.algo], mfc="white" if row.algo in partial else colours[row.algo])
         # the counts say which IQMs are comparable: an ablation run on one task is not set against three tasks
-        ax.set_yticks(range(len(summary)), [f"{display[r.algo]}\n({_plural(r.tasks, 'task')}, {_plural(r.runs, 'run')})"
+        ax.set_yticks(range(len(summary)), [f"{display[r.algo]}\n({plural(r.tasks, 'task')}, {plural(r.runs, 'run')})"
                                             + ("; the mean" if r.runs < 4 else "") for r in summary.itertuples()],
                       fontsize=9)
         low = min([0.0, *summary["ci_low"]]) if not summary.empty else 0.0
@@ -291,7 +304,7 @@ def aggregate_figure(groups: dict[str, tuple[pd.DataFrame, dict[str, np.ndarray]
         hidden_under = {m: group[-1] for group in coinciding({m: pd.Series(f, index=thresholds)
                                                               for m, f in profiles.items()}) for m in group[:-1]}
         for algo, fractions in profiles.items():
-            label = display[algo] + (f" ({_plural(tasks[algo], 'task')} only)" if algo in partial else "")
+            label = display[algo] + (f" ({plural(tasks[algo], 'task')} only)" if algo in partial else "")
             if algo in hidden_under:
                 label += f" (under {display[hidden_under[algo]]}: the same profile)"
             ax.plot(thresholds, fractions, color=colours[algo], ls="--" if algo in partial else "-", label=label)
@@ -392,7 +405,7 @@ def context_figure(episodes: pd.DataFrame, method: str, path: Path, env_names: d
                 continue
             j = re.findall(r"\d+", column)[-1]
             ax.plot(steps, mean, ls=style, marker="o" if len(steps) < SMOOTHING else None,
-                    label=f"b{j}: the {j}-step return kept in the target ({_plural(seeds, 'seed')})")
+                    label=f"b{j}: the {j}-step return kept in the target ({plural(seeds, 'seed')})")
             if len(steps) == 1:
                 ax.set_xlim(steps[0] * 0.5, steps[0] * 1.5 + 1)
         ax.set_ylim(0, 1.05)

@@ -15,12 +15,3 @@ class Part:
     lines: list[str] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
     lacks: dict[str, list[str]] = field(default_factory=dict)
-
-
-def spread(mean: float, std: float) -> str:
-    """'mean ± std', or the mean alone where one seed has no spread (never '± nan')."""
-    return f"{mean:.1f}" + ("" if std != std else f" ± {std:.1f}")
-
-
-def plural(count: int, word: str) -> str:
-    return f"{count} {word}" + ("" if count == 1 else "s")

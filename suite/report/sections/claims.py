@@ -10,7 +10,8 @@ import pandas as pd
 
 from suite.report import compare, identity, tables
 from suite.report.record import Record
-from suite.report.sections import Part, plural, spread
+from suite.report.sections import Part
+from suite.report.words import plural, plus_minus
 from suite.report.sections.aggregates import aggregates
 
 
@@ -82,8 +83,8 @@ def _claim_row(record: Record, published: pd.DataFrame, claim, r, verdicts: list
     verdicts.append("not resolved" if verdict == compare.TOO_FEW_SEEDS else verdict)
     if identity.mixed_versions(record.planned(record.done), claim.env, claim.method, claim.baseline):
         scope += "; its runs were computed under more than one set of package versions or CPU kernels: see Code identity"
-    return (f"| {said} | {text(method)} vs {text(baseline)} | {spread(r.mean, r.std)} vs "
-            f"{spread(r.baseline_mean, r.baseline_std)} ({r.seeds} vs {plural(r.baseline_seeds, 'seed')}) | "
+    return (f"| {said} | {text(method)} vs {text(baseline)} | {plus_minus(r.mean, r.std)} vs "
+            f"{plus_minus(r.baseline_mean, r.baseline_std)} ({r.seeds} vs {plural(r.baseline_seeds, 'seed')}) | "
             f"{r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | {r.p_improvement:.2f} | "
             f"{p_value} | **{verdict}** ({scope}) |")
 

@@ -10,7 +10,8 @@ import pandas as pd
 from suite.report import compare
 from suite.report.metrics import of_method
 from suite.report.record import Record
-from suite.report.sections import Part, plural, spread
+from suite.report.sections import Part
+from suite.report.words import plural, plus_minus
 
 
 def comparisons(record: Record) -> pd.DataFrame:
@@ -55,7 +56,7 @@ def write(record: Record, out: Path) -> Part:
                   "P(method > baseline) | Mann-Whitney p | Holm-adjusted p | verdict |",
                   "|---|---|---|---|---|---|---|---|---|---|---|"]
         lines += [f"| {tasks.get(r.env, r.env)} | {names[r.method]} | {names[r.baseline]} | "
-                  f"{r.seeds} vs {r.baseline_seeds} | {spread(r.mean, r.std)} | {spread(r.baseline_mean, r.baseline_std)} "
+                  f"{r.seeds} vs {r.baseline_seeds} | {plus_minus(r.mean, r.std)} | {plus_minus(r.baseline_mean, r.baseline_std)} "
                   f"| {r.difference:+.1f} [{r.ci_low:+.1f}, {r.ci_high:+.1f}] | "
                   f"{r.p_improvement:.2f} | {'—' if pd.isna(r.mann_whitney_p) else f'{r.mann_whitney_p:.3f}'} | "
                   f"{'—' if pd.isna(r.holm_p) else f'{r.holm_p:.3f}'} | {r.verdict} |"

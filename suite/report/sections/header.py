@@ -9,7 +9,8 @@ from pathlib import Path
 from suite.envs.registry import env_spec
 from suite.report import tables
 from suite.report.record import Record, planned_runs
-from suite.report.sections import Part, plural
+from suite.report.sections import Part
+from suite.report.words import plural
 from suite.run.provenance import git_commit
 
 NOTHING_PUBLISHED = ("Every number and every curve here is **measured** by this suite; the paper's Table 1 (continuous "

@@ -14,7 +14,8 @@ from matplotlib.ticker import FuncFormatter, NullFormatter
 from suite.report import aggregate, compare, figures, tables
 from suite.report.metrics import mean_and_std
 from suite.report.record import Record
-from suite.report.sections import Part, plural, spread
+from suite.report.sections import Part
+from suite.report.words import plural, plus_minus
 
 COLUMNS = ["env", "method", "baseline", "milestone", "seeds", "baseline_seeds", "mean", "std", "baseline_mean",
            "baseline_std", "difference", "ci_low", "ci_high", "max_average_return", "baseline_max_average_return"]
@@ -139,8 +140,8 @@ def write(record: Record, out: Path) -> Part:
                        f"{text(baseline)}.", "",
                        "| milestone (steps) | seeds | final score, mean ± sample std | difference [95% CI] | "
                        "Max Average Return up to it |", "|---|---|---|---|---|"]
-        part.lines += [f"| {r.milestone:,} | {r.seeds} vs {r.baseline_seeds} | {spread(r.mean, r.std)} vs "
-                       f"{spread(r.baseline_mean, r.baseline_std)} | {r.difference:+.1f} [{r.ci_low:+.1f}, "
+        part.lines += [f"| {r.milestone:,} | {r.seeds} vs {r.baseline_seeds} | {plus_minus(r.mean, r.std)} vs "
+                       f"{plus_minus(r.baseline_mean, r.baseline_std)} | {r.difference:+.1f} [{r.ci_low:+.1f}, "
                        f"{r.ci_high:+.1f}] | {r.max_average_return:.1f} vs {r.baseline_max_average_return:.1f} |"
                        for r in rows.itertuples()]
         part.lines += ["", _reading(rows.reset_index(drop=True), names), ""]
