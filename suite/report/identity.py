@@ -92,20 +92,26 @@ def _computed_with(packages: dict) -> str:
     return ", ".join(f"{name} {packages[name]}" for name in COMPUTING_PACKAGES if name in packages)
 
 
-def mixed_versions(runs: pd.DataFrame, env: str, method: str, baseline: str) -> bool:
+def run_name(run) -> str:
+    return f"{run.env}/{run.algo}/seed-{run.seed}"
+
+
+def mixed_versions(versions: tuple, runs: pd.DataFrame, env: str, method: str, baseline: str) -> bool:
     """Whether the finished runs of `method` and `baseline` on `env` were computed under more than one set of
-    versions (segment by segment)."""
-    sets, _, _ = _version_sets(runs[(runs.env == env) & runs.algo.isin([method, baseline])])
-    return len({v for values in sets.values() for v in values}) > 1
+    versions (segment by segment), from `version_sets(runs)`."""
+    sets = versions[0]
+    return len({v for r in runs.itertuples() if r.env == env and r.algo in (method, baseline)
+                for v in sets[run_name(r)]}) > 1
 
 
-def _version_sets(runs: pd.DataFrame) -> tuple[dict[str, set[str]], list[str], list[str]]:
+def version_sets(runs: pd.DataFrame) -> tuple[dict[str, set[str]], list[str], list[str]]:
     """Per run (env/method/seed-n) the version sets of its segments; the runs resumed before segments were
-    recorded; the runs whose segments differ in code or versions."""
+    recorded; the runs whose segments differ in code or versions. Reads every run's segments.json: a report
+    computes it once (`Record.once`)."""
     sets, unknown_resumes, mixed = {}, [], []
     for run in runs.itertuples():
         segments, first = _segments(run.path)
-        name = f"{run.env}/{run.algo}/seed-{run.seed}"
+        name = run_name(run)
         if segments is None:
             sets[name] = {_computed_with(first)} if first else {"not recorded"}
             if not pd.isna(run.starts) and run.starts > 1:
@@ -117,13 +123,15 @@ def _version_sets(runs: pd.DataFrame) -> tuple[dict[str, set[str]], list[str], l
     return sets, unknown_resumes, mixed
 
 
-def versions_section(runs: pd.DataFrame, tests: list[tuple[str, str, str]], display, env_names) -> list[str]:
+def versions_section(runs: pd.DataFrame, versions: tuple, tests: list[tuple[str, str, str]], display,
+                     env_names) -> list[str]:
     """Which package versions (and CPU kernels) computed each finished run, segment by segment: the sets
     found, the runs whose segments differ in code or versions, and per compared pair whether its runs were
-    computed under one set. A run stored before segments were recorded is known by its first start only."""
+    computed under one set (`versions`: `version_sets(runs)`). A run stored before segments were recorded is
+    known by its first start only."""
     if runs.empty:
         return []
-    sets, unknown_resumes, mixed = _version_sets(runs)
+    sets, unknown_resumes, mixed = versions
     found = sorted({v for values in sets.values() for v in values})
     label = {v: f"s{i + 1}" for i, v in enumerate(found)}
     lines = ["### Package versions and segments", "",
@@ -139,8 +147,7 @@ def versions_section(runs: pd.DataFrame, tests: list[tuple[str, str, str]], disp
                   f"{', '.join(unknown_resumes)}.", ""]
     rows = []
     for env, method, baseline in dict.fromkeys(tests):
-        names = [f"{r.env}/{r.algo}/seed-{r.seed}" for r in runs.itertuples()
-                 if r.env == env and r.algo in (method, baseline)]
+        names = [run_name(r) for r in runs.itertuples() if r.env == env and r.algo in (method, baseline)]
         used = sorted({v for n in names for v in sets[n]})
         if names:
             rows.append(f"| {env_names.get(env, env)} | {display.get(method, method)} vs {display.get(baseline, baseline)} | "

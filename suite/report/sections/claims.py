@@ -11,8 +11,9 @@ import pandas as pd
 from suite.report import compare, identity, tables
 from suite.report.record import Record
 from suite.report.sections import Part
-from suite.report.words import plural, plus_minus
 from suite.report.sections.aggregates import aggregates
+from suite.report.sections.code_identity import run_versions
+from suite.report.words import plural, plus_minus
 
 
 def families(record: Record) -> dict[str, pd.DataFrame]:
@@ -81,7 +82,8 @@ def _claim_row(record: Record, published: pd.DataFrame, claim, r, verdicts: list
     p_value = "—" if pd.isna(r.mann_whitney_p) else f"{r.mann_whitney_p:.3f} ({r.holm_p:.3f})"
     scope = f"final score at {record.budget_text(claim.env)}, {r.seeds} vs {plural(r.baseline_seeds, 'seed')}"
     verdicts.append("not resolved" if verdict == compare.TOO_FEW_SEEDS else verdict)
-    if identity.mixed_versions(record.planned(record.done), claim.env, claim.method, claim.baseline):
+    if identity.mixed_versions(run_versions(record), record.planned(record.done), claim.env, claim.method,
+                               claim.baseline):
         scope += "; its runs were computed under more than one set of package versions or CPU kernels: see Code identity"
     return (f"| {said} | {text(method)} vs {text(baseline)} | {plus_minus(r.mean, r.std)} vs "
             f"{plus_minus(r.baseline_mean, r.baseline_std)} ({r.seeds} vs {plural(r.baseline_seeds, 'seed')}) | "

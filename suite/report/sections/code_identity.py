@@ -15,4 +15,10 @@ def write(record: Record, out: Path) -> Part:
     lines = identity.section(done, experiment.method_names(), experiment.envs(), record.md_names, record.task_names)
     tests = [(c.env, c.method, c.baseline) for c in experiment.claims] + [
         (r.env, r.method, r.baseline) for r in comparisons(record).itertuples()]
-    return Part(lines + identity.versions_section(done, tests, record.md_names, record.task_names))
+    return Part(lines + identity.versions_section(done, run_versions(record), tests, record.md_names,
+                                                  record.task_names))
+
+
+def run_versions(record: Record) -> tuple:
+    """`identity.version_sets` of the experiment's finished runs, read once per report (claims quote it too)."""
+    return record.once("version_sets", lambda r: identity.version_sets(r.planned(r.done)))
