@@ -34,3 +34,22 @@ def test_a_logged_rate_is_never_negative_when_progress_goes_back(monkeypatch):
     rates = [float(r.replace(",", "")) for r in re.findall(r"(-?[\d,]+\.\d) steps/s", out.getvalue())]
     assert rates and all(rate > 0 for rate in rates), out.getvalue()
     assert "ETA -" not in out.getvalue()
+
+
+def test_a_logged_rate_counts_only_this_process_steps_and_survives_chunky_progress():
+    """A run resumed at 900,000 steps whose status comes once per long episode: every line's rate is over
+    the steps since the resume (never the 900,000 before it, never '-' for a window without a new status)."""
+    clock = [0.0]
+    out = io.StringIO()
+    bar = progress.progress_bar(Console(file=out, force_terminal=False, width=200))
+    bar.get_time = lambda: clock[0]
+    with bar:
+        task = bar.add_task("Ant-v5/amtd/seed-0", total=1_000_000, unit="steps")
+        for now, done in ((0.0, 900_000), (30.0, 903_000), (60.0, 903_000), (90.0, 1_000_000)):
+            clock[0] = now
+            bar.update(task, completed=done)
+    lines = [line for line in out.getvalue().splitlines() if line.startswith("Ant-v5")]
+    assert lines == ["Ant-v5/amtd/seed-0: 903,000/1,000,000 100.0 steps/s, elapsed 0:00:30, ETA 0:16:10",
+                     "Ant-v5/amtd/seed-0: 903,000/1,000,000 50.0 steps/s, elapsed 0:01:00, ETA 0:32:20",
+                     "Ant-v5/amtd/seed-0: 1,000,000/1,000,000 1,111.1 steps/s, elapsed 0:01:30, ETA 0:00:00",
+                     "Ant-v5/amtd/seed-0 " + "━" * 40 + " 1000000/1000000 1,111.1 steps/s 0:01:30 ETA 0:00:00"]
