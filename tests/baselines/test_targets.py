@@ -1,4 +1,5 @@
-"""TD3's target with hand-computed numbers."""
+"""The target functions of baselines/common/targets.py (TD3's clipped double Q and smoothed action, DDPG's
+one-step target) with hand-computed numbers; tests/baselines/test_updates.py checks that the agents use them."""
 
 import torch
 
