@@ -102,7 +102,10 @@ def _status_of_experiment(args) -> int:
     for run in runs:
         status = store.read_status(run.key.directory(args.results)) or {}
         done = status.get("episodes" if run.spec.plan.unit == "episodes" else "env_steps", 0)
-        rows.append({"run": str(run.key.directory(args.results).relative_to(args.results)), "state": run.state,
+        # the plan counts a run in progress as partial (what a matrix would resume); here it is going on
+        going_on = run.state == RunState.PARTIAL and status.get("state") == RunState.RUNNING and store.alive_here(status)
+        rows.append({"run": str(run.key.directory(args.results).relative_to(args.results)),
+                     "state": RunState.RUNNING if going_on else run.state,
                      "progress": f"{done}/{run.spec.plan.budget} {run.spec.plan.unit}",
                      "wall_time_s": status.get("wall_time_s"), "reason": status.get("reason") or ""})
     if args.format == "json":

@@ -272,7 +272,7 @@ def _key_columns(key: RunKey) -> dict:
     return {"profile": key.profile, "env": key.env, "algo": key.algo, "seed": key.seed}
 
 
-def _alive_here(status: dict) -> bool:
+def alive_here(status: dict) -> bool:
     """Whether the process a `running` status names still lives (known only on its own host)."""
     import platform
     if status.get("host") != platform.node() or not status.get("pid"):
@@ -312,7 +312,7 @@ def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
             state = status.get("state")
             if state == RunState.DONE:
                 read_table(run_dir, "eval.csv")
-            if state == RunState.RUNNING and not _alive_here(status):
+            if state == RunState.RUNNING and not alive_here(status):
                 state = RunState.STALE
             rows.append({**_key_columns(key), "algorithm": run.get("algo", key.algo), "display": method.get("display"),
                          "state": state, "reason": status.get("reason"),

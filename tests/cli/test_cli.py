@@ -120,3 +120,25 @@ def test_cliffwalking_observations_are_one_hot_and_episodes_time_limited():
         steps += 1
         assert not terminated
     assert steps == 200
+
+
+def test_an_experiments_status_shows_a_run_in_progress_as_running_and_one_whose_process_died_as_partial(results,
+                                                                                                        tmp_path):
+    """The plan counts both as partial (a matrix would resume them); `suite status --experiment` tells them apart
+    by whether the process the status names still lives."""
+    import os
+    import platform
+    import subprocess
+    import sys
+    spec = tmp_path / "one.toml"
+    spec.write_text('profile = "smoke"\n[methods.td3]\nalgo = "td3"\nset = { actor_hidden = [16], critic_hidden = [16] }\n'
+                    '[[matrix]]\nenvs = ["InvertedPendulum-v5"]\nmethods = ["td3"]\nseeds = [0]\n')
+    suite_cli("run", "--all", "--experiment", str(spec), "--results", str(results), check=True)
+    status_path = results / "smoke" / "InvertedPendulum-v5" / "td3" / "seed-0" / "status.json"
+    status = json.loads(status_path.read_text())
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    for pid, shown in ((os.getpid(), "running"), (int(dead.stdout), "partial")):
+        status_path.write_text(json.dumps({**status, "state": "running", "pid": pid, "host": platform.node()}))
+        rows = json.loads(suite_cli("status", "--experiment", str(spec), "--results", str(results), "--format",
+                                    "json", check=True).stdout)
+        assert [row["state"] for row in rows] == [shown]
