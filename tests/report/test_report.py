@@ -160,7 +160,7 @@ def test_the_report_lists_the_planned_runs_not_yet_started(synthetic, tmp_path):
 
 
 def test_the_context_figure_has_its_panels_in_the_experiments_order(tmp_path):
-    from suite.report.figures import context_figure
+    from suite.report.declared_figures import context_figure
     episodes = pd.DataFrame({"seed": 0, "env": ["HalfCheetah-v5", "Walker2d-v5", "Hopper-v5"], "step": [1000] * 3,
                              "context/b2_on": [0.9, 0.8, None]})     # Hopper has not updated yet
     drawn = context_figure(episodes, "Active Multi-step TD", tmp_path / "fig", {"Walker2d-v5": "Walker2d", "HalfCheetah-v5": "HalfCheetah",
@@ -212,7 +212,7 @@ def test_the_context_curve_is_a_mean_over_seeds_on_a_common_grid_not_over_interl
     """Seed 0 ends episodes at steps 100 and 300 (b2 on 0 then 1: its rolling mean 0, 0.5), seed 1 at 200 and
     400 (on, on: 1, 1). No step is shared, so a mean per step is one seed's value at a time; on the grid over
     [200, 300] that both seeds cover, seed 0 interpolates to 0.25 at 200 and 0.5 at 300: means 0.625, 0.75."""
-    from suite.report.figures import seed_mean_on_grid
+    from suite.report.declared_figures import seed_mean_on_grid
     runs = pd.DataFrame({"seed": [0, 0, 1, 1], "step": [100, 300, 200, 400], "context/b2_on": [0.0, 1.0, 1.0, 1.0]})
     grid, mean, seeds = seed_mean_on_grid(runs, "context/b2_on")
     assert (grid[0], grid[-1], seeds) == (200.0, 300.0, 2)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from suite.report import figures
+from suite.report import declared_figures
 from suite.report.record import Record
 from suite.report.sections import Part
 
@@ -50,7 +50,7 @@ def write(record: Record, out: Path) -> Part:
     if context is not None:
         method, pattern = context
         episodes = record.planned(record.episodes)
-        if figures.context_figure(episodes[episodes.algo == method], record.names[method], out / "fig_context",
+        if declared_figures.context_figure(episodes[episodes.algo == method], record.names[method], out / "fig_context",
                                   task_names, pattern):
             part.files += [out / "fig_context.png", out / "fig_context.pdf"]
             part.lines += ["", f"### The context switches of {record.md_names[method]}", "",
@@ -58,7 +58,7 @@ def write(record: Record, out: Path) -> Part:
     selection = _selection_trace(record)
     if selection is not None:
         trace, row = selection
-        figures.selection_figure(trace, f"{record.names[row.algo]}: selection in episode {row.episode} of "
+        declared_figures.selection_figure(trace, f"{record.names[row.algo]}: selection in episode {row.episode} of "
                                  f"{row.env}, seed {row.seed}", out / "fig_selection")
         part.files += [out / "fig_selection.png", out / "fig_selection.pdf"]
         part.lines += ["", f"### The selection pattern of one {record.md_names[row.algo]} episode", "",
