@@ -97,7 +97,8 @@ def _scope(record: Record, family: pd.DataFrame) -> str:
     family = family[family.seeds.gt(0) & family.baseline_seeds.gt(0)] if not family.empty else family
     budgets = sorted({record.budget_text(env) for env in family.env}) if not family.empty else []
     seeds = sorted({f"{r.seeds} vs {r.baseline_seeds}" for r in family.itertuples()}) if not family.empty else []
-    return (f"the final score at {' / '.join(budgets) or 'the experiment budget'}, {' / '.join(seeds) or 'no'} seeds, "
+    seeds_text = f"{' / '.join(seeds)} seeds" if seeds else "no finished runs of both methods yet"
+    return (f"the final score at {' / '.join(budgets) or 'the experiment budget'}, {seeds_text}, "
             f"the rank test's p Holm-adjusted over "
             + (f"the {plural(len(claims), 'claim')}" if len({c.family for c in claims}) == 1
                else "each family of claims") + "; the paper's "
