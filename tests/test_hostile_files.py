@@ -27,6 +27,24 @@ def test_a_lock_linked_to_a_file_outside_is_never_written_even_for_a_done_run(tm
     assert result.returncode == 1 and ".lock is a symbolic link" in result.stderr
 
 
+
+@pytest.mark.parametrize("linked", ["videos/eval.mp4", "videos"])
+def test_eval_never_writes_its_video_through_a_link_in_the_run(tmp_path, linked):
+    """`suite eval RUN --video` writes RUN/videos/eval.mp4: a run whose video (or its folder) links to a file
+    of yours is refused before anything is played, and that file is left as it was."""
+    run_dir = done_run(tmp_path / "results")
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "eval.mp4").write_text("keep me\n")
+    (run_dir / "videos").mkdir()
+    target = outside / "eval.mp4" if linked == "videos/eval.mp4" else outside
+    if linked == "videos":
+        (run_dir / "videos").rmdir()
+    (run_dir / linked).symlink_to(target)
+    result = suite_cli("eval", str(run_dir), "--video", "--episodes", "1")
+    assert result.returncode == 1 and f"{linked} is a symbolic link" in result.stderr, result.stderr
+    assert (outside / "eval.mp4").read_text() == "keep me\n" and [p.name for p in outside.iterdir()] == ["eval.mp4"]
+
 @pytest.mark.parametrize("linked", ["checkpoint", "checkpoint/agent/replay", "run directory", "replay file"])
 def test_a_resumed_run_never_writes_through_a_linked_folder_or_file(tmp_path, linked):
     results = tmp_path / "results"

@@ -80,7 +80,7 @@ def run(args) -> int:
     from suite.run.loop import evaluate
     from suite.run.policy import load_agent
     from suite.envs.registry import make_env
-    from suite.run.store import read_table
+    from suite.run.store import UnsafeRunDir, check_run_tree, read_table
 
     args.run_dir = _seed_directory(args.run_dir)
     if args.episodes is not None and args.episodes < 1:
@@ -98,8 +98,10 @@ def run(args) -> int:
     from suite.run.checkpoint import CorruptCheckpoint
 
     try:
+        # a link inside the run (videos/eval.mp4 to a file of yours) would have the video written through it
+        check_run_tree(args.run_dir.parent, args.run_dir)
         agent, run, spec, scratch = load_agent(args.run_dir)
-    except CorruptCheckpoint as error:           # stored data that cannot be trusted: not a usage error
+    except (CorruptCheckpoint, UnsafeRunDir) as error:     # stored data that cannot be trusted: not a usage error
         errors.print(f"[bold red]error:[/] {escape(str(error))}", highlight=False, soft_wrap=True)
         return 1
     evaluations = read_table(args.run_dir, "eval.csv")
@@ -138,7 +140,7 @@ def run(args) -> int:
                   + ("s" if episodes != 1 else "") + f", return {result['return_mean']:.2f} ± {result['return_std']:.2f} "
                   f"(min {result['return_min']:.2f}, max {result['return_max']:.2f}), mean length "
                   f"{result['length_mean']:.1f}", highlight=False)
-    if seeds is None and evaluations is not None and len(evaluations):
+    if seeds is None and episodes == int(run["eval_episodes"]) and evaluations is not None and len(evaluations):
         last = evaluations.iloc[-1]
         console.print(f"the run's last evaluation (step {int(last['step'])}, same seeds): {last['return_mean']:.2f}"
                       + _since_last_evaluation(args.run_dir, last, result["return_mean"]), highlight=False)

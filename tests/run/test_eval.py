@@ -26,6 +26,8 @@ def test_eval_repeats_the_last_evaluation_of_a_finished_run(algo, env, sets, res
     result = suite_cli("eval", str(run_dir), check=True)
     assert f"return {last:.2f}" in result.stdout and f"same seeds): {last:.2f}" in result.stdout
     assert "final agent" not in result.stdout and "otherwise" not in result.stdout
+    fewer = suite_cli("eval", str(run_dir), "--episodes", "1", check=True)     # not the evaluation's episodes
+    assert "1 episode," in fewer.stdout and "same seeds" not in fewer.stdout
 
 
 def test_eval_says_when_the_final_agent_learnt_after_the_last_evaluation(results):
