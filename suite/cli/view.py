@@ -48,8 +48,11 @@ def _has_display() -> bool:
 
 def run(args) -> int:
     recording = args.run_dir / "run.rrd" if args.run_dir.is_dir() else args.run_dir
-    if not recording.exists():
+    if not (recording.exists() or recording.is_symlink()):
         raise UsageError(f"no recording at {recording}: run with --rerun save to write one")
+    if recording.is_symlink() or not recording.is_file():
+        raise UsageError(f"{recording} is {'a symbolic link' if recording.is_symlink() else 'not a regular file'}, "
+                         "not a recording the suite wrote: the viewer is not opened on it")
     viewer = shutil.which("rerun") or f"{sys.executable} -m rerun"
     command = f"{viewer} {recording.resolve()}"
     if not _has_display():

@@ -45,3 +45,20 @@ def test_viewer_flags_are_checked_and_view_explains_itself_without_a_display(res
     run_dir = results / "smoke" / "InvertedPendulum-v5" / "amtd" / "seed-0"
     view = suite_cli("view", str(run_dir))
     assert view.returncode == 0 and "run.rrd" in view.stdout
+
+
+def test_view_refuses_a_recording_that_is_a_link_or_a_fifo(tmp_path):
+    """A run directory from somebody else: its run.rrd linked elsewhere, or a FIFO that would hang the viewer,
+    is named and not opened (exit 2), whatever the display."""
+    import os
+    for kind in ("link", "fifo"):
+        run_dir = tmp_path / kind
+        run_dir.mkdir()
+        if kind == "link":
+            (tmp_path / "elsewhere.rrd").write_bytes(b"")
+            (run_dir / "run.rrd").symlink_to(tmp_path / "elsewhere.rrd")
+        else:
+            os.mkfifo(run_dir / "run.rrd")
+        view = suite_cli("view", str(run_dir))
+        said = "a symbolic link" if kind == "link" else "not a regular file"
+        assert view.returncode == 2 and said in view.stderr and "opening" not in view.stdout, view.stderr
