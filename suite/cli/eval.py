@@ -60,12 +60,10 @@ def _seed_directory(path: Path) -> Path:
     return path
 
 
-def _since_last_evaluation(run_dir: Path, last, replayed: float) -> str:
+def _since_last_evaluation(last, episodes, replayed: float) -> str:
     """Why the stored agent may not score its run's last evaluation on the same seeds: the episode in progress
     at that evaluation ended after it (the budget ended on its last step), and an agent that learns at an
     episode's end (the per-episode schedule) learnt once more; else other versions than the run's."""
-    from suite.run.store import read_table
-    episodes = read_table(run_dir, "episodes.csv")
     if episodes is not None and len(episodes) and int(episodes["episode"].iloc[-1]) >= int(last["episode"]):
         return (f"; it was taken before the end of the run's last episode ({int(episodes['episode'].iloc[-1])}, at "
                 f"step {int(episodes['step'].iloc[-1])}), where an agent that learns at an episode's end (the "
@@ -143,7 +141,8 @@ def run(args) -> int:
     if seeds is None and episodes == int(run["eval_episodes"]) and evaluations is not None and len(evaluations):
         last = evaluations.iloc[-1]
         console.print(f"the run's last evaluation (step {int(last['step'])}, same seeds): {last['return_mean']:.2f}"
-                      + _since_last_evaluation(args.run_dir, last, result["return_mean"]), highlight=False)
+                      + _since_last_evaluation(last, read_table(args.run_dir, "episodes.csv"), result["return_mean"]),
+                      highlight=False)
     if writer is not None:
         console.print(f"video: {path} ({frames} frames at {args.fps} fps)")
     return 0

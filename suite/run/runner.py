@@ -149,6 +149,20 @@ def check_versions(spec: RunSpec, results: Path) -> None:
     store.warn(message)
 
 
+def forget_lost_progress(spec: RunSpec, results: Path) -> None:
+    """A run that recorded progress but has no checkpoint to resume from (stopped before its first one, or its
+    checkpoints lost with a machine) starts again from zero: its tables, traces and segments describe an
+    attempt that no longer exists, and its config.json that attempt's provenance, so they go first."""
+    run_dir = RunDir(spec.key.directory(results))
+    recorded = run_dir.status()
+    if recorded is None:
+        return
+    run_dir.forget_progress()
+    run_dir.config_path.unlink(missing_ok=True)
+    print(f"{spec.key}: restarting from zero (it had reached step {recorded.get('env_steps')}, episode "
+          f"{recorded.get('episodes')}, and no checkpoint of it is left)", flush=True)
+
+
 def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None] | None = None,
             stop_requested: Callable[[], bool] | None = None,
             on_evaluation: Callable[[list[dict]], None] | None = None, retry: bool = False,
@@ -173,6 +187,8 @@ def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None
             print(f"{spec.key}: restarting from {checkpoint.recover_corrupt(run_dir)}", flush=True)
     if state == RunState.PARTIAL:
         check_versions(spec, results)
+    if state == RunState.NEW:
+        forget_lost_progress(spec, results)
     record_config(spec, results)
     run = Run(spec, results, on_progress, stop_requested, on_evaluation)
     run.on_steps = on_steps

@@ -2,6 +2,7 @@
 and a run resumed under other package versions than it computed with says so before it resumes."""
 
 import json
+import shutil
 
 import pytest
 
@@ -75,3 +76,22 @@ def test_the_cpu_kernels_torch_dispatches_to_are_recorded_and_compared(tmp_path,
     run_dir.segments_path.write_text(json.dumps(segments))
     assert execute(spec, tmp_path) == RunState.DONE
     assert f"torch CPU kernels ZARCH → {here}" in capsys.readouterr().err
+
+
+def test_a_run_whose_checkpoints_were_lost_restarts_as_a_new_run(tmp_path, capsys):
+    """A machine not handed back keeps the run's tables (they are not ignored by git) but not its checkpoints:
+    the restart from zero must not carry the lost attempt's segments, start count or tables along."""
+    spec, run_dir = stopped_after_one_episode(tmp_path)
+    reached = run_dir.status()["env_steps"]
+    config = json.loads(run_dir.config_path.read_text())
+    config["provenance"]["commit"] = "lost-attempt"
+    run_dir.config_path.write_text(json.dumps(config))
+    (run_dir.path / "traces").mkdir(exist_ok=True)
+    (run_dir.path / "traces" / "episode-999.csv").write_text("step\n1\n")
+    shutil.rmtree(run_dir.checkpoint)
+    assert execute(spec, tmp_path) == RunState.DONE
+    assert f"restarting from zero (it had reached step {reached}" in capsys.readouterr().out
+    only, = run_dir.segments()
+    assert only["start"] == 1 and only["from_step"] == 0 and run_dir.status()["starts"] == 1
+    assert not (run_dir.path / "traces" / "episode-999.csv").exists()
+    assert json.loads(run_dir.config_path.read_text())["provenance"]["commit"] != "lost-attempt"
