@@ -134,5 +134,5 @@ def recover_corrupt(run_dir: RunDir) -> str:
         checksum.record(directory, checksum.sha256(path))
         return (f"the newest checkpoint that loads with weights_only=True ({name}, step {step}): {manifest_problem}, "
                 "so it was checked by torch's own archive checks instead, and a new manifest records it")
-    run_dir.forget_progress()
+    run_dir.restart_from_zero()
     return "zero (no good checkpoint is left)"

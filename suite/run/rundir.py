@@ -128,9 +128,10 @@ class RunDir:
         os.chmod(tmp, store.FILE_MODE)
         os.replace(tmp, path)
 
-    def forget_progress(self) -> None:
-        """Remove the tables, status and traces, for a run that restarts from zero."""
+    def restart_from_zero(self) -> None:
+        """Remove what the previous attempt left (checkpoints, tables, status, segments, traces and config.json,
+        whose provenance is that attempt's), for a run that starts again from zero as a new run."""
         shutil.rmtree(self.checkpoint, ignore_errors=True)
-        for name in ("eval.csv", "episodes.csv", "status.json", "segments.json"):
+        for name in ("eval.csv", "episodes.csv", "status.json", "segments.json", "config.json"):
             (self.path / name).unlink(missing_ok=True)
         shutil.rmtree(self.path / "traces", ignore_errors=True)

@@ -157,8 +157,7 @@ def forget_lost_progress(spec: RunSpec, results: Path) -> None:
     recorded = run_dir.status()
     if recorded is None:
         return
-    run_dir.forget_progress()
-    run_dir.config_path.unlink(missing_ok=True)
+    run_dir.restart_from_zero()
     print(f"{spec.key}: restarting from zero (it had reached step {recorded.get('env_steps')}, episode "
           f"{recorded.get('episodes')}, and no checkpoint of it is left)", flush=True)
 
@@ -181,7 +180,7 @@ def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None
             return state
         run_dir = RunDir(spec.key.directory(results))
         if not run_dir.config_path.exists():        # nothing tells what its files were computed with
-            run_dir.forget_progress()
+            run_dir.restart_from_zero()
             print(f"{spec.key}: restarting from zero (its config.json was lost)", flush=True)
         else:
             print(f"{spec.key}: restarting from {checkpoint.recover_corrupt(run_dir)}", flush=True)

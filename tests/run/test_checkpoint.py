@@ -134,13 +134,16 @@ def test_retry_without_a_readable_manifest_trusts_the_newest_file_that_loads_as_
 
 
 def test_retry_with_no_good_checkpoint_restarts_from_zero_and_forgets_the_progress(tmp_path):
-    """Catches: a run left pointing at tables of steps it will compute again."""
+    """Catches: a run left pointing at tables of steps it will compute again, or keeping the provenance of the
+    attempt it no longer continues (the restart records its own)."""
     run_dir = run_dir_with_two_checkpoints(tmp_path)
     for name in (LATEST, PREVIOUS):
         (run_dir.checkpoint / name).write_bytes(b"changed")
     (run_dir.path / "eval.csv").write_text("step,return_mean\n0,1.0\n")
+    run_dir.config_path.write_text('{"provenance": {"commit": "the-corrupt-attempt"}}')
     assert checkpoint.recover_corrupt(run_dir) == "zero (no good checkpoint is left)"
     assert not (run_dir.path / "eval.csv").exists() and checkpoint.latest(run_dir.checkpoint) is None
+    assert not run_dir.config_path.exists()
 
 
 def test_every_refusal_says_whole_what_is_wrong(tmp_path):
