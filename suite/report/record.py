@@ -39,8 +39,8 @@ def _fixed(frame: pd.DataFrame, table: str) -> pd.DataFrame:
     return frame.assign(**{c: pd.Series(dtype=object) for c in missing}) if missing else frame
 
 
-def _read_stores(stores: list[Path], reader, table: str) -> pd.DataFrame:
-    frames = [frame for frame in (reader(results) for results in stores) if not frame.empty]
+def _concat(frames: list[pd.DataFrame], table: str) -> pd.DataFrame:
+    frames = [frame for frame in frames if not frame.empty]
     return _fixed(pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(), table)
 
 
@@ -49,10 +49,11 @@ def _of_runs(frame: pd.DataFrame, runs: pd.DataFrame) -> pd.DataFrame:
     return frame.merge(runs[KEY]) if not frame.empty else frame
 
 
-def _load_runs(stores: list[Path]) -> pd.DataFrame:
-    """The runs of every store; a run (profile, env, method, seed) stored in two of them is refused by name,
-    since the report could not say which one its numbers are from."""
-    runs = _read_stores(stores, store.load_runs, "runs")
+def _load_runs(stores: list[Path]) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """The runs of every store and their done runs' evaluations; a run (profile, env, method, seed) stored in
+    two of them is refused by name, since the report could not say which one its numbers are from."""
+    stored = [store.read_runs(results) for results in stores]
+    runs = _concat([s.runs for s in stored], "runs")
     twice = runs[runs.duplicated(KEY, keep=False)]
     if not twice.empty:
         copies = twice.groupby(KEY, sort=False)["path"].apply(list)
@@ -60,7 +61,7 @@ def _load_runs(stores: list[Path]) -> pd.DataFrame:
         raise UsageError(f"the same run is in two of the results directories: {first[0]} and {first[1]}"
                          + (f" ({len(copies)} runs in all stored more than once)" if len(copies) > 1 else "")
                          + "; report them separately or remove one copy")
-    return runs
+    return runs, _concat([s.evaluations for s in stored], "evaluations")
 
 
 def _display_names(experiment: Experiment, runs: pd.DataFrame) -> dict[str, str]:
@@ -142,7 +143,7 @@ class Record:
 def read(stores: list[Path], experiment: Experiment) -> Record:
     """The record of `experiment`'s profile from one store or several (read together as one)."""
     profile = experiment.profile.name
-    runs = _load_runs(stores)
+    runs, evaluations = _load_runs(stores)
     if (runs.profile == profile).sum() == 0:
         raise UsageError(f"no runs of profile {profile!r} under {', '.join(map(str, stores))}; profiles there: "
                          f"{', '.join(sorted(set(runs.profile))) or 'none'}")
@@ -152,9 +153,9 @@ def read(stores: list[Path], experiment: Experiment) -> Record:
     off_budget = runs[planned.notna() & runs.budget.notna() & (runs.budget != planned)]
     runs = runs.drop(off_budget.index)
     done = runs[runs.state == RunState.DONE]
-    evaluations = _of_runs(_read_stores(stores, store.load_evaluations, "evaluations"), done)
-    episodes = _of_runs(_read_stores(stores, store.load_episodes, "episodes"), done)
-    traces = _of_runs(_read_stores(stores, store.list_traces, "traces"), done)
+    evaluations = _of_runs(evaluations, done)
+    episodes = _fixed(store.load_table(store.run_dirs_of(done), "episodes.csv"), "episodes")
+    traces = _fixed(store.list_traces(store.run_dirs_of(done)), "traces")
     scores = _fixed(aggregate.run_scores(evaluations) if not evaluations.empty else pd.DataFrame(), "scores")
     names = _display_names(experiment, runs)
     return Record(experiment=experiment, stores=stores, runs=runs, off_budget=off_budget, done=done,

@@ -292,13 +292,25 @@ RUN_COLUMNS = ["profile", "env", "algo", "seed", "algorithm", "display", "state"
 """The columns of `load_runs`, every one present whatever the store holds (a store of corrupt runs only too)."""
 
 
+@dataclass(frozen=True)
+class StoredRuns:
+    runs: pd.DataFrame              # one row per run (`load_runs`)
+    evaluations: pd.DataFrame       # the done runs' eval.csv, read once, as `load_evaluations` has them
+
+
 def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
     """One row per run: its key (algo: the method, a registered algorithm or a named variant), the
     algorithm, its display name, state, budget and timings. A `running` run whose process is gone is
     `stale`; a run whose config.json or status.json cannot be read, whose config.json describes another run
     than its directory, or which is done but whose eval.csv cannot be trusted, is `corrupt`, with the reason
     (and a warning naming it): counted and named, never dropped."""
-    rows = []
+    return read_runs(results, nested).runs
+
+
+def read_runs(results: Path, nested: bool = False) -> StoredRuns:
+    """`load_runs`' table and, read in the same pass (a done run's eval.csv is read to trust it), the done
+    runs' evaluations: what a report needs, each file read once."""
+    rows, evaluations = [], []
     for key, run_dir in iter_run_dirs(results, nested):
         try:
             status = read_status(run_dir) or {"state": RunState.NEW}
@@ -310,8 +322,7 @@ def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
             run, method = config["run"], config.get("method", {})
             _check_directory(run_dir, config)
             state = status.get("state")
-            if state == RunState.DONE:
-                read_table(run_dir, "eval.csv")
+            curve = read_table(run_dir, "eval.csv") if state == RunState.DONE else None
             if state == RunState.RUNNING and not alive_here(status):
                 state = RunState.STALE
             rows.append({**_key_columns(key), "algorithm": run.get("algo", key.algo), "display": method.get("display"),
@@ -324,11 +335,13 @@ def load_runs(results: Path, nested: bool = False) -> pd.DataFrame:
                          "episodes_to_max_return": status.get("episodes_to_max_return"),
                          "commit": config["provenance"]["commit"],
                          "code_digest": config["provenance"].get("code_digest"), "path": str(run_dir)})
+            if curve is not None:
+                evaluations.append((key, curve))
         except (UnreadableFile, KeyError, TypeError, AttributeError) as error:
             reason = str(error) if isinstance(error, UnreadableFile) else f"{type(error).__name__}: {error}"
             warn(f"{run_dir} is corrupt: {reason}")
             rows.append({**_key_columns(key), "state": RunState.CORRUPT, "reason": reason, "path": str(run_dir)})
-    return pd.DataFrame(rows, columns=RUN_COLUMNS)
+    return StoredRuns(pd.DataFrame(rows, columns=RUN_COLUMNS), _tidy(evaluations))
 
 
 RECORDED_ROWS = {"eval.csv": "evaluations", "episodes.csv": "episodes"}
@@ -367,19 +380,30 @@ def read_table(run_dir: Path, name: str) -> pd.DataFrame | None:
     return table
 
 
-def _load_table(results: Path, name: str) -> pd.DataFrame:
-    frames, keys = [], []
-    for key, run_dir in iter_run_dirs(results):
+def run_dirs_of(runs: pd.DataFrame) -> list[tuple[RunKey, Path]]:
+    """The key and directory of each of `load_runs`' rows."""
+    return [(RunKey(r.profile, r.env, r.algo, int(r.seed)), Path(r.path)) for r in runs.itertuples()]
+
+
+def load_table(run_dirs, name: str) -> pd.DataFrame:
+    """Table `name` of each (key, run directory) as one tidy DataFrame (profile, env, algo, seed, then its
+    columns); a run whose table cannot be read is skipped with a warning naming it."""
+    tables = []
+    for key, run_dir in run_dirs:
         try:
             table = read_table(run_dir, name)
         except UnreadableFile as error:
             warn(f"skipping {run_dir}: {error}")
             continue
         if table is not None:
-            frames.append(table)
-            keys.append(key)
-    if not frames:
+            tables.append((key, table))
+    return _tidy(tables)
+
+
+def _tidy(tables: list[tuple[RunKey, pd.DataFrame]]) -> pd.DataFrame:
+    if not tables:
         return pd.DataFrame()
+    keys, frames = zip(*tables)
     lengths = [len(f) for f in frames]
     table = pd.concat(frames, ignore_index=True)
     columns = {column: np.repeat([getattr(k, column) for k in keys], lengths)
@@ -389,17 +413,17 @@ def _load_table(results: Path, name: str) -> pd.DataFrame:
 
 def load_evaluations(results: Path) -> pd.DataFrame:
     """Every evaluation point of every run as one tidy DataFrame (profile, env, algo, seed, step, ...)."""
-    return _load_table(results, "eval.csv")
+    return load_table(iter_run_dirs(results), "eval.csv")
 
 
 def load_episodes(results: Path) -> pd.DataFrame:
     """Every training episode of every run as one tidy DataFrame."""
-    return _load_table(results, "episodes.csv")
+    return load_table(iter_run_dirs(results), "episodes.csv")
 
 
-def list_traces(results: Path) -> pd.DataFrame:
-    """One row per stored episode trace (traces/episode-<n>.csv): its run key, episode and path. Traces are
-    read one at a time, on demand, since a long run holds hundreds of them."""
+def list_traces(run_dirs) -> pd.DataFrame:
+    """One row per stored episode trace (traces/episode-<n>.csv) of each (key, run directory): its run key,
+    episode and path. Traces are read one at a time, on demand, since a long run holds hundreds of them."""
     rows = [{**_key_columns(key), "episode": int(path.stem.split("-", 1)[1]), "path": str(path)}
-            for key, run_dir in iter_run_dirs(results) for path in run_dir.glob("traces/episode-*.csv")]
+            for key, run_dir in run_dirs for path in run_dir.glob("traces/episode-*.csv")]
     return pd.DataFrame(rows, columns=["profile", "env", "algo", "seed", "episode", "path"])

@@ -21,8 +21,9 @@ CURVES = {
 }
 
 
-def write_run(results: Path, env: str, algo: str, seed: int, returns: list[float], step: int = 5000) -> None:
-    run_dir = results / "quick" / env / algo / f"seed-{seed}"
+def write_run(results: Path, env: str, algo: str, seed: int, returns: list[float], step: int = 5000,
+              profile: str = "quick") -> Path:
+    run_dir = results / profile / env / algo / f"seed-{seed}"
     budget = step * (len(returns) - 1)
     run_dir.mkdir(parents=True)
     store.write_json(run_dir / "config.json", {"run": {"budget": 20_000, "unit": "steps", "algo": algo},
@@ -31,6 +32,7 @@ def write_run(results: Path, env: str, algo: str, seed: int, returns: list[float
                                                "wall_time_s": 1.0, "steps_per_second": budget})
     store.write_table(run_dir / "eval.csv", [{"step": i * step, "episode": i, "return_mean": r}
                                              for i, r in enumerate(returns)])
+    return run_dir
 
 
 @pytest.fixture
@@ -452,3 +454,27 @@ def test_the_untrained_evaluation_stands_beside_each_task(synthetic, tmp_path):
     readme = (tmp_path / "report" / "README.md").read_text()
     line = next(l for l in readme.splitlines() if l.startswith("| Ant |") and "to" in l)
     assert "980.0 to 990.0" in line and line.endswith("| 1 of 2 |")
+
+
+def test_a_report_reads_each_file_of_its_runs_once_and_no_other_profiles_tables(synthetic, monkeypatch):
+    """A done run's eval.csv is read to trust it and its curve is kept from that read; the episodes of runs of
+    another profile (every other experiment of a shared store) are never read. Catches: the report reading
+    every eval.csv twice, or the whole store's episodes.csv to keep the profile's."""
+    from suite.matrix import experiment
+    from suite.report import record
+    episodes = [{"episode": i, "step": 1000 * i, "return": 1.0} for i in range(1, 11)]     # the 10 recorded
+    for (algo, seed) in CURVES:
+        store.write_table(synthetic / "quick" / "Hopper-v5" / algo / f"seed-{seed}" / "episodes.csv", episodes)
+    other = write_run(synthetic, "Hopper-v5", "td3", 0, [0, 1], profile="paper")
+    store.write_table(other / "episodes.csv", episodes)
+    reads = []
+    real = store.read_bytes
+    monkeypatch.setattr(store, "read_bytes", lambda path, *a, **k: reads.append(Path(path)) or real(path, *a, **k))
+    chosen = experiment.parse({"profile": "quick", "matrix": [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}]},
+                              "reads-test")
+    got = record.read([synthetic], chosen)
+    assert len(got.done) == len(CURVES) and len(got.evaluations) == sum(map(len, CURVES.values()))
+    assert len(got.episodes) == 10 * len(CURVES)
+    tables = [path for path in reads if path.suffix == ".csv"]
+    assert len(tables) == len(set(tables)), sorted(tables)
+    assert other / "episodes.csv" not in tables
