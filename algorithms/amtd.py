@@ -23,7 +23,7 @@ from algorithms.thinned_replay import SequenceBatch, Sequences, ThinnedReplay
 from algorithms.thinning import gaps_and_accumulated_rewards
 from baselines.common.batch import Batch
 from baselines.common.episode import EpisodeBuffer
-from baselines.common.networks import Critic, adam
+from baselines.common.networks import Critic, adam, gradient_step
 from baselines.common.replay import replay_capacity
 from baselines.common.targets import clipped_double_q_target
 from baselines.td3 import TD3, Target, TD3Config
@@ -180,9 +180,7 @@ class AMTD(SelectsSteps, TD3):
             label = (self.critic.q1(obs, actions) > self.critic.q1(obs, self.actor(obs))).long()
         logits = self.classifier(obs, actions)
         loss = F.cross_entropy(logits, label)
-        self.classifier_optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        self.classifier_optimizer.step()
+        gradient_step(self.classifier_optimizer, loss)
         return {"losses/classifier": loss.detach(),
                 "context/classifier_accuracy": (logits.argmax(dim=-1) == label).float().mean()}
 

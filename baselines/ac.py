@@ -32,7 +32,7 @@ import torch.nn.functional as F
 
 from baselines.common.batch import Batch
 from baselines.common.episode import EpisodeBuffer
-from baselines.common.networks import adam, rmsprop, soft_update
+from baselines.common.networks import adam, gradient_step, rmsprop, soft_update
 from baselines.common.policies import SoftmaxPolicy, StateValue, td0_target
 from suite.core.agent import EnvInfo, Transition
 from suite.core.config import param
@@ -97,19 +97,12 @@ def actor_critic_update(nets: ActorCriticNets, actor_optimizer, critic_optimizer
     distribution = nets.actor.distribution(batch.obs)
     entropy = distribution.entropy().mean()
     actor_loss = -(distribution.log_prob(batch.action) * advantage).mean() - config.entropy_coef * entropy
-    _step(critic_optimizer, critic_loss, nets.critic, config.critic_max_grad_norm)
-    _step(actor_optimizer, actor_loss, nets.actor, config.actor_max_grad_norm)
+    gradient_step(critic_optimizer, critic_loss, nets.critic, config.critic_max_grad_norm)
+    gradient_step(actor_optimizer, actor_loss, nets.actor, config.actor_max_grad_norm)
     soft_update(nets.critic_target, nets.critic, config.tau)
     return {"losses/critic": critic_loss.detach(), "losses/actor": actor_loss.detach(),
             "policy/entropy": entropy.detach(), "td/abs_error": advantage.abs().mean()}
 
-
-def _step(optimizer, loss: torch.Tensor, network: torch.nn.Module, max_grad_norm: float) -> None:
-    optimizer.zero_grad(set_to_none=True)
-    loss.backward()
-    if max_grad_norm > 0:
-        torch.nn.utils.clip_grad_norm_(network.parameters(), max_grad_norm)
-    optimizer.step()
 
 
 class ActorCritic:

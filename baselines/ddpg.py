@@ -12,7 +12,7 @@ import torch
 import torch.nn.functional as F
 
 from baselines.common.batch import Batch
-from baselines.common.networks import Critic, frozen, soft_update
+from baselines.common.networks import Critic, gradient_step
 from baselines.common.off_policy import OffPolicyAgent, OffPolicyConfig
 from baselines.common.targets import one_step_target
 
@@ -42,15 +42,7 @@ class DDPG(OffPolicyAgent):
         target = self.td_target(batch)
         q = self.critic(batch.obs, batch.action).squeeze(-1)
         critic_loss = F.mse_loss(q, target)
-        self.critic_optimizer.zero_grad(set_to_none=True)
-        critic_loss.backward()
-        self.critic_optimizer.step()
-        with frozen(self.critic):
-            actor_loss = self.actor_loss(batch)
-        self.actor_optimizer.zero_grad(set_to_none=True)
-        actor_loss.backward()
-        self.actor_optimizer.step()
-        soft_update(self.critic_target, self.critic, self.config.tau)
-        soft_update(self.actor_target, self.actor, self.config.tau)
-        return {"losses/critic": critic_loss.detach(), "losses/actor": actor_loss.detach(),
+        gradient_step(self.critic_optimizer, critic_loss)
+        actor_loss = self.update_actor_and_targets(batch)
+        return {"losses/critic": critic_loss.detach(), "losses/actor": actor_loss,
                 "values/q": q.detach().mean(), "td/abs_error": (target - q.detach()).abs().mean()}

@@ -18,7 +18,7 @@ import torch.nn.functional as F
 
 from baselines.common.batch import Batch
 from baselines.common.metrics import mean_metrics
-from baselines.common.networks import adam, mlp
+from baselines.common.networks import adam, gradient_step, mlp
 from baselines.common.replay import ReplayBuffer, replay_capacity
 from baselines.common.targets import q_learning_target
 from suite.core.agent import EnvInfo, Transition
@@ -107,10 +107,7 @@ class DQN:
         target = self.td_target(batch)
         q = self.q(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
         loss = F.smooth_l1_loss(q, target)
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(self.q.parameters(), self.config.max_grad_norm)
-        self.optimizer.step()
+        gradient_step(self.optimizer, loss, self.q, self.config.max_grad_norm)
         self.updates += 1
         return {"losses/td": loss.detach(), "values/q": q.detach().mean()}
 

@@ -10,7 +10,7 @@ import torch
 import torch.nn.functional as F
 
 from baselines.common.episode import EpisodeBuffer
-from baselines.common.networks import adam
+from baselines.common.networks import adam, gradient_step
 from baselines.common.policies import SoftmaxPolicy, StateValue, returns_to_go
 from suite.core.agent import EnvInfo, Transition
 from suite.core.config import param
@@ -56,9 +56,7 @@ class Reinforce:
         if self.config.baseline:
             value = self.value(batch.obs)
             value_loss = F.mse_loss(value, returns)
-            self.value_optimizer.zero_grad(set_to_none=True)
-            value_loss.backward()
-            self.value_optimizer.step()
+            gradient_step(self.value_optimizer, value_loss)
             advantage = returns - value.detach()
             metrics["losses/value"] = float(value_loss.detach())
         if self.config.normalize_advantages and advantage.numel() > 1:
@@ -66,9 +64,7 @@ class Reinforce:
         distribution = self.policy.distribution(batch.obs)
         entropy = distribution.entropy().mean()
         policy_loss = -(distribution.log_prob(batch.action) * advantage).mean() - self.config.entropy_coef * entropy
-        self.policy_optimizer.zero_grad(set_to_none=True)
-        policy_loss.backward()
-        self.policy_optimizer.step()
+        gradient_step(self.policy_optimizer, policy_loss)
         self.updates += 1
         return {**metrics, "updates": float(self.updates), "losses/policy": float(policy_loss.detach()), "policy/entropy": float(entropy.detach())}
 

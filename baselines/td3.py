@@ -9,7 +9,7 @@ import torch
 import torch.nn.functional as F
 
 from baselines.common.batch import Batch
-from baselines.common.networks import frozen, soft_update
+from baselines.common.networks import gradient_step
 from baselines.common.off_policy import OffPolicyAgent, OffPolicyConfig
 from baselines.common.targets import clipped_double_q_target, smoothed_target_action
 from suite.core.config import param
@@ -54,18 +54,9 @@ class TD3(OffPolicyAgent):
         target, target_metrics = self.critic_target_values(batch)
         q1, q2 = self.critic(batch.obs, batch.action)
         critic_loss = F.mse_loss(q1, target) + F.mse_loss(q2, target)
-        self.critic_optimizer.zero_grad(set_to_none=True)
-        critic_loss.backward()
-        self.critic_optimizer.step()
+        gradient_step(self.critic_optimizer, critic_loss)
         metrics = {"losses/critic": critic_loss.detach(), "values/q1": q1.detach().mean(),
                    "td/abs_error": (target - q1.detach()).abs().mean()}
         if (self.updates + 1) % self.config.policy_delay == 0:
-            with frozen(self.critic):
-                actor_loss = self.actor_loss(batch)
-            self.actor_optimizer.zero_grad(set_to_none=True)
-            actor_loss.backward()
-            self.actor_optimizer.step()
-            soft_update(self.critic_target, self.critic, self.config.tau)
-            soft_update(self.actor_target, self.actor, self.config.tau)
-            metrics["losses/actor"] = actor_loss.detach()
+            metrics["losses/actor"] = self.update_actor_and_targets(batch)
         return {**metrics, **target_metrics}

@@ -74,6 +74,17 @@ def rmsprop(parameters, lr: float) -> torch.optim.RMSprop:
     return torch.optim.RMSprop(parameters, lr=lr, alpha=0.99, eps=1e-5)
 
 
+def gradient_step(optimizer: torch.optim.Optimizer, loss: torch.Tensor, network: nn.Module | None = None,
+                  max_grad_norm: float = 0.0) -> None:
+    """One step of `optimizer` down `loss`'s gradient, with `network`'s gradient clipped to `max_grad_norm`
+    (L2) first where that is above zero."""
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    if max_grad_norm > 0:
+        torch.nn.utils.clip_grad_norm_(network.parameters(), max_grad_norm)
+    optimizer.step()
+
+
 @contextmanager
 def frozen(module: nn.Module) -> Iterator[None]:
     """Keep `module`'s parameters out of the graph built inside: the actor's loss backpropagates through

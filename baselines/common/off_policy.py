@@ -17,7 +17,7 @@ import torch
 
 from baselines.common.batch import Batch
 from baselines.common.metrics import mean_metrics
-from baselines.common.networks import DeterministicActor, TwinCritic, adam
+from baselines.common.networks import DeterministicActor, TwinCritic, adam, frozen, gradient_step, soft_update
 from baselines.common.replay import ReplayBuffer, replay_capacity
 from suite.core.agent import EnvInfo, Transition
 from suite.core.config import param
@@ -65,6 +65,7 @@ class OffPolicyAgent(abc.ABC):
       store(transition)                    after every step, in `observe`: what goes into the buffer
       sample_batch() → a batch             before every update
       update(batch) → metrics              one gradient step (loss tensors, not floats: no host sync)
+      actor_loss(batch) → loss             where `update` calls update_actor_and_targets (DDPG's, TD3's step)
       end_episode() → metrics              the agent protocol's; the default is
                                            learn_at_episode_end(take_episode_steps())
     """
@@ -166,6 +167,21 @@ class OffPolicyAgent(abc.ABC):
     @abc.abstractmethod
     def update(self, batch: Batch) -> dict[str, torch.Tensor]:
         """One gradient step on `batch`; returns loss tensors (not floats: no host sync here)."""
+
+    def update_actor_and_targets(self, batch: Batch) -> torch.Tensor:
+        """One actor step down `actor_loss` (the critic frozen), then both target networks τ toward their
+        networks; returns the actor's loss. The deterministic policy gradient's step, as DDPG and TD3 take it."""
+        with frozen(self.critic):
+            actor_loss = self.actor_loss(batch)
+        gradient_step(self.actor_optimizer, actor_loss)
+        soft_update(self.critic_target, self.critic, self.config.tau)
+        soft_update(self.actor_target, self.actor, self.config.tau)
+        return actor_loss.detach()
+
+    def actor_loss(self, batch: Batch) -> torch.Tensor:
+        """The actor's loss on `batch` (a hook: DDPG's −Q, TD3's −Q1), called with the critic frozen."""
+        raise NotImplementedError(f"{type(self).__name__} updates its actor with update_actor_and_targets, so it "
+                                  "defines actor_loss")
 
     def policy_modules(self) -> dict[str, torch.nn.Module]:
         """What acting without exploration needs (stored alone as the run's policy.pt)."""

@@ -132,19 +132,6 @@ def test_active_ac_selects_by_the_same_delta_that_trains(tmp_path):
     torch.testing.assert_close(td_term, torch.tensor([0.36, 2.25]))        # δ² of (−0.6, −1.5), V' the target
 
 
-def test_a_gradient_above_the_clip_is_scaled_to_its_norm_and_one_below_it_is_left_alone():
-    """With plain SGD at rate 1 a step moves the weights by minus the (clipped) gradient: a loss whose gradient
-    norm is 5 moves them by exactly 0.5 (`max_grad_norm = 0.5`); one of norm 0.3 by 0.3; 0 means no clip."""
-    from baselines.ac import _step
-    for scale, clip, moved in ((5.0, 0.5, 0.5), (0.3, 0.5, 0.3), (5.0, 0.0, 5.0)):
-        layer = torch.nn.Linear(1, 1, bias=False)
-        with torch.no_grad():
-            layer.weight.fill_(0.0)
-        before = layer.weight.detach().clone()
-        _step(torch.optim.SGD(layer.parameters(), lr=1.0), scale * layer(torch.ones(1, 1)).sum(), layer, clip)
-        assert (layer.weight - before).norm().item() == pytest.approx(moved)
-
-
 def test_the_rmsprop_setting_gives_both_networks_a2cs_rmsprop(tmp_path):
     """RMSprop with α = 0.99 and ε = 1e-5 (A2C's, no momentum) at each network's own learning rate."""
     agent = agent_of("ac", tmp_path, optimizer="rmsprop", actor_lr=1e-3, critic_lr=1e-2)

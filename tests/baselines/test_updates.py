@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from baselines.common.batch import Batch
-from baselines.common.networks import soft_update
+from baselines.common.networks import gradient_step, soft_update
 from baselines.common.replay import ReplayBuffer
 from suite.core import config as cfg
 from suite.core.agent import EnvInfo, Transition
@@ -301,3 +301,15 @@ def test_the_checkpoint_names_of_an_off_policy_agent_are_the_ones_stored_runs_ho
                                      "critic_optimizer"}
     assert set(state["counters"]) == {"env_steps", "episode_steps", "updates"}
     assert set(state) == {"modules", "rng", "buffer", "counters"}
+
+
+def test_a_gradient_above_the_clip_is_scaled_to_its_norm_and_one_below_it_is_left_alone():
+    """With plain SGD at rate 1 a step moves the weights by minus the (clipped) gradient: a loss whose gradient
+    norm is 5 moves them by exactly 0.5 (`max_grad_norm = 0.5`); one of norm 0.3 by 0.3; 0 means no clip."""
+    for scale, clip, moved in ((5.0, 0.5, 0.5), (0.3, 0.5, 0.3), (5.0, 0.0, 5.0)):
+        layer = torch.nn.Linear(1, 1, bias=False)
+        with torch.no_grad():
+            layer.weight.fill_(0.0)
+        before = layer.weight.detach().clone()
+        gradient_step(torch.optim.SGD(layer.parameters(), lr=1.0), scale * layer(torch.ones(1, 1)).sum(), layer, clip)
+        assert (layer.weight - before).norm().item() == pytest.approx(moved)
