@@ -84,7 +84,8 @@ def test_a_finished_table_cut_in_half_is_skipped_by_every_reader_with_its_name(t
     (run_dir(tmp_path, "td3", seed=0).parent / "seed-7" / "config.json").write_text("{ not json")
     report = suite_cli("report", "--results", str(tmp_path), "--profile", "smoke", "--out", str(tmp_path / "r"))
     assert report.returncode == 0, report.stderr
-    assert f"skipping {cut.parent}" in report.stderr and "rows" in report.stderr
+    assert f"{cut.parent} is corrupt: {cut} has" in report.stderr and "rows" in report.stderr    # named once
+    assert sum(str(cut.parent) in line for line in report.stderr.splitlines()) == 1
     assert "seed-7" in report.stderr and "not readable JSON" in report.stderr
     table = pd.read_csv(tmp_path / "r" / "table1.csv")
     assert table.loc[table.env == "InvertedPendulum-v5"].query("algo == 'td3'")["seeds"].item() == 1
