@@ -104,7 +104,6 @@ def actor_critic_update(nets: ActorCriticNets, actor_optimizer, critic_optimizer
             "policy/entropy": entropy.detach(), "td/abs_error": advantage.abs().mean()}
 
 
-
 class ActorCritic:
     Config = ACConfig
 

@@ -2,7 +2,8 @@
 
 It owns acting with Gaussian exploration, the replay buffer, the training schedule and the state
 hand-over; a subclass overrides the hooks `OffPolicyAgent` lists (at the least `update`, how one gradient
-update goes; TD3 also its critic, active multi-step TD its buffer, storage and sampling too).
+update goes, and `actor_loss`, what its actor descends; TD3 also its critic, active multi-step TD its
+buffer, storage and sampling too).
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ class OffPolicyAgent(abc.ABC):
       store(transition)                    after every step, in `observe`: what goes into the buffer
       sample_batch() → a batch             before every update
       update(batch) → metrics              one gradient step (loss tensors, not floats: no host sync)
-      actor_loss(batch) → loss             where `update` calls update_actor_and_targets (DDPG's, TD3's step)
+      actor_loss(batch) → loss             what update_actor_and_targets descends (DDPG's, TD3's step)
       end_episode() → metrics              the agent protocol's; the default is
                                            learn_at_episode_end(take_episode_steps())
     """
@@ -178,10 +179,9 @@ class OffPolicyAgent(abc.ABC):
         soft_update(self.actor_target, self.actor, self.config.tau)
         return actor_loss.detach()
 
+    @abc.abstractmethod
     def actor_loss(self, batch: Batch) -> torch.Tensor:
-        """The actor's loss on `batch` (a hook: DDPG's −Q, TD3's −Q1), called with the critic frozen."""
-        raise NotImplementedError(f"{type(self).__name__} updates its actor with update_actor_and_targets, so it "
-                                  "defines actor_loss")
+        """The actor's loss on `batch` (DDPG's −Q, TD3's −Q1), called with the critic frozen."""
 
     def policy_modules(self) -> dict[str, torch.nn.Module]:
         """What acting without exploration needs (stored alone as the run's policy.pt)."""

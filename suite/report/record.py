@@ -154,8 +154,9 @@ def read(stores: list[Path], experiment: Experiment) -> Record:
     runs = runs.drop(off_budget.index)
     done = runs[runs.state == RunState.DONE]
     evaluations = _of_runs(evaluations, done)
-    episodes = _fixed(store.load_table(store.run_dirs_of(done), "episodes.csv"), "episodes")
-    traces = _fixed(store.list_traces(store.run_dirs_of(done)), "traces")
+    done_dirs = store.run_dirs_of(done)
+    episodes = _fixed(store.load_table(done_dirs, "episodes.csv"), "episodes")
+    traces = _fixed(store.list_traces(done_dirs), "traces")
     scores = _fixed(aggregate.run_scores(evaluations) if not evaluations.empty else pd.DataFrame(), "scores")
     names = _display_names(experiment, runs)
     return Record(experiment=experiment, stores=stores, runs=runs, off_budget=off_budget, done=done,

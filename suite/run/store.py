@@ -25,7 +25,7 @@ import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Iterable, Iterator
 
 import numpy as np
 import pandas as pd
@@ -385,7 +385,7 @@ def run_dirs_of(runs: pd.DataFrame) -> list[tuple[RunKey, Path]]:
     return [(RunKey(r.profile, r.env, r.algo, int(r.seed)), Path(r.path)) for r in runs.itertuples()]
 
 
-def load_table(run_dirs, name: str) -> pd.DataFrame:
+def load_table(run_dirs: Iterable[tuple[RunKey, Path]], name: str) -> pd.DataFrame:
     """Table `name` of each (key, run directory) as one tidy DataFrame (profile, env, algo, seed, then its
     columns); a run whose table cannot be read is skipped with a warning naming it."""
     tables = []
@@ -421,7 +421,7 @@ def load_episodes(results: Path) -> pd.DataFrame:
     return load_table(iter_run_dirs(results), "episodes.csv")
 
 
-def list_traces(run_dirs) -> pd.DataFrame:
+def list_traces(run_dirs: Iterable[tuple[RunKey, Path]]) -> pd.DataFrame:
     """One row per stored episode trace (traces/episode-<n>.csv) of each (key, run directory): its run key,
     episode and path. Traces are read one at a time, on demand, since a long run holds hundreds of them."""
     rows = [{**_key_columns(key), "episode": int(path.stem.split("-", 1)[1]), "path": str(path)}
