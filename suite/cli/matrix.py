@@ -33,7 +33,8 @@ def run_matrix(args, console: Console, errors: Console) -> int:
     seeds = [s for group in args.seed for s in group] if args.seed else None
     chosen = experiment.load(args.experiment).with_profile(args.profile)
     runs = plan(chosen, args.results, args.algos, args.envs, seeds, cfg.parse_assignments(args.overrides),
-                device=args.device, checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args),
+                device=args.device, threads=args.threads, checkpoint_every_s=args.checkpoint_every,
+                viewer=viewer_options(args),
                 env_kwargs=env_kwargs(cfg.parse_assignments(args.env_kwargs)), same_versions=args.same_versions)
     table = estimate(runs, args.results)
     conflicts = [r for r in runs if r.state == RunState.CONFLICT]

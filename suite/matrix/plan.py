@@ -41,7 +41,7 @@ class PlannedRun:
 
 
 def plan(experiment: Experiment, results: Path, methods: list[str] | None = None, envs: list[str] | None = None,
-         seeds: list[int] | None = None, overrides: dict | None = None, device: str = "cpu",
+         seeds: list[int] | None = None, overrides: dict | None = None, device: str = "cpu", threads: int = 1,
          checkpoint_every_s: float = 60.0, viewer=None, env_kwargs: dict | None = None,
          same_versions: bool = False) -> list[PlannedRun]:
     """Every run of the experiment's matrix with its stored state (new / partial / done / failed / conflict)."""
@@ -65,7 +65,7 @@ def plan(experiment: Experiment, results: Path, methods: list[str] | None = None
         fields = {f for f, *_ in _describe(method.algo)}
         own = {k: v for k, v in overrides.items() if k in fields}
         spec = build_spec(method, env_id, seed, experiment.profile, overrides=own, device=device,
-                          checkpoint_every_s=checkpoint_every_s, viewer=viewer,
+                          threads=threads, checkpoint_every_s=checkpoint_every_s, viewer=viewer,
                           env_kwargs={**block.env_kwargs, **(env_kwargs or {})}, same_versions=same_versions)
         if spec.key not in seen:
             seen.add(spec.key)

@@ -48,9 +48,19 @@ def test_dry_run_lists_every_pairing_and_writes_nothing(results):
 def test_bad_matrix_filters_exit_2(results):
     for args, message in [(["--algos", "sac"], "unknown method"), (["--envs", "Pong-v5"], "unknown environment"),
                           (["--algos", "td3", "--envs", "CartPole-v1"], "leave no run"),
-                          (["--set", "nonsense=1"], "unknown config key")]:
+                          (["--set", "nonsense=1"], "unknown config key"),
+                          (["--threads", "0"], "threads must be >= 1")]:
         result = suite_cli("run", "--all", "--profile", "smoke", "--dry-run", "--results", str(results), *args)
         assert result.returncode == 2 and message in result.stderr, args
+
+
+def test_the_matrix_runs_with_the_threads_it_is_given_and_a_resume_with_others_is_a_conflict(results):
+    cell = ["run", "--all", "--profile", "smoke", "--algos", "ac", "--envs", "CartPole-v1", "--seeds", "0",
+            "--results", str(results), "--set", "hidden=[16]"]
+    suite_cli(*cell, "--threads", "2", check=True)
+    assert json.loads((run_dir(results, "CartPole-v1", "ac", 0) / "config.json").read_text())["run"]["threads"] == 2
+    again = suite_cli(*cell, "--dry-run", check=True)
+    assert "conflict" in again.stdout and "differs in: threads" in again.stderr
 
 
 def test_killed_matrix_resumes_without_redoing_finished_runs_and_matches_an_uninterrupted_one(tmp_path):
