@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import SMALL_NETS, suite_cli
+from conftest import suite_cli
 from suite.core.errors import UsageError
 from suite.matrix import experiment
 from test_untrusted_results import ARGS, ENV
