@@ -94,6 +94,14 @@ def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours:
     return missing
 
 
+def mark_milestones(ax, milestones: tuple[int, ...]) -> None:
+    """A dashed grey line at each milestone, named in the x label (set the label first)."""
+    for milestone in milestones:
+        ax.axvline(milestone, color="grey", ls="--", lw=0.8)
+    if milestones:
+        ax.set_xlabel(f"{ax.get_xlabel()} (dashed: {', '.join(f'{m:,}' for m in milestones)})")
+
+
 def band_low(curve: pd.DataFrame) -> pd.Series:
     """The lower edge of a curve's band: mean − 1 sample std, never below the lowest seed (a return band that
     crossed what the task allows, CartPole below 0 or above 500, said nothing any run did)."""
@@ -153,10 +161,12 @@ def spread_note(seed_counts: set[int]) -> str:
 
 def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.DataFrame]], display: dict[str, str],
                   colours: dict[str, str], kind: str, suptitle: str, path: Path,
-                  metric: str | None = None) -> dict[str, list[str]]:
+                  metric: str | None = None, milestones: tuple[int, ...] = ()) -> dict[str, list[str]]:
     """One row of panels (a), (b), (c): evaluation curves (continuous) or smoothed training returns (discrete);
     with `metric`, that per-episode column of episodes.csv instead of the return, smoothed, by episode, on
-    either kind, a method whose runs do not record it named in the panel, not drawn as missing runs."""
+    either kind, a method whose runs do not record it named in the panel, not drawn as missing runs.
+    `milestones` (the experiment's budget points) are dashed on every panel whose x axis is environment steps,
+    so that a curve over the whole budget shows where a smaller budget would have stopped."""
     single = len(panels) == 1
     # one panel: wider, its legend in one column under it (two columns of long names squeezed the axes)
     fig, axes = plt.subplots(1, len(panels), figsize=(7.0, 6.0) if single else (5.2 * len(panels), 4.8))
@@ -167,6 +177,7 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
         if kind == "continuous" and metric is None:
             drawn = data[env]
             missing[env] = _draw(ax, drawn, display, colours, EVALUATION, title, 1 if single else 2)
+            mark_milestones(ax, milestones)
         else:
             drawn = {m: f for m, f in data[env].items() if f.empty or (column in f and f[column].notna().any())}
             smoothed = {m: smoothed_training(f, column) if not f.empty else f for m, f in drawn.items()}

@@ -39,7 +39,8 @@ def curves(record: Record, figure: Figure, path: Path) -> Drawn:
     panels = [(env, record.task_names[env]) for env in figure.envs]
     data = {env: {m: of_method(source, env, m) for m in figure.methods} for env in figure.envs}
     return Drawn(figures.curves_figure(panels, data, record.names, record.colours,
-                                       "discrete" if discrete else "continuous", figure.title, path, figure.metric))
+                                       "discrete" if discrete else "continuous", figure.title, path, figure.metric,
+                                       milestones=record.experiment.milestones))
 
 
 def final_scores(record: Record, figure: Figure, path: Path) -> Drawn:

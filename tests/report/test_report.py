@@ -346,7 +346,7 @@ def test_a_report_draws_an_experiments_metric_figure_from_the_runs_episodes(synt
                           [{"episode": e, "step": 100 * e, "return": 1.0, "td/abs_error": 0.5 if algo == "amtd" else 2.0}
                            for e in range(1, 11)])
     asked = []
-    monkeypatch.setattr(figures, "curves_figure", lambda panels, data, *rest: asked.append(
+    monkeypatch.setattr(figures, "curves_figure", lambda panels, data, *rest, **options: asked.append(
         (rest[-1], {m: float(f[rest[-1]].mean()) for m, f in data["Hopper-v5"].items()})) or {})
     chosen = experiment.parse({"profile": "quick", "matrix": [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}],
                                "figures": [{"name": "fig_td", "title": "TD errors", "envs": ["Hopper-v5"],

@@ -120,7 +120,7 @@ def _in_short(record: Record, verdicts: list[str]) -> list[str]:
             continue
         iqm = lambda m: (f"{names[m]} {rows.loc[m, 'iqm']:.3f} [{rows.loc[m, 'ci_low']:.3f}, "
                          f"{rows.loc[m, 'ci_high']:.3f}] ({'IQM' if rows.loc[m, 'runs'] >= 4 else 'mean'} of "
-                         f"{rows.loc[m, 'runs']} runs)")
+                         f"{plural(int(rows.loc[m, 'runs']), 'run')})")
         p = summary.improvements.get((method, baseline))
         pairs.append(f"{iqm(method)} against {iqm(baseline)}"
                      + (f", P({names[method]} > {names[baseline]}) = {p:.2f} averaged over tasks" if p is not None

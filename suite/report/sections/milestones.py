@@ -91,10 +91,9 @@ def _figure(record: Record, rows: pd.DataFrame, path: Path) -> None:
                 label=f"{record.names[m]} ({plural(int(stats['seeds'].iloc[0]), 'seed')})")
         ax.fill_between(stats.index, figures.band_low(stats), figures.band_high(stats), color=record.colours[m],
                         alpha=0.2)
-    for milestone in rows.milestone:
-        ax.axvline(milestone, color="grey", ls="--", lw=0.8)
     ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:,.0f}"))
-    ax.set_xlabel("environment steps (dashed: the milestones)")
+    ax.set_xlabel("environment steps")
+    figures.mark_milestones(ax, tuple(int(m) for m in rows.milestone))
     ax.set_ylabel("average evaluation return")
     ax.set_title(f"(a) {record.task_names[env]}: mean over seeds, shaded ± 1 sample std (cut to the seeds' range)",
                  fontsize=10)
