@@ -267,10 +267,12 @@ def _cut_first_episodes(ax, smoothed: dict[str, pd.DataFrame]) -> None:
 
 
 def save(fig, path: Path) -> None:
+    """PNG and PDF; the PDF without its creation date, so that a report regenerated from the same runs is the
+    same bytes and git shows only the figures that changed."""
     path.parent.mkdir(parents=True, exist_ok=True)
     # "tight": the saved canvas grows to hold a long title or legend (a one-panel figure clipped both)
     fig.savefig(path.with_suffix(".png"), dpi=150, bbox_inches="tight")      # 8-pt legends stay legible
-    fig.savefig(path.with_suffix(".pdf"), bbox_inches="tight")
+    fig.savefig(path.with_suffix(".pdf"), bbox_inches="tight", metadata={"CreationDate": None})
     plt.close(fig)
 
 

@@ -478,3 +478,16 @@ def test_a_report_reads_each_file_of_its_runs_once_and_no_other_profiles_tables(
     tables = [path for path in reads if path.suffix == ".csv"]
     assert len(tables) == len(set(tables)), sorted(tables)
     assert other / "episodes.csv" not in tables
+
+
+def test_a_report_regenerated_from_the_same_runs_has_the_same_figure_bytes(synthetic, tmp_path):
+    """A figure git shows as changed has changed: no creation date (or other clock) in the PDF or PNG."""
+    import time
+    for out in ("first", "second"):
+        suite_cli("report", "--results", str(synthetic), "--profile", "quick", "--out", str(tmp_path / out),
+                  check=True)
+        time.sleep(1.1)                                        # PDF dates are to the second
+    figures = sorted(p.name for p in (tmp_path / "first").glob("fig_*"))
+    assert any(name.endswith(".pdf") for name in figures)
+    for name in figures:
+        assert (tmp_path / "first" / name).read_bytes() == (tmp_path / "second" / name).read_bytes(), name
