@@ -3,7 +3,7 @@
 The runs are the experiment's (`experiments/*.toml`, by default the paper's pairing): each block's
 methods on each of its environments, times the seeds. Every planned run is compared with the stored one
 through the same function as a single run, so a run stored with another configuration is `conflict`,
-never `done`.
+never `done` (one that finished on another device or thread count is done: `runner.EXECUTION_FIELDS`).
 """
 
 from __future__ import annotations

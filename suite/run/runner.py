@@ -98,7 +98,18 @@ def config_differences(spec: RunSpec, results: Path) -> list[str]:
     return store.differences(store.read_json(path)["run"], resolved_config(spec))
 
 
+EXECUTION_FIELDS = ("device", "threads")
+"""Of a run's recorded configuration, how it executes rather than what it is: compared before a resume
+(another device or thread count can change the numbers that follow), but a finished run is finished
+however it ran, so a matrix or a report asked with other options counts it as done."""
+
+
 def conflict_message(spec: RunSpec, results: Path, differing: list[str]) -> str:
+    if differing and set(differing) <= set(EXECUTION_FIELDS):
+        stored = store.read_json(spec.key.directory(results) / "config.json")["run"]
+        flags = " ".join(f"--{field} {stored.get(field)}" for field in differing)
+        return (f"{spec.key.directory(results)} was started with {flags} and has not finished: resume it with "
+                f"the same ({flags}), or remove that run directory to start it afresh")
     return (f"{spec.key.directory(results)} already holds this run with a different configuration (differs in: "
             f"{', '.join(differing)}); give the variant its own name (--name), choose another --results "
             "directory, or remove that run directory to start it afresh")
@@ -113,7 +124,8 @@ def stored_state(spec: RunSpec, results: Path) -> RunState:
         return RunState.CORRUPT
     if not run_dir.config_path.exists():
         return RunState.CORRUPT if run_dir.status_path.exists() else RunState.NEW
-    if config_differences(spec, results):
+    differing = config_differences(spec, results)
+    if differing and not (set(differing) <= set(EXECUTION_FIELDS) and run_dir.state() == RunState.DONE):
         return RunState.CONFLICT
     state = run_dir.state()
     if state in (RunState.RUNNING, RunState.STOPPED):
@@ -122,10 +134,10 @@ def stored_state(spec: RunSpec, results: Path) -> RunState:
 
 
 def check_stored_config(spec: RunSpec, results: Path) -> None:
-    """Refuse to touch a stored run whose configuration differs from the one asked for."""
-    differing = config_differences(spec, results)
-    if differing:
-        raise UsageError(conflict_message(spec, results, differing))
+    """Refuse to touch a stored run whose configuration differs from the one asked for (a finished run that
+    differs only in how it executed is left alone as done)."""
+    if stored_state(spec, results) == RunState.CONFLICT:
+        raise UsageError(conflict_message(spec, results, config_differences(spec, results)))
 
 
 def record_config(spec: RunSpec, results: Path) -> None:

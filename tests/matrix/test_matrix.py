@@ -54,13 +54,17 @@ def test_bad_matrix_filters_exit_2(results):
         assert result.returncode == 2 and message in result.stderr, args
 
 
-def test_the_matrix_runs_with_the_threads_it_is_given_and_a_resume_with_others_is_a_conflict(results):
+def test_the_matrix_runs_with_the_threads_it_is_given_and_counts_the_finished_run_done_with_any(results):
     cell = ["run", "--all", "--profile", "smoke", "--algos", "ac", "--envs", "CartPole-v1", "--seeds", "0",
-            "--results", str(results), "--set", "hidden=[16]"]
+            "--results", str(results)]                   # the defaults: `suite status` takes no --set
     suite_cli(*cell, "--threads", "2", check=True)
     assert json.loads((run_dir(results, "CartPole-v1", "ac", 0) / "config.json").read_text())["run"]["threads"] == 2
     again = suite_cli(*cell, "--dry-run", check=True)
-    assert "conflict" in again.stdout and "differs in: threads" in again.stderr
+    assert " done " in again.stdout and "conflict" not in again.stdout + again.stderr
+    shown = suite_cli("status", "--experiment", "paper", "--profile", "smoke", "--results", str(results),
+                      "--format", "json")
+    (row,) = [r for r in json.loads(shown.stdout) if r["run"] == "smoke/CartPole-v1/ac/seed-0"]
+    assert row["state"] == "done"
 
 
 def test_killed_matrix_resumes_without_redoing_finished_runs_and_matches_an_uninterrupted_one(tmp_path):

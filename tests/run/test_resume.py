@@ -158,3 +158,25 @@ def test_a_run_stopped_at_a_chosen_episode_resumes_to_every_number_of_an_uninter
     for table in ("eval.csv", "episodes.csv"):
         pd.testing.assert_frame_equal(pd.read_csv(spec.key.directory(tmp_path / "stopped") / table),
                                       pd.read_csv(spec.key.directory(tmp_path / "straight") / table), check_exact=True)
+
+
+def test_a_run_resumes_only_on_the_threads_it_started_with_and_once_finished_is_done_on_any(tmp_path):
+    """Another thread count can change the numbers that follow, so a resume must keep it; a finished run has
+    nothing left to compute, so asking for it with other threads finds it done and redoes nothing."""
+    import dataclasses
+    from suite.core.errors import UsageError
+    from suite.run.runner import execute, stored_state
+    from suite.run.state import RunState
+    spec = build_spec("td3", "InvertedPendulum-v5", 0, "smoke", steps=600, checkpoint_every_s=0, threads=2,
+                      overrides={"actor_hidden": [16], "critic_hidden": [16]})
+    asked = iter([True])
+    assert execute(spec, tmp_path, stop_requested=lambda: next(asked, False)) == RunState.STOPPED
+    other = dataclasses.replace(spec, threads=1)
+    assert stored_state(other, tmp_path) == RunState.CONFLICT
+    with pytest.raises(UsageError, match="was started with --threads 2 and has not finished"):
+        execute(other, tmp_path)
+    assert execute(spec, tmp_path) == RunState.DONE
+    status = (spec.key.directory(tmp_path) / "status.json").read_text()
+    assert stored_state(other, tmp_path) == RunState.DONE
+    assert execute(other, tmp_path) == RunState.DONE
+    assert (spec.key.directory(tmp_path) / "status.json").read_text() == status
