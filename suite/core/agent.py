@@ -24,7 +24,8 @@ class EnvInfo:
     seed: int
     device: str
     workdir: Path
-    """A directory the agent may keep large state in (a memory-mapped replay buffer); it survives resume."""
+    """A directory the agent may keep large state in (a memory-mapped replay buffer); it survives resume and
+    is removed when the run finishes."""
     max_transitions: int | None = None
     """The most transitions the run can produce (its budget in steps, or episodes × the time limit); None
     where unbounded. A replay buffer needs no more rows than this."""

@@ -208,7 +208,7 @@ class Run:
         self.eval_env = make_env(plan.spec, render_mode="rgb_array" if self.rendering else None)
         info = EnvInfo(observation_space=self.env.observation_space, action_space=self.env.action_space,
                        random_steps=plan.random_steps, seed=seed, device=spec.device,
-                       workdir=self.dir.checkpoint / "agent", max_transitions=self._max_transitions())
+                       workdir=self.dir.agent_workdir, max_transitions=self._max_transitions())
         self.agent = spec.agent_class(spec.config, info)
         path = checkpoint.latest(self.dir.checkpoint)
         if path is not None:
@@ -266,6 +266,7 @@ class Run:
         from suite.run.policy import policy_state
         self.dir.write_policy(policy_state(self.agent))
         self._save_checkpoint(RunState.DONE)  # the final agent stays, to look at later
+        self.dir.drop_agent_workdir()         # its replay buffer does not: only after `done` is on disk
         self.env.close()
         self.eval_env.close()
         return RunState.DONE

@@ -30,6 +30,12 @@ class RunDir:
         self.checkpoint = self.path / "checkpoint"
 
     @property
+    def agent_workdir(self) -> Path:
+        """The agent's own large state (a memory-mapped replay buffer): part of the checkpoint while the run
+        can resume, removed when it finishes (`drop_agent_workdir`)."""
+        return self.checkpoint / "agent"
+
+    @property
     def config_path(self) -> Path:
         return self.path / "config.json"
 
@@ -127,6 +133,12 @@ class RunDir:
         torch.save(state, tmp)
         os.chmod(tmp, store.FILE_MODE)
         os.replace(tmp, path)
+
+    def drop_agent_workdir(self) -> None:
+        """Once the run is done: nothing resumes a finished run (another budget is another run) and acting
+        needs only the networks (state.pt, policy.pt), so its replay buffer (about 160 MB for HalfCheetah at
+        10⁶ steps) would be disk spent on nothing."""
+        shutil.rmtree(self.agent_workdir, ignore_errors=True)
 
     def restart_from_zero(self) -> None:
         """Remove what the previous attempt left (checkpoints, tables, status, segments, traces and config.json,

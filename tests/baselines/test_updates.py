@@ -207,9 +207,11 @@ def test_the_thinned_buffer_keeps_truncation_and_termination_apart(tmp_path):
     assert rows["episode_terminated"][:8].tolist() == [0] * 4 + [1] * 4
 
 
-def test_a_time_limit_reached_by_the_harness_stores_no_termination(tmp_path):
+def test_a_time_limit_reached_by_the_harness_stores_no_termination(tmp_path, monkeypatch):
     """Pendulum never terminates and truncates at 200 steps: nothing in the buffer may say terminated."""
+    from suite.run.rundir import RunDir
     from suite.run.runner import build_spec, execute
+    monkeypatch.setattr(RunDir, "drop_agent_workdir", lambda self: None)    # keep the finished run's buffer to read
     spec = build_spec("td3", "Pendulum-v1", 0, "smoke", steps=450,
                       overrides={"actor_hidden": [8], "critic_hidden": [8]})
     execute(spec, tmp_path)

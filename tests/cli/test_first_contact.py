@@ -9,6 +9,7 @@ import pytest
 from conftest import ROOT, SMALL_NETS, suite_cli
 from suite.core import config as cfg
 from suite.run.loop import Run
+from suite.run.rundir import RunDir
 from suite.run.runner import build_spec, execute
 from suite.run.state import RunState
 from suite.tune.space import DEFAULT_SPACE
@@ -30,6 +31,7 @@ def buffer_rows(run_dir: Path) -> int:
 def test_a_buffer_sized_to_the_budget_computes_exactly_what_a_full_size_buffer_does(algo, tmp_path, monkeypatch):
     env, budget, sets = SIZED[algo]
     spec = build_spec(algo, env, 0, "smoke", **budget, overrides=cfg.parse_assignments(sets))
+    monkeypatch.setattr(RunDir, "drop_agent_workdir", lambda self: None)    # keep the finished runs' buffers to read
     assert execute(spec, tmp_path / "sized") == RunState.DONE
     monkeypatch.setattr(Run, "_max_transitions", lambda self: None)          # the sizing before: buffer_size rows
     assert execute(spec, tmp_path / "full") == RunState.DONE
