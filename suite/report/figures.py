@@ -58,7 +58,7 @@ def training(ylabel: str) -> Plotted:
     return Plotted("episode", "smoothed", "episode", ylabel)
 
 
-def _draw(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours: dict[str, str], plotted: Plotted,
+def draw_curves(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours: dict[str, str], plotted: Plotted,
           title: str, legend_columns: int = 2, returns: bool = True) -> list[str]:
     """Mean ± std over seeds per method; the legend below the axes (it never covers a curve). Curves that
     coincide show only the one drawn last: the legend names it beside each one it hides, or a note says that
@@ -176,13 +176,13 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
         title = name if len(panels) == 1 else f"({letter}) {name}"     # one panel needs no letter
         if kind == "continuous" and metric is None:
             drawn = data[env]
-            missing[env] = _draw(ax, drawn, display, colours, EVALUATION, title, 1 if single else 2)
+            missing[env] = draw_curves(ax, drawn, display, colours, EVALUATION, title, 1 if single else 2)
             mark_milestones(ax, milestones)
         else:
             drawn = {m: f for m, f in data[env].items() if f.empty or (column in f and f[column].notna().any())}
             smoothed = {m: smoothed_training(f, column) if not f.empty else f for m, f in drawn.items()}
             ylabel = f"{metric or 'training return'} (smoothed over {SMOOTHING})"
-            missing[env] = _draw(ax, smoothed, display, colours, training(ylabel), title, 1 if single else 2,
+            missing[env] = draw_curves(ax, smoothed, display, colours, training(ylabel), title, 1 if single else 2,
                                  returns=metric is None)
             unrecorded = [display[m] for m in data[env] if m not in drawn]
             if unrecorded:
@@ -205,7 +205,7 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
     ylabel = f"training return (smoothed over {SMOOTHING}; exploring)"
     if to_max["episodes_to_max_return"].isna().all():
         fig, ax = plt.subplots(figsize=(7.0, 6.0))
-        missing = _draw(ax, smoothed, display, colours, training(ylabel),
+        missing = draw_curves(ax, smoothed, display, colours, training(ylabel),
                         f"{name}: smoothed training return\n(no run reached a training return of {max_return:g})", 1)
         _cut_first_episodes(ax, smoothed)
         fig.tight_layout()
@@ -238,7 +238,7 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
     ax.set_ylabel("episodes, per seed")
     ax.set_title("(b) per seed")
     ax.grid(alpha=0.3)
-    missing = _draw(axes[2], smoothed, display, colours, training(ylabel), f"(c) {name}")
+    missing = draw_curves(axes[2], smoothed, display, colours, training(ylabel), f"(c) {name}")
     _cut_first_episodes(axes[2], smoothed)
     fig.suptitle(name)
     fig.tight_layout()

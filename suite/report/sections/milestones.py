@@ -12,7 +12,6 @@ import pandas as pd
 from matplotlib.ticker import FuncFormatter, NullFormatter
 
 from suite.report import aggregate, compare, figures, tables
-from suite.report.metrics import mean_and_std
 from suite.report.record import Record
 from suite.report.sections import Part
 from suite.report.words import plural, plus_minus
@@ -85,20 +84,13 @@ def _figure(record: Record, rows: pd.DataFrame, path: Path) -> None:
     env, method, baseline = rows.iloc[0][["env", "method", "baseline"]]
     fig, axes = figures.plt.subplots(1, 2, figsize=(13.0, 4.8), gridspec_kw={"width_ratios": [3, 2]})
     ax = axes[0]
-    for m in (method, baseline):
-        stats = mean_and_std(record.select("evaluations", env, m), "step", "return_mean")
-        ax.plot(stats.index, stats["mean"], color=record.colours[m],
-                label=f"{record.names[m]} ({plural(int(stats['seeds'].iloc[0]), 'seed')})")
-        ax.fill_between(stats.index, figures.band_low(stats), figures.band_high(stats), color=record.colours[m],
-                        alpha=0.2)
+    figures.draw_curves(ax, {m: record.select("evaluations", env, m) for m in (method, baseline)}, record.names,
+                        record.colours, figures.EVALUATION,
+                        f"(a) {record.task_names[env]}: mean over seeds, shaded ± 1 sample std (cut to the seeds' "
+                        "range)")
+    ax.title.set_fontsize(10)
     ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:,.0f}"))
-    ax.set_xlabel("environment steps")
     figures.mark_milestones(ax, tuple(int(m) for m in rows.milestone))
-    ax.set_ylabel("average evaluation return")
-    ax.set_title(f"(a) {record.task_names[env]}: mean over seeds, shaded ± 1 sample std (cut to the seeds' range)",
-                 fontsize=10)
-    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.16), ncol=2, frameon=False)
-    ax.grid(alpha=0.3)
     ax = axes[1]
     ax.errorbar(rows.milestone, rows.difference, yerr=[rows.difference - rows.ci_low, rows.ci_high - rows.difference],
                 fmt="o", capsize=4, color=record.colours[method])
