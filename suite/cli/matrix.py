@@ -17,6 +17,7 @@ from suite.envs.registry import env_kwargs, profiles
 from suite.matrix import experiment
 from suite.matrix.executors import LocalExecutor, RayExecutor
 from suite.matrix.plan import DEFAULT_RATES, estimate, plan
+from suite.report.words import plural
 from suite.run import store
 from suite.run.rundir import RunDir
 from suite.run.runner import config_differences, conflict_message
@@ -50,7 +51,7 @@ def run_matrix(args, console: Console, errors: Console) -> int:
         settings = " ".join(f"{key}={json.dumps(value, separators=(',', ':'))}"
                             for key, value in cfg.to_dict(spec.config).items())
         console.print(f"  {algo}: {settings}", highlight=False, soft_wrap=True)
-    console.print(f"[bold]matrix[/] experiment {chosen.name}, profile {chosen.profile.name}: {len(runs)} runs, "
+    console.print(f"[bold]matrix[/] experiment {chosen.name}, profile {chosen.profile.name}: {plural(len(runs), 'run')}, "
                   f"{len(todo)} to run ({(table.state == 'done').sum()} done, {len(skipped_failed)} failed and "
                   f"skipped, {len(conflicts)} in conflict and left alone), "
                   f"executor {args.executor}, workers {args.workers}, results {args.results.resolve()}")
@@ -74,7 +75,7 @@ def print_plan(table, chosen, args, console: Console) -> None:
     console.print(view)
     core_hours = table.core_seconds.sum() / 3600
     excluded = "".join(f" but {name}" for name, row in profiles().items() if not row.rates_stand_in)
-    console.print(f"experiment {chosen.name}, profile {chosen.profile.name}: {len(table)} runs; estimated compute left: {core_hours:.1f} core-hours "
+    console.print(f"experiment {chosen.name}, profile {chosen.profile.name}: {plural(len(table), 'run')}; estimated compute left: {core_hours:.1f} core-hours "
                   f"(about {core_hours / args.workers:.1f} h on {args.workers} workers). Rates are measured "
                   f"from finished runs in {args.results} where they exist (the same method, else the same "
                   f"algorithm; the same profile, else any other{excluded}), else the defaults "

@@ -61,6 +61,7 @@ def test_the_matrix_runs_with_the_threads_it_is_given_and_counts_the_finished_ru
     assert json.loads((run_dir(results, "CartPole-v1", "ac", 0) / "config.json").read_text())["run"]["threads"] == 2
     again = suite_cli(*cell, "--dry-run", check=True)
     assert " done " in again.stdout and "conflict" not in again.stdout + again.stderr
+    assert "profile smoke: 1 run; estimated" in again.stdout      # one run, not '1 runs'
     shown = suite_cli("status", "--experiment", "paper", "--profile", "smoke", "--results", str(results),
                       "--format", "json")
     (row,) = [r for r in json.loads(shown.stdout) if r["run"] == "smoke/CartPole-v1/ac/seed-0"]
