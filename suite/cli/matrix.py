@@ -51,7 +51,8 @@ def run_matrix(args, console: Console, errors: Console) -> int:
         settings = " ".join(f"{key}={json.dumps(value, separators=(',', ':'))}"
                             for key, value in cfg.to_dict(spec.config).items())
         console.print(f"  {algo}: {settings}", highlight=False, soft_wrap=True)
-    console.print(f"[bold]matrix[/] experiment {chosen.name}, profile {chosen.profile.name}: {plural(len(runs), 'run')}, "
+    console.print(f"[bold]matrix[/] experiment {chosen.name}, profile {chosen.profile.name}: "
+                  f"{plural(len(runs), 'run')}, "
                   f"{len(todo)} to run ({(table.state == 'done').sum()} done, {len(skipped_failed)} failed and "
                   f"skipped, {len(conflicts)} in conflict and left alone), "
                   f"executor {args.executor}, workers {args.workers}, results {args.results.resolve()}")
@@ -75,7 +76,8 @@ def print_plan(table, chosen, args, console: Console) -> None:
     console.print(view)
     core_hours = table.core_seconds.sum() / 3600
     excluded = "".join(f" but {name}" for name, row in profiles().items() if not row.rates_stand_in)
-    console.print(f"experiment {chosen.name}, profile {chosen.profile.name}: {plural(len(table), 'run')}; estimated compute left: {core_hours:.1f} core-hours "
+    console.print(f"experiment {chosen.name}, profile {chosen.profile.name}: {plural(len(table), 'run')}; "
+                  f"estimated compute left: {core_hours:.1f} core-hours "
                   f"(about {core_hours / args.workers:.1f} h on {args.workers} workers). Rates are measured "
                   f"from finished runs in {args.results} where they exist (the same method, else the same "
                   f"algorithm; the same profile, else any other{excluded}), else the defaults "

@@ -76,7 +76,8 @@ def _summary(runs, results: Path) -> None:
     """One line per store (its runs counted by state), then the runs that are going on or need a hand."""
     runs = runs.assign(store=[store_of(p, results) for p in runs.path], state=runs.state.fillna(RunState.NEW))
     states = [s for s in RunState if s in set(runs.state)]
-    table = Table("store", "runs", *states, title=f"{plural(len(runs), 'run')} under {results}", title_justify="left")
+    table = Table("store", "runs", *states, title=f"{plural(len(runs), 'run')} under {results}",
+                  title_justify="left")
     for name, group in runs.groupby("store", sort=True):
         counts = group.state.value_counts()
         table.add_row(name, str(len(group)), *(str(counts.get(s, "")) for s in states))
@@ -120,7 +121,8 @@ def _status_of_experiment(args) -> int:
         counts = {}
         for row in rows:
             counts[row["state"]] = counts.get(row["state"], 0) + 1
-        console.print(f"experiment {chosen.name}, profile {chosen.profile.name}: {plural(len(rows), 'planned run')}; "
+        console.print(f"experiment {chosen.name}, profile {chosen.profile.name}: "
+                      f"{plural(len(rows), 'planned run')}; "
                       + ", ".join(f"{n} {state}" for state, n in sorted(counts.items())))
     return 1 if any(r["state"] in (RunState.FAILED, RunState.CONFLICT) for r in rows) else 0
 

@@ -58,8 +58,8 @@ def training(ylabel: str) -> Plotted:
     return Plotted("episode", "smoothed", "episode", ylabel)
 
 
-def draw_curves(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours: dict[str, str], plotted: Plotted,
-          title: str, legend_columns: int = 2, returns: bool = True) -> list[str]:
+def draw_curves(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours: dict[str, str],
+                plotted: Plotted, title: str, legend_columns: int = 2, returns: bool = True) -> list[str]:
     """Mean ± std over seeds per method; the legend below the axes (it never covers a curve). Curves that
     coincide show only the one drawn last: the legend names it beside each one it hides, or a note says that
     every curve coincides. `returns`: the y axis is a return, kept to a readable span (`_keep_a_readable_span`)."""
@@ -183,7 +183,7 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
             smoothed = {m: smoothed_training(f, column) if not f.empty else f for m, f in drawn.items()}
             ylabel = f"{metric or 'training return'} (smoothed over {SMOOTHING})"
             missing[env] = draw_curves(ax, smoothed, display, colours, training(ylabel), title, 1 if single else 2,
-                                 returns=metric is None)
+                                       returns=metric is None)
             unrecorded = [display[m] for m in data[env] if m not in drawn]
             if unrecorded:
                 ax.text(0.98, 0.97, textwrap.fill(f"not recorded by: {'; '.join(unrecorded)}", width=48),
@@ -206,7 +206,8 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
     if to_max["episodes_to_max_return"].isna().all():
         fig, ax = plt.subplots(figsize=(7.0, 6.0))
         missing = draw_curves(ax, smoothed, display, colours, training(ylabel),
-                        f"{name}: smoothed training return\n(no run reached a training return of {max_return:g})", 1)
+                              f"{name}: smoothed training return\n"
+                              f"(no run reached a training return of {max_return:g})", 1)
         _cut_first_episodes(ax, smoothed)
         fig.tight_layout()
         save(fig, path)
