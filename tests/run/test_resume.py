@@ -132,17 +132,19 @@ def test_a_finished_run_keeps_its_final_agent(tmp_path):
 def test_a_finished_run_drops_its_replay_buffer_and_a_stopped_one_keeps_it(tmp_path):
     """The replay buffer is checkpoint while a run can resume and disk spent on nothing once it is done
     (about 160 MB for HalfCheetah at 10⁶ steps); the final agent and policy stay."""
+    from suite.run.rundir import RunDir
     from suite.run.runner import execute
     from suite.run.state import RunState
     spec = build_spec("td3", "InvertedPendulum-v5", 0, "smoke", steps=600, checkpoint_every_s=0,
                       overrides={"actor_hidden": [16], "critic_hidden": [16]})
-    workdir = spec.key.directory(tmp_path) / "checkpoint" / "agent"
+    run_dir = RunDir(spec.key.directory(tmp_path))
+    workdir = run_dir.agent_workdir
     asked = iter([True])
     assert execute(spec, tmp_path, stop_requested=lambda: next(asked, False)) == RunState.STOPPED
     assert any(path.is_file() and path.stat().st_size > 0 for path in workdir.rglob("*"))
     assert execute(spec, tmp_path) == RunState.DONE
     assert not workdir.exists()
-    assert (workdir.parent / "state.pt").is_file() and (spec.key.directory(tmp_path) / "policy.pt").is_file()
+    assert (run_dir.checkpoint / "state.pt").is_file() and (run_dir.path / "policy.pt").is_file()
 
 
 STOPS = [(algo, "half") for algo in sorted(RUN)] + [(algo, "warm-up") for algo in sorted(RUN)
