@@ -46,6 +46,15 @@ def seeds_arg(text: str) -> list[int]:
     return seeds
 
 
+def duration_arg(text: str) -> float:
+    """'2h30m', '90m', '45s' or seconds → seconds (an argparse type: bad input is one line, exit 2)."""
+    from suite.run.deadline import parse_duration
+    try:
+        return parse_duration(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
 def names_arg(text: str) -> list[str]:
     return [name.strip() for name in text.split(",") if name.strip()]
 

@@ -19,6 +19,7 @@ from suite.matrix.executors import LocalExecutor, RayExecutor
 from suite.matrix.plan import DEFAULT_RATES, estimate, plan
 from suite.report.words import plural
 from suite.run import store
+from suite.run.deadline import EXIT_TIME_LIMIT, Deadline
 from suite.run.rundir import RunDir
 from suite.run.runner import config_differences, conflict_message
 from suite.run.state import ENDED, RETRIED, TO_RUN, RunState
@@ -31,6 +32,7 @@ def run_matrix(args, console: Console, errors: Console) -> int:
         raise UsageError("--all takes its budgets from the profile; --steps and --episodes are for single runs")
     if args.workers < 1:
         raise UsageError(f"--workers must be >= 1, got {args.workers}")
+    deadline = Deadline.after(args.time_limit) if args.time_limit else None
     seeds = [s for group in args.seed for s in group] if args.seed else None
     chosen = experiment.load(args.experiment).with_profile(args.profile)
     runs = plan(chosen, args.results, args.algos, args.envs, seeds, cfg.parse_assignments(args.overrides),
@@ -57,8 +59,8 @@ def run_matrix(args, console: Console, errors: Console) -> int:
                   f"skipped, {len(conflicts)} in conflict and left alone), "
                   f"executor {args.executor}, workers {args.workers}, results {args.results.resolve()}")
     executor = (RayExecutor(args.ray_address) if args.executor == "ray" else LocalExecutor(args.workers))
-    completed = _run_with_display(executor, todo, args.results, console, args.retry_failed)
-    return _summary(runs, chosen, args, console, errors, completed)
+    completed = _run_with_display(executor, todo, args.results, console, args.retry_failed, deadline)
+    return _summary(runs, chosen, args, console, errors, completed, deadline)
 
 
 def _print_conflicts(conflicts, results: Path, errors: Console) -> None:
@@ -94,7 +96,7 @@ def live_progress(status: dict, unit: str, since: float) -> int | None:
     return status.get("episodes" if unit == "episodes" else "env_steps", 0)
 
 
-def _run_with_display(executor, todo, results: Path, console: Console, retry: bool) -> bool:
+def _run_with_display(executor, todo, results: Path, console: Console, retry: bool, deadline) -> bool:
     progress = progress_bar(console)
     overall = progress.add_task("all runs", total=len(todo), unit="runs")
     tasks: dict = {}
@@ -117,12 +119,12 @@ def _run_with_display(executor, todo, results: Path, console: Console, retry: bo
         progress.update(overall, completed=finished)
 
     with progress:
-        completed = executor.run(todo, results, tick, retry)
+        completed = executor.run(todo, results, tick, retry, deadline)
         tick([])
     return completed
 
 
-def _summary(runs, chosen, args, console: Console, errors: Console, completed: bool) -> int:
+def _summary(runs, chosen, args, console: Console, errors: Console, completed: bool, deadline) -> int:
     states = {}
     failed = []
     for run in runs:
@@ -145,7 +147,14 @@ def _summary(runs, chosen, args, console: Console, errors: Console, completed: b
         errors.print("run the same command with --retry-failed to run these again (a corrupt run from its last good "
                      "checkpoint, else from zero)", highlight=False)
     _print_conflicts([r for r in runs if r.state == RunState.CONFLICT], args.results, errors)
+    left = states.get(RunState.STOPPED, 0) + states.get(RunState.NEW, 0)
+    timed_out = completed and deadline is not None and left > 0
+    if timed_out:
+        console.print(f"time limit ({args.time_limit:.0f} s): {plural(left, 'run')} stopped or not started, every "
+                      "one resumable; run the same command again to continue")
     if not completed:
         console.print("stopped on request: every run is resumable; run the same command again to continue")
     console.print(f"results in {args.results.resolve()}/{chosen.profile.name}/")
-    return 1 if failed or states.get(RunState.CONFLICT) else (0 if completed else 130)
+    if failed or states.get(RunState.CONFLICT):
+        return 1
+    return EXIT_TIME_LIMIT if timed_out else (0 if completed else 130)

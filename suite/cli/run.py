@@ -11,12 +11,13 @@ from pathlib import Path
 
 from rich.markup import escape
 
-from suite.cli.common import console, errors, names_arg, seeds_arg
+from suite.cli.common import console, duration_arg, errors, names_arg, seeds_arg
 from suite.cli.progress import progress_bar
 from suite.cli.view import add_viewer_arguments, viewer_options
 from suite.core import config as cfg
 from suite.core.errors import UsageError
 from suite.run import store
+from suite.run.deadline import EXIT_TIME_LIMIT, Deadline
 from suite.run.state import RETRIED, RunState
 
 
@@ -51,6 +52,10 @@ def add_parser(commands) -> None:
     run.add_argument("--same-versions", action="store_true",
                      help="refuse to resume a stored run under other versions of torch, numpy, gymnasium, mujoco or "
                           "box2d than it computed with (default: resume, with a warning naming both versions)")
+    run.add_argument("--time-limit", type=duration_arg, default=None, metavar="DURATION",
+                     help="e.g. 2h30m: before it runs out every run in flight checkpoints and stops, no run starts "
+                          "with under 2 minutes left, and the command exits 75; the same command resumes "
+                          "(a batch queue's wall time)")
     add_viewer_arguments(run)
     matrix = run.add_argument_group("the matrix (--all)")
     matrix.add_argument("--all", action="store_true", help="every run of the experiment (default: the paper's "
@@ -96,24 +101,30 @@ def run(args) -> int:
     console.print("[bold]resolved configuration[/]")
     console.print_json(json.dumps({**resolved_config(specs[0]), "seeds": seeds}))
     failed = []
+    deadline = Deadline.after(args.time_limit) if args.time_limit else None
     with StopOnSignal() as stop:
         for spec in specs:
             run_dir = spec.key.directory(args.results)
+            if deadline is not None and not deadline.leaves_time_to_start():
+                console.print(f"time limit: {spec.key} not started ({deadline.remaining():.0f} s left); run the "
+                              "same command to go on", highlight=False)
+                return EXIT_TIME_LIMIT
             try:                    # the lock refuses a run directory holding a link or a special file
                 with held(run_dir), progress_bar(console) as bar:
                     task = bar.add_task(str(spec.key), total=spec.plan.budget, unit=spec.plan.unit)
                     state = execute(spec, args.results, on_progress=lambda done, total: bar.update(task, completed=done),
                                     on_steps=(None if spec.discrete else lambda steps: bar.update(task, completed=steps)),
-                                    stop_requested=stop.requested, retry=args.retry_failed)
+                                    stop_requested=_stop_when(stop, deadline), retry=args.retry_failed)
             except store.UnsafeRunDir as error:
                 failed.append(spec.key)
                 errors.print(f"[red]refused[/] {spec.key}: {escape(str(error))}", highlight=False, soft_wrap=True)
                 continue
             status = store.read_status(run_dir) or {}
             if state == RunState.STOPPED:
-                console.print(f"stopped: {spec.key} at {status.get('env_steps')} steps, episode "
+                why = "stopped" if stop.signal else "time limit"
+                console.print(f"{why}: {spec.key} at {status.get('env_steps')} steps, episode "
                               f"{status.get('episodes')}, checkpointed; run the same command to resume", highlight=False)
-                return 128 + stop.signal
+                return 128 + stop.signal if stop.signal else EXIT_TIME_LIMIT
             if state in RETRIED:
                 failed.append(spec.key)
                 errors.print(f"[red]{state}[/] {spec.key}: {status.get('reason')}", highlight=False, soft_wrap=True)
@@ -126,6 +137,13 @@ def run(args) -> int:
     for spec in specs:
         console.print(f"results in {spec.key.directory(args.results).resolve()}", highlight=False)
     return 1 if failed else 0
+
+
+def _stop_when(stop: "StopOnSignal", deadline: Deadline | None):
+    """Polled at every episode end: a signal, or the time limit (polled each time: it times the episodes)."""
+    if deadline is None:
+        return stop.requested
+    return lambda: deadline.stop_requested() or stop.requested()
 
 
 class StopOnSignal:

@@ -18,6 +18,7 @@ from suite.core.errors import UsageError
 from suite.run.locks import RunLock
 from suite.run.store import UnsafeRunDir, check_run_tree
 from suite.run.rundir import RunDir
+from suite.run.deadline import Deadline
 from suite.run.runner import execute, stored_state
 from suite.run.spec import RunSpec
 from suite.run.state import ENDED, RunState
@@ -26,11 +27,15 @@ POLL_S = 0.25
 
 
 def run_planned(spec: RunSpec, results: Path, stop_requested: Callable[[], bool] | None = None,
-                retry: bool = False) -> str:
-    """The worker's whole job, local or remote: take the run's lock, re-check its state, run or resume it.
+                retry: bool = False, deadline: Deadline | None = None) -> str:
+    """The worker's whole job, local or remote: take the run's lock, re-check its state, run or resume it,
+    stopping at a signal (`stop_requested`) or before the `deadline` (--time-limit).
 
     Returns the final state, or LOCKED when another live process holds the run.
     """
+    if deadline is not None:
+        asked = stop_requested or (lambda: False)
+        stop_requested = lambda: deadline.stop_requested() or asked()   # noqa: E731 - polled every episode
     lock = RunLock(spec.key.directory(results))
     try:
         if not lock.acquire():
@@ -46,10 +51,10 @@ def run_planned(spec: RunSpec, results: Path, stop_requested: Callable[[], bool]
         lock.release()
 
 
-def _local_worker(spec: RunSpec, results: Path, stop_event, retry: bool) -> None:
+def _local_worker(spec: RunSpec, results: Path, stop_event, retry: bool, deadline: Deadline | None) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C reaches the parent, which asks us to stop
     signal.signal(signal.SIGTERM, lambda *_: stop_event.set())
-    run_planned(spec, results, stop_requested=stop_event.is_set, retry=retry)
+    run_planned(spec, results, stop_requested=stop_event.is_set, retry=retry, deadline=deadline)
 
 
 def mark_dead(spec: RunSpec, results: Path, exitcode: int) -> None:
@@ -82,17 +87,19 @@ class LocalExecutor:
         self.context.set_forkserver_preload(["torch", "gymnasium", "suite.matrix.executors", *agents])
 
     def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None],
-            retry: bool = False) -> bool:
-        """Run everything (or until SIGINT/SIGTERM); returns False if it was asked to stop."""
+            retry: bool = False, deadline: Deadline | None = None) -> bool:
+        """Run everything, or until the deadline leaves no time (runs not started then are left new); returns
+        False if SIGINT/SIGTERM stopped it."""
         stop = self.context.Event()
         previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
         pending, active = list(specs), {}
         try:
             while pending or active:
-                while pending and len(active) < self.workers and not stop.is_set():
+                while pending and len(active) < self.workers and not stop.is_set() and \
+                        (deadline is None or deadline.leaves_time_to_start()):
                     spec = pending.pop(0)
-                    process = self.context.Process(target=_local_worker, args=(spec, results, stop, retry),
-                                                   daemon=False)
+                    process = self.context.Process(target=_local_worker,
+                                                   args=(spec, results, stop, retry, deadline), daemon=False)
                     process.start()
                     active[spec.key] = (spec, process)
                 for key, (spec, process) in list(active.items()):
@@ -102,7 +109,7 @@ class LocalExecutor:
                             mark_dead(spec, results, process.exitcode)
                         del active[key]
                 on_tick([spec for spec, _ in active.values()])
-                if stop.is_set() and not active:
+                if not active and (stop.is_set() or (deadline is not None and not deadline.leaves_time_to_start())):
                     break
                 time.sleep(POLL_S)
         finally:
@@ -130,13 +137,13 @@ class RayExecutor:
         self.address = address
 
     def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None],
-            retry: bool = False) -> bool:
+            retry: bool = False, deadline: Deadline | None = None) -> bool:
         import ray
 
         local = {} if self.address else {"_node_ip_address": LOCAL_RAY_ADDRESS, "include_dashboard": False}
         ray.init(address=self.address, ignore_reinit_error=True, log_to_driver=False, **local)
         task = ray.remote(num_cpus=1, max_retries=NODE_FAILURE_RETRIES)(run_planned)
-        refs = {task.remote(spec, results.resolve(), None, retry): spec for spec in specs}
+        refs = {task.remote(spec, results.resolve(), None, retry, deadline): spec for spec in specs}
         try:
             while refs:
                 done, _ = ray.wait(list(refs), timeout=POLL_S)
