@@ -2,7 +2,8 @@
 several assignments after one flag, which argparse's nargs supports and click's options do not).
 One module per subcommand, each with `add_parser(commands)` and `run(args) -> exit status`.
 
-Exit status: 0 success, 1 a run failed, 2 bad input (nothing written).
+Exit status: 0 success, 1 a run failed, 2 bad input (nothing written), 75 stopped by `--time-limit`
+(suite/run/deadline.py: neither success nor failure; the same command resumes).
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import sys
 from rich.markup import escape
 
 from suite.cli import eval as eval_command
-from suite.cli import listing, power, report, run, status, tune, view
+from suite.cli import listing, pack, power, report, run, status, tune, unpack, view
 from suite.cli.common import check_results_dir, errors
 from suite.core.errors import UsageError
 
@@ -23,10 +24,10 @@ method (amtd, active-ac) beside TD3, DDPG, actor-critic, REINFORCE and DQN on th
 environments and any gymnasium id, stores every run with its configuration and provenance, resumes any
 run exactly after a crash, runs experiments (experiments/*.toml) on local processes or Ray, tunes with
 Optuna, and turns the stored runs into the paper's table and figures. Exit status: 0 success, 1 a run
-failed, 2 bad input (nothing written). `suite COMMAND --help` describes each command."""
+failed, 2 bad input (nothing written), 75 stopped by --time-limit (resumable). `suite COMMAND --help` describes each command."""
 
 COMMANDS = {"run": run, "list": listing, "report": report, "tune": tune, "eval": eval_command, "view": view,
-            "status": status, "power": power}
+            "status": status, "power": power, "pack": pack, "unpack": unpack}
 """Subcommand → its module, in the order --help lists them."""
 
 
@@ -58,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
         results = getattr(args, "results", None)
         paths = results if isinstance(results, list) else [] if results is None else [results]
         for path in paths:
-            check_results_dir(path, writable=args.command in ("run", "tune") and not getattr(args, "dry_run", False))
+            check_results_dir(path, writable=args.command in ("run", "tune", "unpack") and not getattr(args, "dry_run", False))
         return COMMANDS[args.command].run(args)
     except UsageError as error:
         errors.print(f"[bold red]error:[/] {escape(str(error))}", highlight=False, soft_wrap=True)
