@@ -38,7 +38,8 @@ MAX_PLANNED_RUNS = 10_000
 (a typo in --seeds or a generated file must not take minutes and gigabytes to report)."""
 KEYS = {
     "experiment": ("description", "profile", "seeds", "methods", "matrix", "figures", "compare", "claims", "factorial",
-                   "milestones"),
+                   "milestones", "analysis"),
+    "analysis": ("seeds", "statistic", "test", "alpha", "looks", "multiplicity", "registered"),
     "profile": ("name", "extends", "budgets", "description"),
     "methods": ("algo", "display", "set"),
     "matrix": ("envs", "methods", "seeds", "env_kwargs"),
@@ -111,6 +112,36 @@ class Factorial:
     cells: tuple[tuple[str, ...], ...]
 
 
+STATISTICS = ("final",)
+"""What a verdict compares: `final`, each run's last evaluation (mean return over its evaluation episodes)."""
+TESTS = ("mann-whitney-exact",)
+"""How: the two-sided Mann-Whitney U test, its p exact with ties (every split of the pooled scores)."""
+MULTIPLICITY = ("holm", "none")
+"""Across a family of claims: Holm's step-down adjustment, or none (each claim its own family)."""
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """The analysis plan, declared in the experiment file before its runs start (a pre-registered design):
+    the seeds the verdicts are judged on, the statistic, the test, α, and the looks (seeds per method at
+    which the verdicts are read; α is split equally across them, Bonferroni, valid for the exact test
+    whatever the looks' dependence). A verdict read on other seeds than these is exploratory."""
+
+    seeds: tuple[int, ...]
+    statistic: str = "final"
+    test: str = "mann-whitney-exact"
+    alpha: float = 0.05
+    looks: tuple[int, ...] = ()
+    """Seeds per method at each look, increasing; empty: one look, at all of `seeds`."""
+    multiplicity: str = "holm"
+    registered: str = ""
+    """When and before what the plan was declared (prose for the report)."""
+
+    @property
+    def alpha_per_look(self) -> float:
+        return self.alpha / max(1, len(self.looks))
+
+
 @dataclass(frozen=True)
 class Experiment:
     name: str
@@ -125,6 +156,8 @@ class Experiment:
     factorial: Factorial | None = None
     milestones: tuple[int, ...] = ()
     """Budget points (environment steps or episodes) at which the report compares each claim."""
+    analysis: Analysis | None = None
+    """The declared analysis plan (None: none declared, every verdict is exploratory)."""
 
     @property
     def seeds(self) -> tuple[int, ...]:
@@ -363,8 +396,39 @@ def parse(data: dict, name: str, source: Path | None = None) -> Experiment:
                                                      for m in milestones) or milestones != sorted(set(milestones))):
         raise UsageError(f"{where}: milestones must be budget points in increasing order, e.g. [100000, 1000000]; "
                          f"got {described(milestones)}")
+    analysis = _analysis(data["analysis"], f"{where}: [analysis]", blocks, prof) if "analysis" in data else None
     return Experiment(name, description, prof, methods, tuple(blocks), tuple(figures),
-                      tuple(compare), tuple(claims), source, factorial, tuple(milestones))
+                      tuple(compare), tuple(claims), source, factorial, tuple(milestones), analysis)
+
+
+def _choice(where: str, value, choices: tuple[str, ...]) -> str:
+    if value not in choices:
+        raise unknown(where, value, choices)
+    return value
+
+
+def _analysis(row, where: str, blocks: list[Block], prof: Profile) -> Analysis:
+    _table(where, row, "{ seeds = [0, 1, 2, 3, 4], alpha = 0.05 }")
+    _only(row, set(KEYS["analysis"]), where)
+    if "seeds" not in row:
+        raise UsageError(f"{where} needs seeds: the confirmatory seeds, declared before the runs start")
+    seeds = _seeds(f"{where} seeds", row["seeds"])
+    planned = {s for block in blocks for s in (block.seeds or prof.seeds)}
+    if set(seeds) - planned:
+        raise UsageError(f"{where}: seeds {sorted(set(seeds) - planned)} are not planned by any matrix block "
+                         f"(planned: {sorted(planned)})")
+    alpha = row.get("alpha", 0.05)
+    if not isinstance(alpha, float) or not 0 < alpha < 1:
+        raise UsageError(f"{where}: alpha must be a probability between 0 and 1, e.g. 0.05; got {described(alpha)}")
+    looks = row.get("looks", [])
+    if (not isinstance(looks, list) or not all(isinstance(n, int) and not isinstance(n, bool) and n >= 2 for n in looks)
+            or looks != sorted(set(looks)) or (looks and looks[-1] != len(seeds))):
+        raise UsageError(f"{where}: looks must be increasing seed counts per method, each at least 2, the last "
+                         f"all {len(seeds)} seeds (e.g. [3, {len(seeds)}]); got {described(looks)}")
+    return Analysis(seeds, _choice(f"statistic in {where}", row.get("statistic", "final"), STATISTICS),
+                    _choice(f"test in {where}", row.get("test", "mann-whitney-exact"), TESTS), alpha, tuple(looks),
+                    _choice(f"multiplicity in {where}", row.get("multiplicity", "holm"), MULTIPLICITY),
+                    _text(f"{where} registered", row.get("registered", "")))
 
 
 def _factor(value, where: str) -> Factor:
