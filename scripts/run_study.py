@@ -145,11 +145,13 @@ def main() -> int:
                                    check=False, cwd=args.code).returncode
         after = plan(chosen, args.results, [key.algo], [key.env], [key.seed])[0].state
         print(f"{time.strftime('%H:%M:%S')} {key}: {after}", flush=True)
-        if after == RunState.DONE and not args.no_commit:
-            commit([run_dir, *([packed] if packed.exists() else [])],
-                   f"{chosen.name} study: {key.env}/{key.algo}/seed-{key.seed} done"
-                   + (f"; its carried file {packed} removed" if packed.exists() else ""))
-            packed.unlink(missing_ok=True)
+        if after == RunState.DONE:
+            was_carried = packed.exists()
+            packed.unlink(missing_ok=True)                      # staged as removed by the commit below
+            if not args.no_commit:
+                commit([run_dir, *([packed] if was_carried else [])],
+                       f"{chosen.name} study: {key.env}/{key.algo}/seed-{key.seed} done"
+                       + (f"; its carried file {packed} removed" if was_carried else ""))
         if after in (RunState.PARTIAL, RunState.NEW) and not held_elsewhere(run_dir):
             if exit_code != EXIT_TIME_LIMIT or after != RunState.PARTIAL:
                 return 130                                      # stopped: resume with the same command
