@@ -113,7 +113,8 @@ class Factorial:
 
 
 STATISTICS = ("final",)
-"""What a verdict compares: `final`, each run's last evaluation (mean return over its evaluation episodes)."""
+"""What a verdict compares: `final`, each run's final score as the report computes it (the mean of its last
+three evaluations after the untrained one: `aggregate.run_scores`)."""
 TESTS = ("mann-whitney-exact",)
 """How: the two-sided Mann-Whitney U test, its p exact with ties (every split of the pooled scores)."""
 MULTIPLICITY = ("holm", "none")

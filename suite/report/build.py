@@ -13,7 +13,8 @@ from pathlib import Path
 
 from suite.matrix.experiment import Experiment
 from suite.report import record as records
-from suite.report import staging
+from suite.report import staging, verdicts
+from suite.run import store
 from suite.report.record import Record
 from suite.report.sections import (agent_figures, aggregates, claims, code_identity, comparisons, design,
                                    experiment_figures, header, milestones, missing, others, power_analysis, speed,
@@ -36,6 +37,11 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
     that each learning check wrote); returns the files written."""
     staging.check_out(Path(out))
     record = read_stored(results, experiment)
+    try:
+        record.earlier_looks = verdicts.read_looks(Path(out))
+    except verdicts.UnreadableLooks as error:
+        store.warn(str(error))
+        record.looks_known = False
     with staging.staged(Path(out)) as folder:
         written = write(record, folder)
     return [Path(out) / path.relative_to(folder) for path in written]

@@ -116,12 +116,12 @@ def smallest_p(seeds: int, baseline_seeds: int) -> float:
     return 2 / math.comb(seeds + baseline_seeds, seeds)
 
 
-def verdict(low: float, high: float, seeds: int, baseline_seeds: int, p_value: float) -> str:
-    """better / worse where the interval excludes zero and the Mann-Whitney p is under ALPHA, from at least
+def verdict(low: float, high: float, seeds: int, baseline_seeds: int, p_value: float, alpha: float = ALPHA) -> str:
+    """better / worse where the interval excludes zero and the Mann-Whitney p is under `alpha`, from at least
     MIN_SEEDS seeds of each method."""
     if min(seeds, baseline_seeds) < MIN_SEEDS:
         return TOO_FEW_SEEDS
-    if not p_value < ALPHA:
+    if not p_value < alpha:
         return "not resolved"
     if low > 0:
         return "better"
@@ -145,13 +145,16 @@ def holm(p_values: np.ndarray) -> np.ndarray:
     return adjusted
 
 
-def adjusted(table: pd.DataFrame) -> pd.DataFrame:
-    """`table` (rows of `per_task`) as one family: its Holm-adjusted p and the verdicts taken on it."""
+def adjusted(table: pd.DataFrame, alpha: float = ALPHA, multiplicity: str = "holm") -> pd.DataFrame:
+    """`table` (rows of `per_task`) as one family: its Holm-adjusted p (the p itself with multiplicity "none")
+    and the verdicts taken on it at `alpha`."""
     if table.empty:
         return table
     table = table.copy()
-    table["holm_p"] = holm(table["mann_whitney_p"].to_numpy())
-    table["verdict"] = [verdict(r.ci_low, r.ci_high, r.seeds, r.baseline_seeds, r.holm_p) for r in table.itertuples()]
+    p = table["mann_whitney_p"].to_numpy(dtype=float)
+    table["holm_p"] = holm(p) if multiplicity == "holm" else p
+    table["verdict"] = [verdict(r.ci_low, r.ci_high, r.seeds, r.baseline_seeds, r.holm_p, alpha)
+                        for r in table.itertuples()]
     return table
 
 
@@ -212,10 +215,12 @@ def per_task(scores: pd.DataFrame, better: str, baseline: str) -> pd.DataFrame:
 NOT_MEASURED = "no finished runs of both yet"
 
 
-def family(scores: pd.DataFrame, tests: list[tuple[str, str, str]]) -> pd.DataFrame:
+def family(scores: pd.DataFrame, tests: list[tuple[str, str, str]], alpha: float = ALPHA,
+           multiplicity: str = "holm") -> pd.DataFrame:
     """One `per_task` row per (task, method, baseline) of `tests`, in their order, taken as one family: Holm
-    over the rows where both methods have runs and the verdicts on it; a row without runs of both has 0 seeds
-    and the verdict NOT_MEASURED (a report's claims table, a factorial's effects)."""
+    over the rows where both methods have runs (none with multiplicity "none") and the verdicts on it at
+    `alpha`; a row without runs of both has 0 seeds and the verdict NOT_MEASURED (a report's claims table, a
+    factorial's effects)."""
     rows = []
     for env, method, baseline in tests:
         task = scores[scores.env == env] if not scores.empty else scores
@@ -226,5 +231,5 @@ def family(scores: pd.DataFrame, tests: list[tuple[str, str, str]]) -> pd.DataFr
     frame = pd.DataFrame(rows, columns=[*COLUMNS, "holm_p"])
     measured = frame["seeds"].gt(0) & frame["baseline_seeds"].gt(0)
     if measured.any():
-        frame.loc[measured, ["holm_p", "verdict"]] = adjusted(frame[measured])[["holm_p", "verdict"]]
+        frame.loc[measured, ["holm_p", "verdict"]] = adjusted(frame[measured], alpha, multiplicity)[["holm_p", "verdict"]]
     return frame

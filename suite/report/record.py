@@ -111,6 +111,8 @@ class Record:
     md_names: dict[str, str]        # method → its display name as Markdown text (pipes escaped)
     task_names: dict[str, str]      # env id → its display name
     colours: dict[str, str]         # method → its colour in every figure
+    earlier_looks: list = field(default_factory=list)   # what the report already in the out folder judged
+    looks_known: bool = True        # False where that folder's looks.json could not be read
     _derived: dict[str, Any] = field(default_factory=dict, repr=False)
 
     def select(self, table: str, env: str, method: str) -> pd.DataFrame:

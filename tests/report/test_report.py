@@ -122,7 +122,7 @@ def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path
     assert "(final score at 20,000 steps, 2 vs 3 seeds)" in line
     assert ("**In short:** of the paper's 1 claim tested here (the final score at 20,000 steps, 2 vs 3 seeds, the rank "
             "test's p Holm-adjusted over the 1 claim; the paper's claims are about the Max Average Return at its own "
-            "budget), 1 not resolved.") in (tmp_path / "two" / "README.md").read_text()
+            "budget), 1 not resolved; all 1 exploratory.") in (tmp_path / "two" / "README.md").read_text()
     write_run(synthetic, "Hopper-v5", "amtd", 2, [0, 400, 500, 600])   # a third seed: final score 500
     build_report(synthetic, chosen, tmp_path / "three")
     line = claim_line(tmp_path / "three")
@@ -136,7 +136,7 @@ def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path
     assert "604.2 ± 125.0 vs 225.0 ± 31.9 (4 vs 4 seeds)" in line
     assert "| 0.029 (0.029) | **contradicted** (final score at 20,000 steps, 4 vs 4 seeds) |" in line
     assert "4 vs 4 seeds, the rank test's p Holm-adjusted over the 1 claim" in (tmp_path / "four" / "README.md").read_text()
-    assert "), 1 contradicted." in (tmp_path / "four" / "README.md").read_text()
+    assert "), 1 contradicted; all 1 exploratory." in (tmp_path / "four" / "README.md").read_text()
     assert "P(Active Multi-step TD > TD3) = 1.00 averaged over tasks" in readme    # every amtd run above every td3 run
     assert "| Hopper | Active Multi-step TD | seed 0: 666.7, seed 1: 750.0, seed 2: 500.0 |" in readme
     assert "| Hopper | TD3 | seed 0: 200.0, seed 1: 233.3, seed 2: 266.7 |" in readme
