@@ -19,6 +19,10 @@ def add_parser(commands) -> None:
     power.add_argument("--max-seeds", type=int, default=20, help="the most seeds per method to simulate")
     power.add_argument("--simulations", type=int, default=None,
                        help="simulated families per number of seeds (default: suite/report/power.py SIMULATIONS)")
+    power.add_argument("--calibrate", type=int, default=None, metavar="N",
+                       help="check the model instead: its predicted power at N seeds a method beside the rate at "
+                            "which the report's rule resolves each question on N-seed subsets of the stored seeds")
+    power.add_argument("--subsets", type=int, default=200, help="subsets drawn per question for --calibrate")
     power.add_argument("--format", choices=("table", "json"), default="table")
 
 
@@ -36,6 +40,8 @@ def run(args) -> int:
     chosen = experiment.load(args.experiment)
     stored = read_stored(args.results, chosen)
     scores = stored.planned(stored.scores)
+    if args.calibrate is not None:
+        return _calibrate(args, chosen, scores, simulations, stored)
     table = power.analyse(scores, power.questions(chosen, scores), args.max_seeds, args.target,
                           power.hours_per_run(chosen, stored.stores), simulations)
     if table.empty:
@@ -47,4 +53,23 @@ def run(args) -> int:
                   f"target {args.target:g}, model: {power.MODEL})", highlight=False)
     console.print("\n".join(power.render(table, stored.names, stored.task_names, args.target, args.max_seeds)),
                   highlight=False, markup=False)
+    return 0
+
+
+def _calibrate(args, chosen, scores, simulations: int, stored) -> int:
+    from suite.report import power
+    from suite.report.compare import MIN_SEEDS
+    if args.calibrate < MIN_SEEDS:
+        raise UsageError(f"--calibrate takes a number of seeds from {MIN_SEEDS} (the fewest a verdict takes), got "
+                         f"{args.calibrate}")
+    if not 10 <= args.subsets <= 10_000:
+        raise UsageError(f"--subsets must be from 10 to 10000, got {args.subsets}")
+    table = power.calibration(scores, power.questions(chosen, scores), args.calibrate, args.subsets, simulations)
+    if table.empty:
+        raise UsageError(f"no question of experiment {chosen.name!r} has more than {args.calibrate} stored seeds of "
+                         "both methods: calibrate at a smaller N, or store more seeds")
+    if args.format == "json":
+        print(json.dumps(table.to_dict("records"), indent=2))
+        return 0
+    console.print(power.render_calibration(table, stored.names, stored.task_names), highlight=False, markup=False)
     return 0

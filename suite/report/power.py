@@ -7,13 +7,17 @@ resolves it in the direction observed so far, applied to the whole family at onc
 couples the rows: a hopeless row in a family costs the others power), when every method of the family
 has n seeds.
 
-The model of a method's final scores is a smoothed bootstrap of its observed ones (Efron 1979;
-Silverman's bandwidth, rescaled so that the model's variance is the observed sample variance): it keeps
-what a normal would lose at 3-5 seeds (the two modes of a task where some seeds stay stuck, a bound that
-every seed reaches) and adds only as much spread as the data show. A method whose observed scores are all
-equal draws that score every time: a pair tied throughout (every score of both equal) has power 0 at any
-number of seeds, and says so. The verdict's bootstrap interval is recomputed in every simulated family with
-INTERVAL_DRAWS resamples (the report's own uses `compare.BOOTSTRAP`), the rank test is the report's exact one.
+The model of a method's final scores is a bootstrap of its observed ones, smoothed only where a score is
+unique (Silverman's bandwidth) and kept inside the observed range: a score that repeats (a task's bound that
+every seed reaches, CartPole's 500; a return where seeds stay stuck, MountainCar's −200; CliffWalking's −13
+and −17) is drawn exactly, so simulated seeds tie where real ones do, and nothing is drawn past what was
+seen. A method whose observed scores are all equal draws that score every time: a pair tied throughout has
+power 0 at any number of seeds, and says so. In each simulated family a method-task is drawn once and shared
+by every row that compares it (Holm's adjustment and the rows' shared methods couple them as in the real
+family). The power at n is every method at n seeds, fewer than those stored included (what a pilot of n
+would have given); `calibration` checks the model against the stored seeds themselves (n-seed subsets, the
+report's rule). The verdict's bootstrap interval is recomputed in every simulated family with INTERVAL_DRAWS
+resamples (the report's own uses `compare.BOOTSTRAP`), the rank test is the report's exact one.
 """
 
 from __future__ import annotations
@@ -34,7 +38,8 @@ SIMULATIONS = 500
 """Simulated families per number of seeds: the power's standard error is at most 0.5/√500 ≈ 0.022."""
 INTERVAL_DRAWS = 400
 """Bootstrap resamples of each simulated interval."""
-MODEL = "a smoothed bootstrap of each method's observed final scores (mean and sample variance kept)"
+MODEL = ("a bootstrap of each method's observed final scores, smoothed where a score is unique and kept inside "
+         "the observed range (repeated scores drawn exactly); each method-task drawn once per simulated family")
 TIED = "tied: every score of both methods is equal, no number of seeds resolves it"
 NOT_MEASURED = "not measured: no finished runs of both methods"
 
@@ -48,17 +53,19 @@ class Question:
     baseline: str
 
 
-def smoothed_draws(observed: np.ndarray, shape: tuple[int, ...], rng: np.random.Generator) -> np.ndarray:
-    """Draws from the smoothed bootstrap of `observed` (its mean and sample variance kept); all equal where
-    the observed scores are."""
+def model_draws(observed: np.ndarray, shape: tuple[int, ...], rng: np.random.Generator) -> np.ndarray:
+    """Draws of the model of `observed`: a bootstrap, each draw of a score that occurs once smoothed by
+    Silverman's bandwidth and clipped to the observed range, each draw of a repeated score exact."""
     observed = np.asarray(observed, dtype=float)
-    mean, spread = observed.mean(), observed.std(ddof=1) if len(observed) > 1 else 0.0
-    if spread == 0:
-        return np.full(shape, mean)
+    picked = observed[rng.integers(len(observed), size=shape)]
+    values, counts = np.unique(observed, return_counts=True)
+    if len(values) == 1:
+        return picked
+    spread = observed.std(ddof=1)
     quartiles = np.subtract(*np.percentile(observed, [75, 25])) / 1.34
     bandwidth = 0.9 * (min(spread, quartiles) if quartiles > 0 else spread) * len(observed) ** -0.2
-    picked = observed[rng.integers(len(observed), size=shape)] - mean + bandwidth * rng.standard_normal(shape)
-    return mean + picked * spread / np.sqrt(observed.var() + bandwidth ** 2)
+    smoothed = np.clip(picked + bandwidth * rng.standard_normal(shape), values[0], values[-1])
+    return np.where(np.isin(picked, values[counts > 1]), picked, smoothed)
 
 
 def _intervals(x: np.ndarray, y: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -81,16 +88,27 @@ def _holm_rows(p: np.ndarray) -> np.ndarray:
 
 
 def simulate(observed: list[tuple[np.ndarray, np.ndarray]], seeds: list[tuple[int, int]],
-             simulations: int = SIMULATIONS, seed: int = 0) -> np.ndarray:
+             simulations: int = SIMULATIONS, seed: int = 0, keys: list[tuple] | None = None) -> np.ndarray:
     """Which tests of each simulated family the verdict rule resolves (simulations × tests): test i draws
-    seeds[i] = (n, m) scores of its method and baseline from their smoothed bootstraps, and counts where
-    its interval lies on the side of zero of its observed difference (on either side where that is 0: any
-    verdict is then a false one) and its p, Holm-adjusted over the family, is under `compare.ALPHA`."""
+    seeds[i] = (n, m) scores of its method and baseline from their models (`model_draws`; one draw per
+    method-task and number of seeds where `keys[i]` = (method key, baseline key) names them, shared by the
+    rows that compare it), and counts where its interval lies on the side of zero of its observed difference
+    (on either side where that is 0: any verdict is then a false one) and its p, Holm-adjusted over the
+    family, is under `compare.ALPHA`."""
     rng = np.random.default_rng(seed)
     p_values = np.ones((simulations, len(observed)))
     agrees = np.zeros((simulations, len(observed)), dtype=bool)
+    drawn: dict[tuple, np.ndarray] = {}
+
+    def draws(key, seen: np.ndarray, count: int) -> np.ndarray:
+        if key is None:
+            return model_draws(seen, (simulations, count), rng)
+        if (key, count) not in drawn:
+            drawn[(key, count)] = model_draws(seen, (simulations, count), rng)
+        return drawn[(key, count)]
     for i, ((x_seen, y_seen), (n, m)) in enumerate(zip(observed, seeds)):
-        x, y = smoothed_draws(x_seen, (simulations, n), rng), smoothed_draws(y_seen, (simulations, m), rng)
+        x_key, y_key = keys[i] if keys is not None else (None, None)
+        x, y = draws(x_key, x_seen, n), draws(y_key, y_seen, m)
         if min(n, m) < compare.MIN_SEEDS:
             continue
         low, high = _intervals(x, y, rng)
@@ -101,9 +119,9 @@ def simulate(observed: list[tuple[np.ndarray, np.ndarray]], seeds: list[tuple[in
 
 
 def family_power(observed: list[tuple[np.ndarray, np.ndarray]], seeds: list[tuple[int, int]],
-                 simulations: int = SIMULATIONS, seed: int = 0) -> np.ndarray:
+                 simulations: int = SIMULATIONS, seed: int = 0, keys: list[tuple] | None = None) -> np.ndarray:
     """Each test's power: the share of simulated families in which `simulate` resolves it."""
-    return simulate(observed, seeds, simulations, seed).mean(axis=0)
+    return simulate(observed, seeds, simulations, seed, keys).mean(axis=0)
 
 
 def questions(experiment: Experiment, scores: pd.DataFrame) -> list[Question]:
@@ -148,10 +166,10 @@ def analyse(scores: pd.DataFrame, questions: list[Question], max_seeds: int, tar
         seen = [(_scores(scores, q.env, q.method), _scores(scores, q.env, q.baseline)) for q in asked]
         measured = [i for i, (x, y) in enumerate(seen) if len(x) and len(y)]
         observed = [seen[i] for i in measured]
-        now = family_power(observed, [(len(x), len(y)) for x, y in observed], simulations) if measured else []
-        start = min((min(len(x), len(y)) for x, y in observed), default=max_seeds)
-        at = {n: family_power(observed, [(max(n, len(x)), max(n, len(y))) for x, y in observed], simulations)
-              for n in range(max(start, 2), max_seeds + 1)} if measured else {}
+        keys = [((asked[i].env, asked[i].method), (asked[i].env, asked[i].baseline)) for i in measured]
+        now = family_power(observed, [(len(x), len(y)) for x, y in observed], simulations, keys=keys) if measured else []
+        at = {n: family_power(observed, [(n, n)] * len(observed), simulations, keys=keys)
+              for n in range(compare.MIN_SEEDS, max_seeds + 1)} if measured else {}
         for i, question in enumerate(asked):
             x, y = seen[i]
             row = {"family": family, "env": question.env, "method": question.method, "baseline": question.baseline,
@@ -162,7 +180,7 @@ def analyse(scores: pd.DataFrame, questions: list[Question], max_seeds: int, tar
                 continue
             j = measured.index(i)
             power_at = {n: float(values[j]) for n, values in at.items()}
-            needed = next((max(n, len(x), len(y)) for n, p in power_at.items() if p >= target), None)
+            needed = next((n for n, p in power_at.items() if n >= min(len(x), len(y)) and p >= target), None)
             tied = np.all(np.concatenate([x, y]) == x[0])
             hours = None if needed is None else (
                 max(0, needed - len(x)) * run_hours(question.env, question.method)
@@ -173,6 +191,58 @@ def analyse(scores: pd.DataFrame, questions: list[Question], max_seeds: int, tar
     table = pd.DataFrame(rows, columns=["family", "env", "method", "baseline", "seeds", "baseline_seeds",
                                         "difference", "power_now", "power_at", "seeds_needed", "core_hours", "note"])
     return table.astype({"seeds_needed": "Int64"})
+
+
+def calibration(scores: pd.DataFrame, questions: list[Question], n: int, subsets: int = 200,
+                simulations: int = SIMULATIONS, seed: int = 0) -> pd.DataFrame:
+    """The model checked against the stored seeds: per question whose methods both have more than n seeds,
+    the predicted power at n seeds a method (the model of every stored seed) beside the observed rate at
+    which the report's own rule (`compare.family`, the whole family at once) resolves it, in the direction of
+    every stored seed, on `subsets` draws of n of each method-task's stored seeds (one draw per method-task
+    per subset, shared by the rows that compare it)."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for family in dict.fromkeys(q.family for q in questions):
+        asked = [q for q in questions if q.family == family
+                 and min(len(_scores(scores, q.env, q.method)), len(_scores(scores, q.env, q.baseline))) > n]
+        if not asked:
+            continue
+        seen = [(_scores(scores, q.env, q.method), _scores(scores, q.env, q.baseline)) for q in asked]
+        keys = [((q.env, q.method), (q.env, q.baseline)) for q in asked]
+        predicted = family_power(seen, [(n, n)] * len(asked), simulations, keys=keys)
+        cells = list(dict.fromkeys(key for pair in keys for key in pair))
+        resolved = np.zeros(len(asked))
+        tests = [(q.env, q.method, q.baseline) for q in asked]
+        for _ in range(subsets):
+            drawn = []
+            for env, method in cells:
+                values = _scores(scores, env, method)
+                drawn += [{"env": env, "algo": method, "seed": i, "score": v}
+                          for i, v in enumerate(rng.choice(values, size=n, replace=False))]
+            verdicts = compare.family(pd.DataFrame(drawn), tests).verdict.to_numpy()
+            for i, (x, y) in enumerate(seen):
+                sign = np.sign(x.mean() - y.mean())
+                resolved[i] += verdicts[i] == ("better" if sign > 0 else "worse") if sign != 0 else \
+                    verdicts[i] in ("better", "worse")
+        rows += [{"family": family, "env": q.env, "method": q.method, "baseline": q.baseline,
+                  "seeds": len(seen[i][0]), "baseline_seeds": len(seen[i][1]), "n": n,
+                  "predicted": float(predicted[i]), "observed": resolved[i] / subsets} for i, q in enumerate(asked)]
+    return pd.DataFrame(rows, columns=["family", "env", "method", "baseline", "seeds", "baseline_seeds", "n",
+                                       "predicted", "observed"])
+
+
+def render_calibration(table: pd.DataFrame, display: dict[str, str], env_names: dict[str, str]) -> str:
+    """The calibration table as Markdown, with the family totals (expected against observed resolutions)."""
+    lines = ["| family | task | method vs baseline | stored seeds | n | predicted power | observed on subsets |",
+             "|---|---|---|---|---|---|---|"]
+    for r in table.itertuples():
+        lines.append(f"| {r.family} | {env_names.get(r.env, r.env)} | {display.get(r.method, r.method)} vs "
+                     f"{display.get(r.baseline, r.baseline)} | {r.seeds} vs {r.baseline_seeds} | {r.n} | "
+                     f"{r.predicted:.3f} | {r.observed:.3f} |")
+    totals = table.groupby("family", sort=False)[["predicted", "observed"]].sum()
+    lines += ["", "Resolutions expected against observed per family: " + "; ".join(
+        f"{family} {row.predicted:.2f} against {row.observed:.2f}" for family, row in totals.iterrows())]
+    return "\n".join(lines)
 
 
 def render(table: pd.DataFrame, display: dict[str, str], env_names: dict[str, str], target: float,

@@ -45,17 +45,57 @@ def test_a_hopeless_claim_in_the_family_costs_the_others_power():
     assert alone > 0.9 and crowded == 0.0
 
 
-def test_the_smoothed_bootstrap_keeps_the_observed_mean_and_sample_variance():
-    observed = np.array([2.0, 2.0, 1000.0, 980.0, 3.0])
-    draws = power.smoothed_draws(observed, (200_000,), np.random.default_rng(0))
-    assert draws.mean() == pytest.approx(observed.mean(), rel=0.01)
-    assert draws.std() == pytest.approx(observed.std(ddof=1), rel=0.01)
-    assert (power.smoothed_draws(np.array([5.0, 5.0]), (10,), np.random.default_rng(0)) == 5.0).all()
+def test_the_model_draws_repeated_scores_exactly_and_nothing_outside_the_observed_range():
+    """CliffWalking-like scores: -200 three times, -17 twice, one -16.3. The atoms come back exactly, as often
+    as observed (3/6 and 2/6), the unique score is smoothed, and no draw leaves [-200, -16.3]."""
+    observed = np.array([-200.0, -200.0, -200.0, -17.0, -17.0, -16.3])
+    draws = power.model_draws(observed, (120_000,), np.random.default_rng(0))
+    assert (draws == -200.0).mean() == pytest.approx(0.5, abs=0.01)
+    assert (draws == -17.0).mean() == pytest.approx(1 / 3, abs=0.01)
+    assert draws.min() >= -200.0 and draws.max() <= -16.3
+    assert len(np.unique(draws)) > 1000                     # the unique score is smoothed, not repeated
+    assert (power.model_draws(np.array([5.0, 5.0]), (10,), np.random.default_rng(0)) == 5.0).all()
+
+
+def test_rows_that_share_a_method_task_see_the_same_draws_of_it():
+    """Two rows comparing one method-task with one baseline: with their keys named, every simulated family
+    resolves both or neither; drawn independently, they part in some families."""
+    observed = [(STEADY + 1.5, STEADY)] * 2
+    keys = [(("t", "a"), ("t", "b"))] * 2
+    shared = power.simulate(observed, [(6, 6)] * 2, simulations=400, keys=keys)
+    apart = power.simulate(observed, [(6, 6)] * 2, simulations=400)
+    assert (shared[:, 0] == shared[:, 1]).all() and (apart[:, 0] != apart[:, 1]).any()
+
+
+def test_power_at_fewer_seeds_than_stored_is_what_a_pilot_would_have_given():
+    import pandas as pd
+    scores = pd.DataFrame([{"env": "t", "algo": algo, "seed": s, "score": float(s + (100 if algo == "a" else 0))}
+                           for algo in ("a", "b") for s in range(10)])
+    table = power.analyse(scores, [power.Question("f", "t", "a", "b")], 10, 0.8, lambda e, m: 1.0, 100)
+    row = table.iloc[0]
+    assert row.seeds == 10 and row.power_at[3] == 0.0 and row.power_at[5] == 1.0
+    assert int(row.seeds_needed) == 10                     # the fewest at or above the seeds stored
+
+
+def test_calibration_on_scores_with_a_known_answer():
+    """a's ten scores all above b's: every 5-seed subset resolves (5 vs 5 separated: p = 2/252) and so does the
+    model; a tie throughout never does; a question with no more than n stored seeds is left out."""
+    import pandas as pd
+    rows = [{"env": env, "algo": algo, "seed": s, "score": value}
+            for env, values in (("far", {"a": [100.0 + s for s in range(10)], "b": [float(s) for s in range(10)]}),
+                                ("tie", {"a": [-200.0] * 10, "b": [-200.0] * 10}),
+                                ("few", {"a": [1.0, 2.0, 3.0, 4.0, 5.0], "b": [0.0] * 5}))
+            for algo, vs in values.items() for s, value in enumerate(vs)]
+    asked = [power.Question("f", env, "a", "b") for env in ("far", "tie", "few")]
+    table = power.calibration(pd.DataFrame(rows), asked, 5, subsets=50, simulations=100)
+    assert list(table.env) == ["far", "tie"]
+    assert list(table.observed) == [1.0, 0.0] and list(table.predicted) == [1.0, 0.0]
 
 
 def test_suite_power_json_lists_every_claim_with_its_fields(tmp_path):
     """Two claims on a synthetic store: amtd far above td3 on Hopper (3 vs 3, resolvable with more seeds), a
-    tie on Walker2d; every field the issue names, power_at keyed from today's seeds to --max-seeds."""
+    tie on Walker2d; every field the issue names, power_at keyed from 3 seeds (the fewest a verdict takes, here
+    the seeds stored) to --max-seeds."""
     from test_report import write_run
     results = tmp_path / "results"
     for seed in range(3):
