@@ -63,9 +63,11 @@ def normalise(scores: pd.DataFrame, anchors: pd.DataFrame | None = None) -> tupl
     known = scores["env"].isin(anchors.index)
     left_out = sorted(set(scores.loc[~known, "env"]))
     frame = scores[known].copy()
-    low = frame["env"].map(anchors["zero_return"])
-    high = frame["env"].map(anchors["reference_return"])
-    frame["normalised"] = (frame["score"] - low) / (high - low)
+    if frame.empty:                 # no task with references: nothing to normalise (and nothing to subtract)
+        return frame.assign(normalised=pd.Series(dtype=float)), left_out
+    low = frame["env"].map(anchors["zero_return"]).astype(float)
+    high = frame["env"].map(anchors["reference_return"]).astype(float)
+    frame["normalised"] = (frame["score"].astype(float) - low) / (high - low)
     return frame, left_out
 
 
