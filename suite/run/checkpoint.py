@@ -66,6 +66,12 @@ def save(checkpoint_dir: Path, loop_state: dict, agent_state: dict, rng: np.rand
     os.replace(tmp, path)
 
 
+def drop_previous(checkpoint_dir: Path) -> None:
+    """Once the run is done: the previous checkpoint guarded a save that could be cut; the final one is written
+    and vouched for, and nothing resumes a finished run, so it is disk spent on nothing."""
+    (checkpoint_dir / PREVIOUS).unlink(missing_ok=True)
+
+
 def latest(checkpoint_dir: Path) -> Path | None:
     """The checkpoint to resume from: the latest, or the previous one where a save was cut between its renames."""
     for name in (LATEST, PREVIOUS):

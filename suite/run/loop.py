@@ -267,6 +267,7 @@ class Run:
         self.dir.write_policy(policy_state(self.agent))
         self._save_checkpoint(RunState.DONE)  # the final agent stays, to look at later
         self.dir.drop_agent_workdir()         # its replay buffer does not: only after `done` is on disk
+        checkpoint.drop_previous(self.dir.checkpoint)     # nor the checkpoint before the final one
         self.env.close()
         self.eval_env.close()
         return RunState.DONE

@@ -130,8 +130,9 @@ def test_a_finished_run_keeps_its_final_agent(tmp_path):
 
 
 def test_a_finished_run_drops_its_replay_buffer_and_a_stopped_one_keeps_it(tmp_path):
-    """The replay buffer is checkpoint while a run can resume and disk spent on nothing once it is done
-    (about 160 MB for HalfCheetah at 10⁶ steps); the final agent and policy stay."""
+    """The replay buffer and the previous checkpoint are part of resuming while a run can resume and disk spent
+    on nothing once it is done (about 160 MB for HalfCheetah at 10⁶ steps; 97 MB of state.prev.pt over the
+    smoke runs); the final agent and policy stay."""
     from suite.run.rundir import RunDir
     from suite.run.runner import execute
     from suite.run.state import RunState
@@ -139,11 +140,12 @@ def test_a_finished_run_drops_its_replay_buffer_and_a_stopped_one_keeps_it(tmp_p
                       overrides={"actor_hidden": [16], "critic_hidden": [16]})
     run_dir = RunDir(spec.key.directory(tmp_path))
     workdir = run_dir.agent_workdir
-    asked = iter([True])
+    asked = iter([False, False, True])          # checkpointed at two episode ends, then stopped
     assert execute(spec, tmp_path, stop_requested=lambda: next(asked, False)) == RunState.STOPPED
     assert any(path.is_file() and path.stat().st_size > 0 for path in workdir.rglob("*"))
+    assert (run_dir.checkpoint / "state.prev.pt").is_file()      # a stopped run keeps both checkpoints
     assert execute(spec, tmp_path) == RunState.DONE
-    assert not workdir.exists()
+    assert not workdir.exists() and not (run_dir.checkpoint / "state.prev.pt").exists()
     assert (run_dir.checkpoint / "state.pt").is_file() and (run_dir.path / "policy.pt").is_file()
 
 
