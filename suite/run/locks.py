@@ -30,6 +30,13 @@ class RunLock:
         except OSError as error:
             from suite.run.store import UnsafeRunDir
             raise UnsafeRunDir(f"{self.path} cannot be opened as the run's lock ({error.strerror or error})") from None
+        links = os.fstat(fd).st_nlink
+        if links > 1:                               # O_NOFOLLOW stops symbolic links only
+            os.close(fd)
+            from suite.run.store import UnsafeRunDir
+            raise UnsafeRunDir(f"{self.path} is a hard link shared with another file ({links} links): writing the "
+                               "lock would write that file too; remove the lock (it is remade) or copy the run with "
+                               "`cp -a`, not `cp -al`")
         handle = os.fdopen(fd, "a+")
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -179,14 +179,15 @@ def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None
             on_evaluation: Callable[[list[dict]], None] | None = None, retry: bool = False,
             on_steps: Callable[[int], None] | None = None) -> RunState:
     """Run (or resume) `spec` into `results`; returns the final state. Finished runs are not redone; a
-    corrupt run is left alone unless `retry`; a run directory holding a link or a special file is never
-    touched (`store.UnsafeRunDir`)."""
+    corrupt run is left alone unless `retry`; a run directory holding a link, a special file or a file with
+    another hard link is never touched (`store.UnsafeRunDir`)."""
     store.check_run_tree(results, spec.key.directory(results))
     state = stored_state(spec, results)
     if state == RunState.CONFLICT:
         check_stored_config(spec, results)                  # refused, naming the fields that differ
     if state in FINISHED:
         return state
+    store.check_not_shared(spec.key.directory(results))     # what it writes in place must be its own
     if state == RunState.CORRUPT:
         if not retry:
             return state

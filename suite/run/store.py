@@ -64,11 +64,16 @@ def read_bytes(path: Path, limit: int | None = None) -> bytes:
             raise UnreadableFile(f"{path} is a symbolic link, not a file of the run: it is not followed") from None
         raise UnreadableFile(f"{path} cannot be read ({error.strerror or error})") from None
     with os.fdopen(fd, "rb") as handle:
-        mode = os.fstat(fd).st_mode
-        if not stat.S_ISREG(mode):
-            raise UnreadableFile(f"{path} is {_KINDS.get(stat.S_IFMT(mode), 'not a regular file')}, not a file "
-                                 "of the run: it is not read")
-        data = handle.read(limit + 1)
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise UnreadableFile(f"{path} is {_KINDS.get(stat.S_IFMT(info.st_mode), 'not a regular file')}, not a "
+                                 "file of the run: it is not read")
+        if info.st_size > limit:
+            raise UnreadableFile(f"{path} is larger than {limit:,} bytes, the most a {path.suffix or 'lock'} file "
+                                 "of a run may hold: it is not read")
+        data = handle.read(info.st_size + 1)     # what the file holds (a buffer of the limit would cost its size)
+        if len(data) > info.st_size:             # it grew while read: read on, still bounded
+            data += handle.read(limit + 1 - len(data))
     if len(data) > limit:
         raise UnreadableFile(f"{path} is larger than {limit:,} bytes, the most a {path.suffix or 'lock'} file "
                              "of a run may hold: it is not read")
@@ -103,6 +108,19 @@ def check_run_tree(results: Path, run_dir: Path) -> None:
             if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
                 raise UnsafeRunDir(f"{entry} is {_KINDS.get(stat.S_IFMT(mode), 'a special file')}, not a file "
                                    "the suite wrote; remove it or the run")
+
+
+def check_not_shared(run_dir: Path) -> None:
+    """UnsafeRunDir, naming the file, where a file of the run is a hard link shared with another file (a run
+    copied with `cp -al`, a backup tool's snapshot): a run writes some files in place (its replay buffer, its
+    undo log), and would write the other copy's, or a file outside the results directory, through it."""
+    for folder, _, files in os.walk(run_dir, followlinks=False):
+        for name in files:
+            entry = Path(folder) / name
+            links = os.lstat(entry).st_nlink
+            if links > 1:
+                raise UnsafeRunDir(f"{entry} is a hard link shared with another file ({links} links): the run would "
+                                   "write through it; copy the run with `cp -a` (not `cp -al`), or remove that file")
 
 
 def warn(message: str) -> None:
@@ -322,6 +340,14 @@ def read_runs(results: Path, nested: bool = False) -> StoredRuns:
             run, method = config["run"], config.get("method", {})
             _check_directory(run_dir, config)
             state = status.get("state")
+            if state not in set(RunState):
+                raise UnreadableFile(f"{run_dir / 'status.json'} holds an unknown state {state!r}; valid states: "
+                                     f"{', '.join(RunState)}")
+            for field in ("env_steps", "episodes", "wall_time_s", "steps_per_second", "starts"):
+                if not (status.get(field) is None or isinstance(status[field], (int, float))
+                        and not isinstance(status[field], bool)):
+                    raise UnreadableFile(f"{run_dir / 'status.json'}: {field} is {described(status[field])}, not a "
+                                         "number")
             curve = read_table(run_dir, "eval.csv") if state == RunState.DONE else None
             if state == RunState.RUNNING and not alive_here(status):
                 state = RunState.STALE
