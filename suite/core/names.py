@@ -49,6 +49,25 @@ def one_line(text: str) -> str:
     return CONTROL.sub(" ", text)
 
 
+MARKDOWN_ESCAPES = str.maketrans({"|": "\\|", "`": "\\`", "<": "&lt;", ">": "&gt;"})
+"""What stored text must not be in a report: a pipe splits a table row, a backtick opens code, < and > make HTML
+(`<img src=x onerror=...>`); a newline or an escape byte is already a space (`one_line`)."""
+PLAIN_ID = re.compile(r"[0-9A-Za-z._-]{1,80}")
+"""A commit or a code digest as the suite records them (hex, perhaps marked -dirty; 'unknown' without git):
+letters, digits, dots, dashes and underscores, nothing that Markdown or a terminal reads as markup."""
+
+
 def markdown_cell(text: str) -> str:
-    """`text` safe inside a Markdown table cell: one line, its pipes escaped."""
-    return one_line(text).replace("|", "\\|")
+    """`text` from a stored file, safe in a report's Markdown (a table cell, a heading, a paragraph): one line,
+    without control characters, its pipes and backticks escaped and no HTML. The one function every stored text
+    passes through on its way into a report."""
+    return one_line(str(text)).translate(MARKDOWN_ESCAPES)
+
+
+def plain_id(text: object, width: int | None = None) -> str:
+    """A recorded commit or digest (cut to `width`) where it reads as one, else 'unreadable' (its text is never
+    shown)."""
+    text = str(text)
+    if not PLAIN_ID.fullmatch(text):
+        return "unreadable"
+    return text[:width] if width else text

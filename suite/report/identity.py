@@ -11,6 +11,7 @@ from __future__ import annotations
 import pandas as pd
 
 from suite.report.metrics import of_method
+from suite.core.names import markdown_cell, plain_id
 from suite.run.provenance import COMPUTING_PACKAGES, digest_at_commit
 
 UNCOMMITTED = "unknown: uncommitted changes at its commit"
@@ -49,7 +50,7 @@ def section(runs: pd.DataFrame, methods: list[str], envs: list[str], display, en
              "`suite/run/provenance.py` COMPUTE_PATHS) by its digest: the one the run recorded, else the one of its "
              "recorded commit, computed from git where that commit is clean. "]
     if len(versions) == 1 and unknown.empty:
-        lines[-1] += f"All {len(runs)} runs were computed by one version of that code ({versions[0]})."
+        lines[-1] += f"All {len(runs)} runs were computed by one version of that code ({plain_id(versions[0])})."
     else:
         lines[-1] += (f"The {len(runs)} runs were computed by {len(versions)} identified "
                       f"version{'s' if len(versions) != 1 else ''} of that code"
@@ -61,10 +62,10 @@ def section(runs: pd.DataFrame, methods: list[str], envs: list[str], display, en
     lines += ["", "| version | digest | runs | commits |", "|---|---|---|---|"]
     for digest in versions:
         of = known[known.digest == digest]
-        lines.append(f"| {names[digest]} | `{digest}` | {len(of)} | "
-                     + ", ".join(sorted({c[:12] for c in of.commit})) + " |")
+        lines.append(f"| {names[digest]} | `{plain_id(digest)}` | {len(of)} | "
+                     + ", ".join(sorted({plain_id(c, 12) for c in of.commit})) + " |")
     for why, of in unknown.groupby("digest_source"):
-        lines.append(f"| unknown | — | {len(of)} | " + ", ".join(sorted({str(c)[:12] for c in of.commit}))
+        lines.append(f"| unknown | — | {len(of)} | " + ", ".join(sorted({plain_id(c, 12) for c in of.commit}))
                      + f" ({why.removeprefix('unknown: ')}) |")
     lines += ["", "| task | method | version per seed |", "|---|---|---|"]
     for env in envs:
@@ -138,13 +139,13 @@ def versions_section(runs: pd.DataFrame, versions: tuple, tests: list[tuple[str,
              "What computed each run besides its code: the versions of " + ", ".join(COMPUTING_PACKAGES)
              + ", recorded at every start and resume (segments.json); a run stored before segments were recorded "
              "is known by its first start only.", "", "| set | versions | runs |", "|---|---|---|"]
-    lines += [f"| {label[v]} | {v} | {sum(v in s for s in sets.values())} |" for v in found]
+    lines += [f"| {label[v]} | {markdown_cell(v)} | {sum(v in s for s in sets.values())} |" for v in found]
     lines.append("")
     if mixed:
-        lines += [f"Runs whose segments differ in code or versions ({len(mixed)}): {', '.join(mixed)}.", ""]
+        lines += [f"Runs whose segments differ in code or versions ({len(mixed)}): {markdown_cell(', '.join(mixed))}.", ""]
     if unknown_resumes:
         lines += [f"Runs resumed before segments were recorded, their later segments unknown ({len(unknown_resumes)}): "
-                  f"{', '.join(unknown_resumes)}.", ""]
+                  f"{markdown_cell(', '.join(unknown_resumes))}.", ""]
     rows = []
     for env, method, baseline in dict.fromkeys(tests):
         names = [run_name(r) for r in runs.itertuples() if r.env == env and r.algo in (method, baseline)]
@@ -152,7 +153,7 @@ def versions_section(runs: pd.DataFrame, versions: tuple, tests: list[tuple[str,
         if names:
             rows.append(f"| {env_names.get(env, env)} | {display.get(method, method)} vs {display.get(baseline, baseline)} | "
                         + ("one set (" + label[used[0]] + ")" if len(used) == 1 else
-                           "**mixed**: " + "; ".join(f"{label[v]}: " + ", ".join(n for n in names if v in sets[n])
+                           "**mixed**: " + "; ".join(f"{label[v]}: " + markdown_cell(", ".join(n for n in names if v in sets[n]))
                                                    for v in used)) + " |")
     if rows:
         lines += ["| task | compared | versions of its runs |", "|---|---|---|", *rows, ""]

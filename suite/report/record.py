@@ -74,11 +74,12 @@ def _display_names(experiment: Experiment, runs: pd.DataFrame) -> dict[str, str]
 
 
 def _task_name(env: str) -> str:
-    """A task's display name; a stored folder that names no environment (a corrupt run's) stands as itself."""
+    """A task's display name; a stored folder that names no environment (a corrupt run's) stands as itself, made
+    safe for the report's Markdown."""
     try:
         return env_spec(env).display
     except UsageError:
-        return one_line(env)
+        return markdown_cell(env)
 
 
 def planned_pairs(experiment: Experiment) -> list[tuple[str, str]]:

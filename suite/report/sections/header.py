@@ -11,6 +11,7 @@ from suite.report import tables
 from suite.report.record import Record, planned_runs
 from suite.report.sections import Part
 from suite.report.words import plural
+from suite.core.names import plain_id
 from suite.run.provenance import git_commit
 
 NOTHING_PUBLISHED = ("Every number and every curve here is **measured** by this suite; the paper's Table 1 (continuous "
@@ -38,7 +39,7 @@ def write(record: Record, out: Path) -> Part:
         experiment.description.strip(), "",
         f"Profile `{profile.name}`: {profile.description}.", "",
         f"Generated {datetime.date.today().isoformat()} by `suite report` at commit {git_commit()}, from "
-        f"{plural(len(runs), 'stored run')} (commits of the runs: {', '.join(c[:12] for c in commits)}).", "",
+        f"{plural(len(runs), 'stored run')} (commits of the runs: {', '.join(sorted({plain_id(c, 12) for c in commits}))}).", "",
         f"Finished: {len(planned_done)} of the experiment's {len(planned)} planned runs (the others are listed at "
         "the end).", "",
         f"Seeds planned: {', '.join(map(str, planned_seeds))}"
