@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from suite.cli.progress import progress_bar
@@ -22,7 +23,7 @@ from suite.run import store
 from suite.run.deadline import EXIT_TIME_LIMIT, Deadline
 from suite.run.rundir import RunDir
 from suite.run.runner import config_differences, conflict_message
-from suite.run.state import ENDED, RETRIED, TO_RUN, RunState
+from suite.run.state import ENDED, FINISHED, RETRIED, TO_RUN, RunState
 
 
 def run_matrix(args, console: Console, errors: Console) -> int:
@@ -60,7 +61,7 @@ def run_matrix(args, console: Console, errors: Console) -> int:
                   f"executor {args.executor}, workers {args.workers}, results {args.results.resolve()}")
     executor = (RayExecutor(args.ray_address) if args.executor == "ray" else LocalExecutor(args.workers))
     completed = _run_with_display(executor, todo, args.results, console, args.retry_failed, deadline)
-    return _summary(runs, chosen, args, console, errors, completed, deadline)
+    return _summary(runs, chosen, args, console, errors, completed, deadline, executor.refused)
 
 
 def _print_conflicts(conflicts, results: Path, errors: Console) -> None:
@@ -124,10 +125,29 @@ def _run_with_display(executor, todo, results: Path, console: Console, retry: bo
     return completed
 
 
-def _summary(runs, chosen, args, console: Console, errors: Console, completed: bool, deadline) -> int:
+def _refusal(run, results: Path) -> str | None:
+    """Why the suite refuses to write this run (a link or a special file in its directory; a file shared with
+    another, unless it is finished and so never written), None where it does not."""
+    path = run.key.directory(results)
+    try:
+        store.check_run_tree(results, path)
+        if run.state not in FINISHED and path.is_dir():
+            store.check_not_shared(path)
+    except store.UnsafeRunDir as error:
+        return str(error)
+    return None
+
+
+def _summary(runs, chosen, args, console: Console, errors: Console, completed: bool, deadline,
+             refused: dict) -> int:
     states = {}
     failed = []
     for run in runs:
+        why = refused.get(run.key) or _refusal(run, args.results)
+        if why is not None:                      # a link or a shared file: nothing of it was written
+            states["refused"] = states.get("refused", 0) + 1
+            failed.append((run.key, f"refused: {why}"))
+            continue
         run_dir = RunDir(run.key.directory(args.results))
         stored = run.state != RunState.CONFLICT and (run.state != RunState.NEW or completed)   # ran, or held files
         if run_dir.gone() and (stored or run_dir.path.exists()):
@@ -142,7 +162,7 @@ def _summary(runs, chosen, args, console: Console, errors: Console, completed: b
             failed.append((run.key, f"{state}: {status.get('reason')}"))
     console.print("states: " + ", ".join(f"{n} {s}" for s, n in sorted(states.items())))
     for key, reason in failed:
-        errors.print(f"[red]failed[/] {key}: {reason}", highlight=False, soft_wrap=True)
+        errors.print(f"[red]failed[/] {key}: {escape(reason)}", highlight=False, soft_wrap=True)
     if failed:
         errors.print("run the same command with --retry-failed to run these again (a corrupt run from its last good "
                      "checkpoint, else from zero)", highlight=False)

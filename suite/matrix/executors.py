@@ -12,7 +12,7 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import Callable
+from typing import Callable, NamedTuple
 
 from suite.core.errors import UsageError
 from suite.run.locks import RunLock
@@ -26,12 +26,21 @@ from suite.run.state import ENDED, RunState
 POLL_S = 0.25
 
 
+class Outcome(NamedTuple):
+    """What a worker reports back, locally or from a Ray node: the run's final state, and where the run was
+    refused (a link, a special or shared file in its directory) why, since nothing of it is written there."""
+
+    state: RunState
+    refused: str | None = None
+
+
 def run_planned(spec: RunSpec, results: Path, stop_requested: Callable[[], bool] | None = None,
-                retry: bool = False, deadline: Deadline | None = None) -> str:
+                retry: bool = False, deadline: Deadline | None = None) -> Outcome:
     """The worker's whole job, local or remote: take the run's lock, re-check its state, run or resume it,
     stopping at a signal (`stop_requested`) or before the `deadline` (--time-limit).
 
-    Returns the final state, or LOCKED when another live process holds the run.
+    Returns the final state (LOCKED when another live process holds the run), and the reason where it was
+    refused.
     """
     if deadline is not None:
         asked = stop_requested or (lambda: False)
@@ -39,22 +48,25 @@ def run_planned(spec: RunSpec, results: Path, stop_requested: Callable[[], bool]
     lock = RunLock(spec.key.directory(results))
     try:
         if not lock.acquire():
-            return RunState.LOCKED
+            return Outcome(RunState.LOCKED)
     except UnsafeRunDir as error:
-        print(f"{spec.key}: {error}", file=sys.stderr, flush=True)
-        return RunState.CORRUPT
+        return Outcome(RunState.CORRUPT, str(error))
     try:
         if stored_state(spec, results) == RunState.DONE:
-            return RunState.DONE
-        return execute(spec, results, stop_requested=stop_requested, retry=retry)
+            return Outcome(RunState.DONE)
+        return Outcome(execute(spec, results, stop_requested=stop_requested, retry=retry))
+    except UnsafeRunDir as error:
+        return Outcome(RunState.CORRUPT, str(error))
     finally:
         lock.release()
 
 
-def _local_worker(spec: RunSpec, results: Path, stop_event, retry: bool, deadline: Deadline | None) -> None:
+def _local_worker(spec: RunSpec, results: Path, stop_event, retry: bool, deadline: Deadline | None, refusals) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)   # Ctrl-C reaches the parent, which asks us to stop
     signal.signal(signal.SIGTERM, lambda *_: stop_event.set())
-    run_planned(spec, results, stop_requested=stop_event.is_set, retry=retry, deadline=deadline)
+    outcome = run_planned(spec, results, stop_requested=stop_event.is_set, retry=retry, deadline=deadline)
+    if outcome.refused is not None:
+        refusals.put((spec.key, outcome.refused))
 
 
 def mark_dead(spec: RunSpec, results: Path, exitcode: int) -> None:
@@ -79,6 +91,8 @@ class LocalExecutor:
 
     def __init__(self, workers: int):
         self.workers = workers
+        self.refused: dict = {}
+        """Run key → why it was refused (nothing of it written), filled by `run`."""
         self.context = multiprocessing.get_context("forkserver")
         # Everything a worker runs is imported once, when the fork server starts: workers never mix the code
         # they were started with and files edited on disk since (a matrix outlives many edits).
@@ -90,7 +104,7 @@ class LocalExecutor:
             retry: bool = False, deadline: Deadline | None = None) -> bool:
         """Run everything, or until the deadline leaves no time (runs not started then are left new); returns
         False if SIGINT/SIGTERM stopped it."""
-        stop = self.context.Event()
+        stop, refusals = self.context.Event(), self.context.SimpleQueue()
         previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
         pending, active = list(specs), {}
         try:
@@ -99,12 +113,16 @@ class LocalExecutor:
                         (deadline is None or deadline.leaves_time_to_start()):
                     spec = pending.pop(0)
                     process = self.context.Process(target=_local_worker,
-                                                   args=(spec, results, stop, retry, deadline), daemon=False)
+                                                   args=(spec, results, stop, retry, deadline, refusals),
+                                                   daemon=False)
                     process.start()
                     active[spec.key] = (spec, process)
                 for key, (spec, process) in list(active.items()):
                     if not process.is_alive():
                         process.join()
+                        while not refusals.empty():
+                            refused_key, reason = refusals.get()
+                            self.refused[refused_key] = reason
                         if process.exitcode != 0:
                             mark_dead(spec, results, process.exitcode)
                         del active[key]
@@ -135,6 +153,8 @@ class RayExecutor:
 
     def __init__(self, address: str | None):
         self.address = address
+        self.refused: dict = {}
+        """Run key → why it was refused (nothing of it written), as the worker said, from its node."""
 
     def run(self, specs: list[RunSpec], results: Path, on_tick: Callable[[list[RunSpec]], None],
             retry: bool = False, deadline: Deadline | None = None) -> bool:
@@ -150,7 +170,9 @@ class RayExecutor:
                 for ref in done:
                     spec = refs.pop(ref)
                     try:
-                        ray.get(ref)
+                        outcome = ray.get(ref)
+                        if outcome.refused is not None:
+                            self.refused[spec.key] = outcome.refused
                     except Exception as error:   # the task's process died: Ray reports it here
                         RunDir(spec.key.directory(results)).mark(
                             RunState.FAILED, f"the Ray task died: {type(error).__name__}: {error}")
