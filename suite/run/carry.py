@@ -45,8 +45,13 @@ VERSION = 1
 SUFFIX = ".runpack"
 MANIFEST = "manifest.json"
 MEMBER_PREFIX = "run/"
-SHUFFLED = "byteshuffle"
-"""The encoding of a `.npy` member: its header as it is, then its values' bytes grouped by position."""
+SHUFFLED = "byteshuffle-chunks"
+"""The encoding of a `.npy` file: its header as the member `run/<path>`, then its rows in chunks of CHUNK_ROWS,
+each the member `run/<path>#<i>` with its values' bytes grouped by position (byte-shuffled)."""
+CHUNK_ROWS = 16_384
+"""Rows per chunk: a replay buffer only grows between two carries of a run, so its earlier chunks pack to the
+same bytes, and git stores a carried file replaced by a later one as little more than its new chunks."""
+MAX_CHUNKS = 100_000
 MAX_PACK_BYTES = 16 * 2**30
 MAX_FILE_BYTES = 16 * 2**30
 MAX_FILES = 100_000
@@ -70,25 +75,35 @@ class Packed:
     bytes_out: int
 
 
-def _shuffle(data: bytes) -> bytes:
-    """A `.npy` file with its payload byte-shuffled (header unchanged)."""
-    header, values, itemsize = _split_npy(data)
-    if itemsize <= 1:
-        return data
-    array = np.frombuffer(values, np.uint8)
-    return header + array.reshape(-1, itemsize).T.tobytes()
+def _shuffle(values: bytes, itemsize: int) -> bytes:
+    """Values' bytes grouped by position within a value (all first bytes, then all second bytes, ...)."""
+    return np.frombuffer(values, np.uint8).reshape(-1, itemsize).T.tobytes() if itemsize > 1 else values
 
 
-def _unshuffle(data: bytes) -> bytes:
-    header, values, itemsize = _split_npy(data)
-    if itemsize <= 1:
-        return data
-    array = np.frombuffer(values, np.uint8)
-    return header + array.reshape(itemsize, -1).T.tobytes()
+def _unshuffle(data: bytes, itemsize: int) -> bytes:
+    return np.frombuffer(data, np.uint8).reshape(itemsize, -1).T.tobytes() if itemsize > 1 else data
 
 
-def _split_npy(data: bytes) -> tuple[bytes, bytes, int]:
-    """(header, payload, item size) of a `.npy` file holding plain numbers; CarryError otherwise."""
+def chunks(data: bytes) -> tuple[bytes, list[bytes]]:
+    """A `.npy` file as its header and its byte-shuffled chunks of CHUNK_ROWS rows."""
+    header, values, itemsize, row_bytes = _split_npy(data)
+    step = max(row_bytes, 1) * CHUNK_ROWS
+    return header, [_shuffle(values[at:at + step], itemsize) for at in range(0, len(values), step)]
+
+
+def joined(header: bytes, parts: list[bytes]) -> bytes:
+    """The `.npy` file that `chunks` split (CarryError where the parts do not make one)."""
+    _, _, itemsize, _ = _split_npy(header, payload=False)
+    if any(len(part) % itemsize for part in parts):
+        raise CarryError("a chunk is not a whole number of values")
+    data = header + b"".join(_unshuffle(part, itemsize) for part in parts)
+    _split_npy(data)
+    return data
+
+
+def _split_npy(data: bytes, payload: bool = True) -> tuple[bytes, bytes, int, int]:
+    """(header, payload, item size, bytes per row) of a `.npy` file holding plain numbers (with `payload`
+    False, of its header alone); CarryError otherwise."""
     handle = io.BytesIO(data)
     try:
         version = np.lib.format.read_magic(handle)
@@ -100,9 +115,10 @@ def _split_npy(data: bytes) -> tuple[bytes, bytes, int]:
         raise CarryError(f"a .npy array of {dtype} (objects are never loaded)")
     start = handle.tell()
     count = int(np.prod(shape)) * dtype.itemsize
-    if len(data) - start != count:
+    if payload and len(data) - start != count:
         raise CarryError(f"a .npy array whose payload is {len(data) - start:,} bytes where its header says {count:,}")
-    return data[:start], data[start:], dtype.itemsize
+    rows = shape[0] if shape else 1
+    return data[:start], data[start:], dtype.itemsize, count // rows if rows else 0
 
 
 def _run_files(run_dir: Path) -> list[str]:
@@ -153,10 +169,17 @@ def pack(run_dir: Path, out: Path) -> Packed:
             with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_LZMA) as archive:
                 for relative in _run_files(run_dir):
                     data = store.read_bytes(run_dir / relative, MAX_FILE_BYTES)
-                    encoded = _shuffle(data) if relative.endswith(".npy") else data
-                    entries.append({"path": relative, "size": len(data), "sha256": hashlib.sha256(data).hexdigest(),
-                                    "encoding": SHUFFLED if encoded is not data else "plain"})
-                    archive.writestr(_member(relative), encoded)
+                    entry = {"path": relative, "size": len(data), "sha256": hashlib.sha256(data).hexdigest(),
+                             "encoding": "plain"}
+                    if relative.endswith(".npy"):
+                        header, parts = chunks(data)
+                        entry.update(encoding=SHUFFLED, chunks=len(parts))
+                        archive.writestr(_member(relative), header)
+                        for index, part in enumerate(parts):
+                            archive.writestr(_chunk(relative, index), part)
+                    else:
+                        archive.writestr(_member(relative), data)
+                    entries.append(entry)
                     bytes_in += len(data)
                 manifest = {"format": FORMAT, "version": VERSION,
                             "run": {"profile": key.profile, "env": key.env, "method": key.algo, "seed": key.seed},
@@ -175,6 +198,15 @@ def pack(run_dir: Path, out: Path) -> Packed:
 
 def _member(relative: str) -> str:
     return MEMBER_PREFIX + relative
+
+
+def _chunk(relative: str, index: int) -> str:
+    return f"{MEMBER_PREFIX}{relative}#{index:05d}"
+
+
+def _members(entry: dict) -> list[str]:
+    """The archive's members that hold one manifest entry's file."""
+    return [_member(entry["path"]), *(_chunk(entry["path"], i) for i in range(entry.get("chunks", 0)))]
 
 
 def _fail(path: Path, why: str) -> CarryError:
@@ -237,8 +269,8 @@ def _checked_manifest(path: Path, archive: zipfile.ZipFile) -> dict:
             _check_entry(entry)
     except (UsageError, KeyError, TypeError) as error:
         raise _fail(path, f"its {MANIFEST} is malformed ({error})") from None
-    listed = {_member(entry["path"]) for entry in files}
-    if len(listed) != len(files):
+    listed = {member for entry in files for member in _members(entry)}
+    if len({entry["path"] for entry in files}) != len(files):
         raise _fail(path, "its manifest lists a file twice")
     members = set(names) - {MANIFEST}
     if members != listed:
@@ -246,14 +278,14 @@ def _checked_manifest(path: Path, archive: zipfile.ZipFile) -> dict:
         raise _fail(path, "its members and its manifest disagree (" + "; ".join(
             part for part in (f"not listed: {', '.join(extra[:3])}" if extra else "",
                               f"missing: {', '.join(missing[:3])}" if missing else "") if part) + ")")
-    for entry in files:
-        member = archive.getinfo(_member(entry["path"]))
+    for name in listed:
+        member = archive.getinfo(name)
         kind = stat.S_IFMT(member.external_attr >> 16)
         if member.is_dir() or kind not in (0, stat.S_IFREG):
             raise _fail(path, f"{member.filename} is not a plain file (a link or a folder)")
         if member.file_size > MAX_FILE_BYTES:
             raise _fail(path, f"{member.filename} is larger than {MAX_FILE_BYTES:,} bytes")
-    if sum(archive.getinfo(_member(e["path"])).file_size for e in files) > MAX_PACK_BYTES * 4:
+    if sum(archive.getinfo(name).file_size for name in listed) > MAX_PACK_BYTES * 4:
         raise _fail(path, "it unpacks to more than the largest run this suite writes")
     if "config.json" not in {entry["path"] for entry in files}:
         raise _fail(path, "it holds no config.json")
@@ -279,6 +311,10 @@ def _check_entry(entry) -> None:
         raise UsageError(f"the encoding of {shown(entry['path'])} is {shown(entry.get('encoding'))}")
     if entry["encoding"] == SHUFFLED and not entry["path"].endswith(".npy"):
         raise UsageError(f"{shown(entry['path'])} is byte-shuffled but not a .npy array")
+    count = entry.get("chunks", 0)
+    if (not isinstance(count, int) or isinstance(count, bool) or not 0 <= count <= MAX_CHUNKS
+            or (count and entry["encoding"] != SHUFFLED)):
+        raise UsageError(f"the chunks of {shown(entry['path'])} are {shown(count)}")
 
 
 def _read_member(archive: zipfile.ZipFile, info: zipfile.ZipInfo, size: int) -> bytes:
@@ -294,11 +330,13 @@ def _decoded(path: Path, archive: zipfile.ZipFile, entry: dict) -> bytes:
     """A member as the run's file (checked against its size and SHA-256); CarryError otherwise."""
     name = _member(entry["path"])
     try:
-        data = _read_member(archive, archive.getinfo(name), archive.getinfo(name).file_size)
+        read = lambda member: _read_member(archive, archive.getinfo(member), archive.getinfo(member).file_size)
         if entry["encoding"] == SHUFFLED:
-            data = _unshuffle(data)
-        elif entry["path"].endswith(".npy"):
-            _split_npy(data)
+            data = joined(read(name), [read(member) for member in _members(entry)[1:]])
+        else:
+            data = read(name)
+            if entry["path"].endswith(".npy"):
+                _split_npy(data)
     except CarryError as error:
         raise _fail(path, f"{name}: {error}") from None
     except Exception as error:  # noqa: BLE001 - a damaged member: BadZipFile (its CRC), lzma.LZMAError, EOFError

@@ -70,13 +70,21 @@ def test_the_replay_buffer_travels_byte_for_byte(tmp_path):
         assert (target / path.relative_to(source)).read_bytes() == path.read_bytes()
 
 
-def test_byte_shuffling_is_lossless_and_keeps_the_header():
+def test_chunked_byte_shuffling_is_lossless_and_a_grown_array_keeps_its_earlier_chunks(monkeypatch):
+    """An array split in chunks of rows, each byte-shuffled, joins back to its bytes; once it has more rows
+    filled (a replay buffer between two carries), its earlier chunks are byte for byte the same, which is what
+    lets git store a replaced carried file as its new chunks."""
     import numpy as np
-    buffer = io.BytesIO()
-    np.save(buffer, np.arange(12, dtype=np.int64).reshape(4, 3) * 1000 - 7)
-    data = buffer.getvalue()
-    shuffled = carry._shuffle(data)
-    assert shuffled != data and shuffled[:64] == data[:64] and carry._unshuffle(shuffled) == data
+    monkeypatch.setattr(carry, "CHUNK_ROWS", 4)
+    array = np.zeros((10, 3), dtype=np.int64)
+    array[:5] = np.arange(15).reshape(5, 3) * 1000 - 7
+    saved = lambda a: (np.save(buffer := io.BytesIO(), a), buffer.getvalue())[1]
+    header, parts = carry.chunks(saved(array))
+    assert len(parts) == 3 and carry.joined(header, parts) == saved(array)
+    assert parts[0] != array[:4].tobytes()                      # shuffled, not stored as is
+    array[5:8] = 1
+    _, grown = carry.chunks(saved(array))
+    assert grown[0] == parts[0] and grown[1] != parts[1]
 
 
 def test_a_running_a_finished_and_a_checkpointless_run_are_not_packed(tmp_path):
