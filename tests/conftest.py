@@ -35,17 +35,16 @@ def results(tmp_path: Path) -> Path:
 
 
 def write_finished_run(results: Path, env: str, algo: str, seed: int, returns: list[float], step: int = 5000,
-                       profile: str = "quick") -> Path:
+                       profile: str = "quick", budget: int = 20_000) -> Path:
     """A finished run of only what a report reads (config, status, eval.csv), its evaluation returns
     `returns` every `step` steps from step 0."""
     from suite.run import store
     run_dir = results / profile / env / algo / f"seed-{seed}"
-    budget = step * (len(returns) - 1)
     run_dir.mkdir(parents=True)
-    store.write_json(run_dir / "config.json", {"run": {"budget": 20_000, "unit": "steps", "algo": algo},
+    store.write_json(run_dir / "config.json", {"run": {"budget": budget, "unit": "steps", "algo": algo},
                                                "provenance": {"commit": "abc123"}})
-    store.write_json(run_dir / "status.json", {"state": "done", "env_steps": budget, "episodes": 10,
-                                               "wall_time_s": 1.0, "steps_per_second": budget})
+    store.write_json(run_dir / "status.json", {"state": "done", "env_steps": step * (len(returns) - 1),
+                                               "episodes": 10, "wall_time_s": 1.0, "steps_per_second": 1000.0})
     store.write_table(run_dir / "eval.csv", [{"step": i * step, "episode": i, "return_mean": r}
                                              for i, r in enumerate(returns)])
     return run_dir

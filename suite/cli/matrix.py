@@ -138,8 +138,9 @@ def _refusal(run, results: Path) -> str | None:
     return None
 
 
-def _summary(runs, chosen, args, console: Console, errors: Console, completed: bool, deadline,
-             refused: dict) -> int:
+def _summary(runs, chosen, args, console: Console, errors: Console, completed: bool, deadline=None,
+             refused: dict | None = None) -> int:
+    refused = refused or {}
     states = {}
     failed = []
     for run in runs:

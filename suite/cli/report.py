@@ -28,10 +28,10 @@ def run(args) -> int:
     chosen = experiment.load(args.experiment).with_profile(args.profile)
     out = args.out or Path("reports") / chosen.report_dir_name()
     check_out(out)
-    console.print(f"report of experiment {chosen.name}, profile {chosen.profile.name}, from "
-                  + ", ".join(str(results.resolve()) for results in args.results))
     started = time.monotonic()
     written = build_report(args.results, chosen, out)
+    console.print(f"report of experiment {chosen.name}, profile {chosen.profile.name}, from "
+                  + ", ".join(str(results.resolve()) for results in args.results))
     console.print(f"{len(written)} files in {time.monotonic() - started:.1f} s; the index is {(out / 'README.md').resolve()}")
     return 0
 

@@ -39,6 +39,9 @@ class Profile:
     max_episode_steps: int | None = None
     """A cap on every environment's time limit under this profile (smoke: so that an Ant episode ends, and
     the per-episode update schedule updates, within its 1,000-step budget)."""
+    measures: bool = True
+    """Whether its runs measure how well a method does (smoke's say only that everything runs and updates): a
+    report of a profile that does not marks no best cell and has no power section."""
     set: dict = field(default_factory=dict, hash=False, compare=False)
     """Config defaults under this profile, by field, for every algorithm whose config has the field (smoke:
     DQN's learning start and training beat fit its budget); a method's and the user's overrides come after."""

@@ -20,10 +20,11 @@ from suite.report.sections import (agent_figures, aggregates, claims, code_ident
                                    experiment_figures, header, milestones, missing, others, power_analysis, speed,
                                    table1)
 
-SECTIONS = (header, claims, milestones, design, power_analysis, table1, experiment_figures, aggregates, comparisons,
-            agent_figures, speed, others, code_identity)
-"""The README's sections in the order a reader needs them: what was measured, the answer (claims), then the
-evidence; the missing runs and the list of files close it."""
+SECTIONS = (header, claims, milestones, design, table1, experiment_figures, aggregates, comparisons, agent_figures,
+            power_analysis, speed, others, code_identity)
+"""The README's sections in the order a reader needs them: what was measured, what it found (the claims, the
+factorial, the results table), the figures and the statistics beyond the paper, then what more seeds would
+resolve and the provenance; the missing runs and the list of files close it."""
 
 
 def read_stored(results: Path | list[Path], experiment: Experiment) -> Record:

@@ -151,6 +151,11 @@ def read(stores: list[Path], experiment: Experiment) -> Record:
         raise UsageError(f"no runs of profile {profile!r} under {', '.join(map(str, stores))}; profiles there: "
                          f"{', '.join(sorted(set(runs.profile))) or 'none'}")
     runs = runs[runs.profile == profile]
+    if runs.merge(pd.DataFrame(planned_pairs(experiment), columns=["env", "algo"])).empty:
+        flag = "" if experiment.name == "paper" else f" --experiment {experiment.name}"
+        raise UsageError(f"nothing to report: no stored run of experiment {experiment.name!r} (profile {profile!r}) "
+                         f"under {', '.join(map(str, stores))}; `suite run --all{flag} --profile {profile}` runs it "
+                         "(--dry-run first shows what that costs)")
     budgets = {env: plan_env(env, experiment.profile).budget for env in experiment.envs()}
     planned = runs.env.map(budgets)
     off_budget = runs[planned.notna() & runs.budget.notna() & (runs.budget != planned)]

@@ -76,12 +76,13 @@ def _cell_text(cell: Cell | None, paper_budget: int | None, bold: bool, latex: b
     return number + (f" ({', '.join(notes)})" if notes else "")
 
 
-def render(cells: dict, display: dict[str, str], env_names: dict[str, str], fmt: str) -> str:
+def render(cells: dict, display: dict[str, str], env_names: dict[str, str], fmt: str, mark_best: bool = True) -> str:
     """Markdown or LaTeX (booktabs) in the paper's layout: methods as rows, environments as columns; a pair
-    that `cells` does not hold (a method not run on that environment) is "—", one it holds as None "missing"."""
+    that `cells` does not hold (a method not run on that environment) is "—", one it holds as None "missing";
+    the best cell of each environment in bold where `mark_best`."""
     envs = list(dict.fromkeys(env for env, _ in cells))
     methods = list(dict.fromkeys(method for _, method in cells))
-    best = best_per_env(cells)
+    best = best_per_env(cells) if mark_best else {}
     budgets = paper_budgets()
     latex = fmt == "latex"
     rows = [[display[m]] + [_cell_text(cells[(e, m)], budgets.get(e), m in best.get(e, ()), latex)

@@ -18,4 +18,5 @@ def write(record: Record, out: Path) -> Part:
              for env, method in extra}
     return Part(["## Other finished runs of this profile (not in the experiment)", "",
                  "Max Average Return, as in Table 1: a cell names its seeds, and its budget where it differs from "
-                 "the paper's.", "", tables.render(cells, record.md_names, record.task_names, "markdown")])
+                 "the paper's.", "", tables.render(cells, record.md_names, record.task_names, "markdown",
+                                                    record.experiment.profile.measures)])

@@ -45,12 +45,13 @@ def _untrained(record: Record) -> list[str]:
 
 def write(record: Record, out: Path) -> Part:
     blocks = cells_per_table(record)
-    measured_md = "\n".join(tables.render(c, record.md_names, record.task_names, "markdown") for c in blocks)
+    best = record.experiment.profile.measures
+    measured_md = "\n".join(tables.render(c, record.md_names, record.task_names, "markdown", best) for c in blocks)
     tasks = record.experiment.envs()
     published = tables.published()
     published = published[published.task.isin(tasks)]
     for name, text in (("table1.md", measured_md),
-                       ("table1.tex", "\n".join(tables.render(c, record.names, record.task_names, "latex")
+                       ("table1.tex", "\n".join(tables.render(c, record.names, record.task_names, "latex", best)
                                                 for c in blocks))):
         (out / name).write_text(text)
     cells = {key: cell for table in blocks for key, cell in table.items()}
