@@ -17,6 +17,7 @@ from suite.cli import eval as eval_command
 from suite.cli import listing, pack, power, report, run, status, tune, unpack, view
 from suite.cli.common import check_results_dir, errors
 from suite.core.errors import UsageError
+from suite.run.store import disk_full
 
 DESCRIPTION = """\
 A benchmark suite for "Context-aware Active Multi-Step Reinforcement Learning": it trains the paper's
@@ -64,6 +65,13 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as error:
         errors.print(f"[bold red]error:[/] {escape(str(error))}", highlight=False, soft_wrap=True)
         return 2
+    except OSError as error:
+        full = disk_full(error, getattr(args, "out", None) or getattr(args, "results", None))
+        if full is None:
+            raise
+        errors.print(f"[bold red]error:[/] {escape(full)}: free space and run the same command again (what was "
+                     "written before is intact)", highlight=False, soft_wrap=True)
+        return 1
 
 
 if __name__ == "__main__":

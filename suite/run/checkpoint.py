@@ -7,6 +7,7 @@ somebody else wrote cannot run code when it is resumed or evaluated."""
 
 from __future__ import annotations
 
+import errno
 import os
 from pathlib import Path
 
@@ -56,8 +57,11 @@ def save(checkpoint_dir: Path, loop_state: dict, agent_state: dict, rng: np.rand
     tmp = path.with_name(f".{LATEST}.tmp")
     try:
         torch.save(state, tmp)
-    except BaseException:
+    except RuntimeError as error:              # torch's C++ writer: 'iostream error', 'inline_container.cc'
         tmp.unlink(missing_ok=True)            # a partial file on a full disk would hold its space
+        raise OSError(errno.ENOSPC, f"torch.save could not write it: {str(error).splitlines()[0]}", str(path)) from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
         raise
     previous = checkpoint_dir / PREVIOUS
     checksum.record(checkpoint_dir, checksum.sha256(tmp))

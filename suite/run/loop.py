@@ -21,7 +21,7 @@ import torch
 from suite.core.agent import Agent, EnvInfo, ExplainsEpisodes, Transition
 from suite.core.seeding import derive_seed
 from suite.envs.registry import make_env
-from suite.run import checkpoint
+from suite.run import checkpoint, store
 from suite.run.provenance import provenance
 from suite.run.rundir import RunDir
 from suite.run.spec import RunSpec
@@ -188,8 +188,10 @@ class Run:
                 print(f"{self.spec.key}: its run directory {self.dir.path} disappeared while it ran (removed under "
                       f"it): nothing more is written there ({type(error).__name__}: {error})", flush=True)
                 return RunState.FAILED
-            self._write_status(RunState.FAILED, reason=f"{type(error).__name__}: {error}",
-                               traceback=traceback.format_exc())
+            full = store.disk_full(error)
+            self._write_status(RunState.FAILED, reason=(f"{full}: free space, then `--retry-failed` resumes it from "
+                                                        "its last checkpoint") if full else
+                               f"{type(error).__name__}: {error}", traceback=traceback.format_exc())
             return RunState.FAILED
         finally:
             if self.viewer is not None:

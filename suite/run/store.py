@@ -174,6 +174,15 @@ def write_atomic(path: Path, data: bytes) -> None:
 
 NO_SPACE = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 """The errors of a full disk (or quota, or file-size limit)."""
+def disk_full(error: BaseException, where: object = None) -> str | None:
+    """One line saying that the disk is full, naming the file (the error's, else `where`), where `error` is an
+    OSError of a full disk, a quota or a file-size limit (NO_SPACE; a checkpoint's torch.save failure is raised
+    as one); None else."""
+    if not isinstance(error, OSError) or error.errno not in NO_SPACE:
+        return None
+    path = error.filename or where
+    return f"the disk is full{f' writing {path}' if path else ''} ({error.strerror or error}; or a quota or " \
+           "file-size limit)"
 
 
 def write_small_file_on_full_disk(path: Path, data: bytes) -> None:
