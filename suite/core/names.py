@@ -5,6 +5,7 @@ put a run outside `--results`, nor a row into a report."""
 from __future__ import annotations
 
 import re
+import unicodedata
 
 from suite.core.errors import UsageError, shown
 
@@ -18,17 +19,42 @@ MAX_NAME_BYTES = 100
 so that a run directory's own files (``.status.json.<random>.tmp``) still fit beside it."""
 
 
+UNSEEN = re.compile(r"[\u034f\u115f\u1160\u17b4\u17b5\u180b-\u180d\u2800\u3164\ufe00-\ufe0f\uffa0"
+                    r"\U000e0100-\U000e01ef]")
+"""Characters that do not show though they are no format character: the combining grapheme joiner, the
+variation selectors, the Hangul fillers, the blank Braille pattern."""
+SCRIPTS_TOGETHER = frozenset({"CJK", "HIRAGANA", "KATAKANA"})
+"""Scripts that one word of a language writes together (Japanese); any other mix in one word is refused."""
+
+
+def _script(character: str) -> str:
+    return unicodedata.name(character, "UNKNOWN").split()[0]
+
+
 def check_one_line(text: str, what: str) -> str:
-    """`text` unchanged, or UsageError where it is not one line of printable characters."""
+    """`text` unchanged, or UsageError where it is not one line of characters that show as what they are: no
+    control, format, invisible or non-ASCII space character, composed (NFC, so that two spellings of one name
+    are one name), and no word mixing scripts (a Cyrillic 'е' in 'rеinforce')."""
     if not isinstance(text, str):
         raise UsageError(f"{what} must be a string, got {shown(text)}")
     bad = CONTROL.search(text)
     if bad:
         raise UsageError(f"{what} {shown(text)} must be one line without control characters (found {bad.group()!r})")
-    hidden = INVISIBLE.search(text)
+    hidden = INVISIBLE.search(text) or UNSEEN.search(text) or next(
+        (m for m in re.finditer(r"\S", text) if unicodedata.category(m.group()) in ("Cf", "Zs")), None) or next(
+        (m for m in re.finditer(r"\s", text) if m.group() != " "), None)
     if hidden:
         raise UsageError(f"{what} {shown(text)} holds an invisible or direction-changing character "
                          f"(U+{ord(hidden.group()):04X}): a name must read as what it is")
+    composed = unicodedata.normalize("NFC", text)
+    if composed != text:
+        raise UsageError(f"{what} {ascii(text)} is not in Unicode's composed form (NFC): write it as "
+                         f"{ascii(composed)}, so that two spellings of one name are one name")
+    for word in re.findall(r"[^\W\d_]+", text):
+        scripts = {_script(c) for c in word}
+        if len(scripts) > 1 and not scripts <= SCRIPTS_TOGETHER:
+            raise UsageError(f"{what} {shown(text)} mixes scripts in one word ({', '.join(sorted(scripts)).lower()} "
+                             f"in {shown(word)}): a letter of another script that looks alike makes another name")
     return text
 
 
