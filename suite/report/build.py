@@ -50,12 +50,14 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
 
 def write(record: Record, out: Path) -> list[Path]:
     """Every section into `out`, then the README that indexes them."""
-    parts = [section.write(record, out) for section in SECTIONS]
+    sections = SECTIONS if record.holds_experiment else (header, others)   # nothing of its own: no empty tables
+    parts = [section.write(record, out) for section in sections]
     lacks: dict[str, list[str]] = {}
     for part in parts:
         for env, names in part.lacks.items():
             lacks[env] = sorted(set(lacks.get(env, [])) | set(names))
-    parts.append(missing.write(record, out, lacks))
+    if record.holds_experiment:
+        parts.append(missing.write(record, out, lacks))
     files = [path for part in parts for path in part.files] + [out / "README.md"]
     lines = [line for part in parts for line in part.lines]
     lines += ["", "## Files", ""] + [f"- `{path.relative_to(out)}`" for path in files]

@@ -91,6 +91,12 @@ def planned_runs(experiment: Experiment) -> list[tuple[str, str, int]]:
     return list(dict.fromkeys((env, method, seed) for _, env, method, seed in planned_cells(experiment)))
 
 
+def fill_command(experiment: Experiment) -> str:
+    """The command that runs `experiment` under its profile, as a report names it."""
+    flag = "" if experiment.name == "paper" else f" --experiment {experiment.name}"
+    return f"`suite run --all{flag} --profile {experiment.profile.name}`"
+
+
 def x_of(envs) -> str:
     """What evaluation curves are aligned on: episodes where every environment is discrete, else steps."""
     return "episode" if all(env_spec(env).kind == "discrete" for env in envs) else "step"
@@ -119,6 +125,12 @@ class Record:
     def select(self, table: str, env: str, method: str) -> pd.DataFrame:
         """The rows of `table` ("evaluations", "episodes", "scores", "done", ...) of one method on one task."""
         return of_method(getattr(self, table), env, method)
+
+    @property
+    def holds_experiment(self) -> bool:
+        """Whether any stored run (finished or not) is one the experiment plans; else the report is of the
+        profile's other finished runs only."""
+        return not self.planned(self.runs).empty
 
     def planned(self, frame: pd.DataFrame) -> pd.DataFrame:
         """The rows of the (env, method) pairs the experiment's matrix plans: a finished run of the same
@@ -151,11 +163,11 @@ def read(stores: list[Path], experiment: Experiment) -> Record:
         raise UsageError(f"no runs of profile {profile!r} under {', '.join(map(str, stores))}; profiles there: "
                          f"{', '.join(sorted(set(runs.profile))) or 'none'}")
     runs = runs[runs.profile == profile]
-    if runs.merge(pd.DataFrame(planned_pairs(experiment), columns=["env", "algo"])).empty:
-        flag = "" if experiment.name == "paper" else f" --experiment {experiment.name}"
+    if runs.merge(pd.DataFrame(planned_pairs(experiment), columns=["env", "algo"])).empty and \
+            not (runs.state == RunState.DONE).any():
         raise UsageError(f"nothing to report: no stored run of experiment {experiment.name!r} (profile {profile!r}) "
-                         f"under {', '.join(map(str, stores))}; `suite run --all{flag} --profile {profile}` runs it "
-                         "(--dry-run first shows what that costs)")
+                         f"under {', '.join(map(str, stores))}; {fill_command(experiment)} runs it (--dry-run first "
+                         "shows what that costs)")
     budgets = {env: plan_env(env, experiment.profile).budget for env in experiment.envs()}
     planned = runs.env.map(budgets)
     off_budget = runs[planned.notna() & runs.budget.notna() & (runs.budget != planned)]

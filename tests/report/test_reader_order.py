@@ -1,6 +1,7 @@
 """A report in a reader's order: what it found first, then the figures, then power and provenance; a smoke
 report (a profile that measures nothing) marks no best and has no power section; with no run of the
-experiment, one line saying so and the command that fills it, and nothing written."""
+experiment, its first line says so with the command that fills it, and it shows the profile's other runs only
+(or, with nothing finished at all, one line and nothing written)."""
 
 from conftest import suite_cli, write_finished_run
 from suite.matrix import experiment
@@ -36,8 +37,18 @@ def test_a_smoke_report_marks_no_best_and_has_no_power_section(tmp_path):
     assert "**" not in table and "Active Multi-step TD" in table
 
 
-def test_with_no_run_of_the_experiment_the_report_says_so_in_one_line_and_writes_nothing(tmp_path):
+def test_with_no_run_of_the_experiment_the_report_says_so_first_and_shows_only_the_other_runs(tmp_path):
     write_finished_run(tmp_path / "results", "Pendulum-v1", "td3", 0, [0, 1, 2], profile="quick")   # not planned
+    suite_cli("report", "--results", str(tmp_path / "results"), "--out", str(tmp_path / "out"), check=True)
+    readme = (tmp_path / "out" / "README.md").read_text()
+    first = [line for line in readme.splitlines() if line.strip()][1]
+    assert first.startswith("**Nothing of this experiment is stored yet**: `suite run --all --profile quick` runs it")
+    assert "Other finished runs" in readme and "missing" not in readme and "## Max Average Return" not in readme
+
+
+def test_with_nothing_finished_and_nothing_planned_the_report_is_one_line_and_writes_nothing(tmp_path):
+    run_dir = write_finished_run(tmp_path / "results", "Pendulum-v1", "td3", 0, [0, 1, 2], profile="quick")
+    (run_dir / "status.json").write_text('{"state": "stopped", "env_steps": 10, "episodes": 1}')
     outcome = suite_cli("report", "--results", str(tmp_path / "results"), "--out", str(tmp_path / "out"))
     assert outcome.returncode == 2 and outcome.stdout == ""
     assert outcome.stderr.startswith("error: nothing to report: no stored run of experiment 'paper'")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from suite.envs.registry import env_spec
 from suite.report import tables
-from suite.report.record import Record, planned_runs
+from suite.report.record import Record, fill_command, planned_runs
 from suite.report.sections import Part
 from suite.report.words import plural
 from suite.core.names import plain_id
@@ -34,8 +34,11 @@ def write(record: Record, out: Path) -> Part:
     planned_done = set(zip(record.done.env, record.done.algo, record.done.seed)) & set(planned)
     budgets = "; ".join(f"{task_names.get(env, env)} {budget:,} {env_spec(env).budget_unit}"
                         for env, budget in record.budgets.items())
+    nothing = ([] if record.holds_experiment else
+               [f"**Nothing of this experiment is stored yet**: {fill_command(experiment)} runs it. Below, only the "
+                f"other finished runs of profile `{profile.name}`.", ""])
     return Part([
-        f"# Report: experiment `{experiment.name}`, profile `{profile.name}`", "",
+        f"# Report: experiment `{experiment.name}`, profile `{profile.name}`", "", *nothing,
         experiment.description.strip(), "",
         f"Profile `{profile.name}`: {profile.description}.", "",
         f"Generated {datetime.date.today().isoformat()} by `suite report` at commit {git_commit()}, from "
