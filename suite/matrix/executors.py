@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import multiprocessing
 import signal
+import socket
 import sys
 import time
 from pathlib import Path
@@ -139,9 +140,42 @@ class LocalExecutor:
 LOCAL_RAY_ADDRESS = "127.0.0.2"
 """The node address of a Ray started here (no --ray-address): Ray replaces 127.0.0.1 by the machine's
 interface address, but keeps any other loopback address, so a local Ray stays off the network."""
+CONNECT_TIMEOUT_S = 15.0
+"""How long a matrix waits for the Ray head named by --ray-address to answer before it says so and exits."""
 NODE_FAILURE_RETRIES = 3
 """Times Ray runs a task again whose worker or node died (never for an exception the run raised): the run
 resumes from its checkpoint on a live node."""
+
+
+def _reachable(address: str) -> None:
+    """UsageError where HOST:PORT takes no connection within CONNECT_TIMEOUT_S (ray.init would wait on it, for
+    a stale or dead head, without end)."""
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        return                                   # 'auto' or a form Ray resolves itself
+    try:
+        socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as error:
+        raise UsageError(f"--ray-address {address}: no Ray head answers there ({error.strerror or error}); start one "
+                         "with `ray start --head`, or leave out --ray-address to run on a Ray of this matrix's own") from None
+
+
+def connect(ray, address: str | None) -> None:
+    """Join the Ray cluster at `address`, or, without one, start a Ray of this matrix's own ('local': never the
+    cluster a stale ray_current_cluster file names, which a matrix killed before left behind); what Ray raises
+    while connecting is one line naming what to do."""
+    if address is None:
+        ray.init(address="local", ignore_reinit_error=True, log_to_driver=False, include_dashboard=False,
+                 _node_ip_address=LOCAL_RAY_ADDRESS)
+        return
+    _reachable(address)
+    try:
+        ray.init(address=address, ignore_reinit_error=True, log_to_driver=False)
+    except Exception as error:  # noqa: BLE001 - Ray's connection errors (ConnectionError, AuthenticationError, ...)
+        first = (str(error).strip().splitlines() or [""])[0]
+        raise UsageError(f"--ray-address {address}: Ray refused the connection ({type(error).__name__}: {first}); "
+                         "check the address, and where the cluster uses token authentication copy its token "
+                         "(`ray get-auth-token` on the head node) to ~/.ray/auth_token here") from None
 
 
 class RayExecutor:
@@ -160,8 +194,7 @@ class RayExecutor:
             retry: bool = False, deadline: Deadline | None = None) -> bool:
         import ray
 
-        local = {} if self.address else {"_node_ip_address": LOCAL_RAY_ADDRESS, "include_dashboard": False}
-        ray.init(address=self.address, ignore_reinit_error=True, log_to_driver=False, **local)
+        connect(ray, self.address)
         task = ray.remote(num_cpus=1, max_retries=NODE_FAILURE_RETRIES)(run_planned)
         refs = {task.remote(spec, results.resolve(), None, retry, deadline): spec for spec in specs}
         try:
