@@ -26,6 +26,7 @@ def synthesize(results: Path, seeds: int, points: int) -> int:
         for algo in of_kind(spec.kind):
             for seed in range(seeds):
                 run_dir = results / "quick" / env_id / algo / f"seed-{seed}"
+                run_dir.mkdir(parents=True)              # the store's writers never make a run's folder
                 unit = "episodes" if spec.kind == "discrete" else "steps"
                 store.write_json(run_dir / "config.json", {"run": {"budget": points * 10, "unit": unit},
                                                            "provenance": {"commit": "synthetic"}})

@@ -18,7 +18,8 @@ import pytest
 from conftest import ROOT, suite_cli
 
 ray = pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[ray]'")
-pytestmark = pytest.mark.xdist_group("ray")   # `ray stop --force` stops every Ray on the machine: one worker runs them all
+pytestmark = [pytest.mark.slow,
+              pytest.mark.xdist_group("ray")]   # `ray stop --force` stops every Ray on the machine: one worker runs them all
 
 HEAD, WORKER = "127.0.0.2", "127.0.0.3"
 MATRIX = ["run", "--all", "--profile", "smoke", "--algos", "td3", "--envs", "InvertedPendulum-v5", "--seeds", "0-1",

@@ -17,6 +17,7 @@ import pytest
 from conftest import ROOT, SMALL_NETS, suite_cli
 
 pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[ray]'")
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("ray")]   # beside test_ray's `ray stop --force`, never at once
 
 MATRIX = ["run", "--all", "--profile", "smoke", "--algos", "td3", "--envs", "InvertedPendulum-v5", "--seeds", "0",
           "--executor", "ray", "--set", *SMALL_NETS]

@@ -46,6 +46,7 @@ def test_a_refused_run_makes_the_matrix_exit_1_with_its_reason(tmp_path, flags, 
     assert outside.read_text() == "keep me\n"
 
 
+@pytest.mark.xdist_group("ray")                 # test_ray's `ray stop --force` would stop its Ray
 def test_under_ray_a_refused_run_is_named_with_the_reason_its_worker_gave(tmp_path):
     pytest.importorskip("ray", reason="Ray is an optional extra: pip install -e '.[ray]'")
     experiment = tmp_path / "one.toml"

@@ -39,6 +39,7 @@ def study(repo: Path, *args: str) -> subprocess.CompletedProcess:
                           text=True, timeout=600, env={**os.environ, "COLUMNS": "200"})
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(IN_PROCESS_ONLY, reason="runs the study script in subprocesses")
 def test_a_study_stopped_by_its_time_limit_is_carried_and_a_fresh_clone_finishes_it_exactly(tmp_path):
     repo = tmp_path / "repo"
