@@ -94,8 +94,11 @@ def write_looks(out: Path, looks: list[Look]) -> Path:
 
 
 def with_look(earlier: list[Look], look: Look) -> list[Look]:
-    """The record after this report: `look` appended unless an earlier report took the very same one."""
-    return earlier if look in earlier else [*earlier, look]
+    """The record after this report: `look` appended unless an earlier report took the very same one, or it had
+    too few seeds for any verdict (under compare.MIN_SEEDS of a method: nothing could be read from it)."""
+    if look in earlier or min(len(look.seeds), len(look.baseline_seeds)) < compare.MIN_SEEDS:
+        return earlier
+    return [*earlier, look]
 
 
 def planned_looks(analysis: Analysis) -> list[tuple[int, ...]]:

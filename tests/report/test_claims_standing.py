@@ -29,7 +29,7 @@ def test_no_verdict_is_read_before_the_planned_look_and_at_it_the_verdict_is_con
     results, out = tmp_path / "results", tmp_path / "report"
     runs(results, [0, 1, 2])
     build_report(results, chosen, out)
-    assert "waiting for its planned look: its first look is at 4 seeds a method (3 vs 3 finished)" in claim_line(out)
+    assert "waiting for its planned look: its first look is at 4 seeds a method (3 vs 3 of them finished)" in claim_line(out)
     assert "not judged (1): 1 waiting for its planned look" in (out / "README.md").read_text()
     assert json.loads((out / "looks.json").read_text())["looks"] == []
     runs(results, [3, 4])                             # seed 4 is outside the plan: not used

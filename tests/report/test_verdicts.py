@@ -45,6 +45,7 @@ def test_a_planned_look_is_confirmatory_unless_an_unplanned_one_came_first():
 def test_looks_are_recorded_once_and_read_back(tmp_path):
     first = verdicts.with_look([], look(4))
     assert verdicts.with_look(first, look(4)) == first
+    assert verdicts.with_look(first, look(2, 5)) == first          # 2 seeds of a method: no verdict could be read
     verdicts.write_looks(tmp_path, verdicts.with_look(first, look(8)))
     assert verdicts.read_looks(tmp_path) == [look(4), look(8)]
 

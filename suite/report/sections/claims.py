@@ -56,8 +56,10 @@ def _judged(record: Record, claim: Claim, index: int, looks: list | None, scores
     if looks is None:                               # a plan whose first look is not complete
         row = _row(compare.family(scores, [(claim.env, claim.method, claim.baseline)]), 0)
         first = planned_looks(analysis)[0]
-        return Judged(claim, row, Verdict.WAITING, f"its first look is at {len(first)} seeds a method ({row.seeds} vs "
-                      f"{row.baseline_seeds} finished)", None, "", None, analysis.alpha_per_look)
+        done = [int(((scores.env == claim.env) & (scores.algo == m) & scores.seed.isin(first)).sum())
+                for m in (claim.method, claim.baseline)]
+        return Judged(claim, row, Verdict.WAITING, f"its first look is at {len(first)} seeds a method ({done[0]} vs "
+                      f"{done[1]} of them finished)", None, "", None, analysis.alpha_per_look)
     seeds, frame, alpha = verdicts.chosen_look(looks, index)
     row = _row(frame, index)
     if not row.seeds or not row.baseline_seeds:
