@@ -159,7 +159,8 @@ def test_a_display_name_read_from_a_stored_run_cannot_add_a_row_to_a_report_tabl
     config.write_text(json.dumps(stored))
     out = tmp_path / "report"
     suite_cli("report", "--results", str(results), "--profile", "smoke", "--out", str(out), check=True)
-    text = (out / "README.md").read_text() + (out / "table1.md").read_text()
+    text = (out / "README.md").read_text()            # the run is the profile's only one: the others' table holds it
+    assert "Other finished runs" in text
     assert "\n| evil | row |" not in text and "a \\| evil \\| row \\|" in text
 
 

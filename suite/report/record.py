@@ -108,6 +108,8 @@ class Record:
     stores: list[Path]
     runs: pd.DataFrame              # the profile's stored runs at the planned budgets
     off_budget: pd.DataFrame        # the profile's runs at another budget: listed, never counted
+    off_plan: pd.DataFrame          # runs of a planned method and task at a seed the experiment does not plan: listed,
+                                    # never counted (another study's seeds in a shared store)
     done: pd.DataFrame              # the finished ones of `runs`
     evaluations: pd.DataFrame       # of the finished runs
     episodes: pd.DataFrame
@@ -172,6 +174,12 @@ def read(stores: list[Path], experiment: Experiment) -> Record:
     planned = runs.env.map(budgets)
     off_budget = runs[planned.notna() & runs.budget.notna() & (runs.budget != planned)]
     runs = runs.drop(off_budget.index)
+    seeds = set(planned_runs(experiment))
+    pairs = set(planned_pairs(experiment))
+    outside = [(env, algo) in pairs and (env, algo, int(seed)) not in seeds
+               for env, algo, seed in zip(runs.env, runs.algo, runs.seed)]
+    off_plan = runs[outside] if len(runs) else runs
+    runs = runs.drop(off_plan.index)
     done = runs[runs.state == RunState.DONE]
     evaluations = _of_runs(evaluations, done)
     done_dirs = store.run_dirs_of(done)
@@ -179,7 +187,7 @@ def read(stores: list[Path], experiment: Experiment) -> Record:
     traces = _fixed(store.list_traces(done_dirs), "traces")
     scores = _fixed(aggregate.run_scores(evaluations) if not evaluations.empty else pd.DataFrame(), "scores")
     names = _display_names(experiment, runs)
-    return Record(experiment=experiment, stores=stores, runs=runs, off_budget=off_budget, done=done,
+    return Record(experiment=experiment, stores=stores, runs=runs, off_budget=off_budget, off_plan=off_plan, done=done,
                   evaluations=evaluations, episodes=episodes, traces=traces, scores=scores, budgets=budgets,
                   names=names, md_names={name: markdown_cell(text) for name, text in names.items()},
                   task_names={env: _task_name(env) for env in set(runs.env) | set(experiment.envs())},

@@ -77,3 +77,17 @@ def test_two_methods_that_both_end_below_their_untrained_evaluation_get_no_suppo
     assert "**neither learnt past the untrained policy at this budget**" in line
     assert "the test would have said better" in line
     assert "1 neither learnt past the untrained policy at this budget; all 1 exploratory" in (out / "README.md").read_text()
+
+
+def test_a_seed_the_experiment_does_not_plan_is_listed_and_never_counted(tmp_path):
+    """A store shared by two studies: the other's seed 3 of the same method and task (an extreme score) must not
+    enter this one's statistics, nor vanish silently."""
+    data = {**{k: v for k, v in PLANNED.items() if k != "analysis"},
+            "matrix": [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"], "seeds": [0, 1, 2]}]}
+    results, out = tmp_path / "results", tmp_path / "report"
+    runs(results, [0, 1, 2])
+    write_finished_run(results, "Hopper-v5", "td3", 3, [0, 5000, 6000, 7000])
+    build_report(results, experiment.parse(data, "three"), out)
+    assert "(3 vs 3 seeds)" in claim_line(out)
+    readme = (out / "README.md").read_text()
+    assert "excluded, at seeds the experiment does not plan" in readme and "Hopper-v5/td3/seed-3" in readme

@@ -62,7 +62,7 @@ def test_a_verdict_on_runs_of_mixed_simulator_versions_says_so_and_the_runs_are_
                 segments.append({"start": 2, "from_step": 5000, "code_digest": "d",
                                  "packages": {**packages, "mujoco": "9.9"}})
             (results / "quick" / "Hopper-v5" / algo / f"seed-{seed}" / "segments.json").write_text(json_.dumps(segments))
-    chosen = experiment.parse({"profile": "quick", "compare": [["amtd", "td3"]],
+    chosen = experiment.parse({"profile": "quick", "seeds": [0, 1, 2, 3], "compare": [["amtd", "td3"]],
                                "matrix": [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}],
                                "claims": [{"env": "Hopper-v5", "method": "amtd", "baseline": "td3", "paper": "gain"}]},
                               "mixed")

@@ -109,7 +109,7 @@ def test_a_claim_is_judged_by_the_interval_of_the_difference(synthetic, tmp_path
     Each verdict says what it compared: the final score, the budget and the seeds."""
     from suite.matrix import experiment
     from suite.report.build import build_report
-    chosen = experiment.parse({"profile": "quick", "compare": [["amtd", "td3"]],
+    chosen = experiment.parse({"profile": "quick", "seeds": [0, 1, 2, 3], "compare": [["amtd", "td3"]],
                                "matrix": [{"envs": ["Hopper-v5"], "methods": ["amtd", "td3"]}],
                                "claims": [{"env": "Hopper-v5", "method": "amtd", "baseline": "td3", "paper": "loss"}]},
                               "claims-test")

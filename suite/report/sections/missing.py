@@ -1,5 +1,6 @@
 """What the report could not show and why: methods without a finished run in a figure or Table 1, runs
-missing, failed, corrupt, excluded for another budget, or finished without one gradient update."""
+missing, failed, corrupt, excluded for another budget or a seed the experiment does not plan, or finished
+without one gradient update."""
 
 from __future__ import annotations
 
@@ -37,7 +38,7 @@ def write(record: Record, out: Path, lacks: dict[str, list[str]]) -> Part:
               for r in not_done.itertuples()]
     lines += [f"- took no gradient update (its curve is the untrained policy's): {', '.join(runs)}"
               for runs in [_without_updates(record.planned(record.episodes))] if runs]
-    every_stored = pd.concat([runs, record.off_budget])
+    every_stored = pd.concat([runs, record.off_budget, record.off_plan])
     started = set(zip(every_stored.env, every_stored.algo, every_stored.seed))
     not_started = [f"{env}/{method}/seed-{seed}" for env, method, seed in planned_runs(record.experiment)
                    if (env, method, seed) not in started]
@@ -45,4 +46,8 @@ def write(record: Record, out: Path, lacks: dict[str, list[str]]) -> Part:
         lines.append(f"- not started ({len(not_started)}): {', '.join(not_started)}")
     lines += [f"- excluded: {r.env}/{r.algo}/seed-{r.seed} has a budget of {r.budget:,} {r.unit}, not the "
               f"profile's {record.budgets[r.env]:,}" for r in record.off_budget.itertuples()]
+    if not record.off_plan.empty:
+        outside = ", ".join(f"{r.env}/{r.algo}/seed-{r.seed}" for r in record.off_plan.itertuples())
+        lines.append(markdown_cell(f"- excluded, at seeds the experiment does not plan (another study's, in the same "
+                                   f"store; never counted) ({len(record.off_plan)}): {outside}"))
     return Part(lines)
