@@ -65,6 +65,10 @@ def main(argv: list[str] | None = None) -> int:
     except UsageError as error:
         errors.print(f"[bold red]error:[/] {escape(str(error))}", highlight=False, soft_wrap=True)
         return 2
+    except KeyboardInterrupt:
+        errors.print(f"stopped: suite {args.command} was interrupted; what it had written before is as it was (a "
+                     "report in the making is removed, a run resumes from its checkpoint)", highlight=False)
+        return 130
     except OSError as error:
         full = disk_full(error, getattr(args, "out", None) or getattr(args, "results", None))
         if full is None:

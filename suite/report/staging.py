@@ -47,6 +47,7 @@ def staged(out: Path) -> Iterator[Path]:
     check_out(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.staging-", dir=out.parent))
+    terminated = signal.signal(signal.SIGTERM, _interrupt)   # SIGTERM unwinds like Ctrl-C: the finally below runs
     try:
         yield staging
         held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
@@ -55,7 +56,14 @@ def staged(out: Path) -> Iterator[Path]:
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, held)
     finally:
+        signal.signal(signal.SIGTERM, terminated)
         shutil.rmtree(staging, ignore_errors=True)
+
+
+def _interrupt(signum, frame) -> None:
+    """SIGTERM (a batch queue's stop, `kill`) while a report is written: stop as Ctrl-C does, so that its
+    staging folder is removed; by default the process would die with the folder left beside the report."""
+    raise KeyboardInterrupt
 
 
 def _move_in(staging: Path, out: Path) -> None:

@@ -50,3 +50,30 @@ def test_a_manifest_replaced_by_a_link_is_neither_followed_nor_written_through(t
     os.symlink(outside, out / MANIFEST)
     report(out, {"README.md": "new"})
     assert json.loads(outside.read_text()) == ["README.md"] and not (out / MANIFEST).is_symlink()
+
+
+def test_a_report_stopped_by_sigterm_leaves_no_staging_folder_and_the_previous_report(tmp_path):
+    """SIGTERM (kill, a batch queue's stop) used to end the process where it stood, its staging folder left
+    beside the report."""
+    import signal
+    import subprocess
+    import sys
+    import time
+    from conftest import ROOT, write_finished_run
+    results = tmp_path / "results"
+    for seed in range(30):
+        for algo in ("amtd", "td3"):
+            write_finished_run(results, "Hopper-v5", algo, seed, [0, 100 + seed, 200, 300 + seed])
+    out = tmp_path / "report"
+    out.mkdir()
+    (out / "README.md").write_text("the previous report\n")
+    process = subprocess.Popen([sys.executable, "-m", "suite", "report", "--results", str(results), "--out", str(out)],
+                               cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob(".report.staging-*")) and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.02)
+    process.send_signal(signal.SIGTERM)
+    process.communicate(timeout=120)
+    assert process.returncode != 0
+    assert not list(tmp_path.glob(".report.staging-*"))
+    assert (out / "README.md").read_text() == "the previous report\n"
