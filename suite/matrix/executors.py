@@ -157,7 +157,8 @@ def _reachable(address: str) -> None:
         socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT_S).close()
     except OSError as error:
         raise UsageError(f"--ray-address {address}: no Ray head answers there ({error.strerror or error}); start one "
-                         "with `ray start --head`, or leave out --ray-address to run on a Ray of this matrix's own") from None
+                         "with `ray start --head`, or leave out --ray-address to run on a Ray of this matrix's "
+                         "own") from None
 
 
 def connect(ray, address: str | None) -> None:

@@ -167,7 +167,8 @@ def analyse(scores: pd.DataFrame, questions: list[Question], max_seeds: int, tar
         measured = [i for i, (x, y) in enumerate(seen) if len(x) and len(y)]
         observed = [seen[i] for i in measured]
         keys = [((asked[i].env, asked[i].method), (asked[i].env, asked[i].baseline)) for i in measured]
-        now = family_power(observed, [(len(x), len(y)) for x, y in observed], simulations, keys=keys) if measured else []
+        stored = [(len(x), len(y)) for x, y in observed]
+        now = family_power(observed, stored, simulations, keys=keys) if measured else []
         at = {n: family_power(observed, [(n, n)] * len(observed), simulations, keys=keys)
               for n in range(compare.MIN_SEEDS, max_seeds + 1)} if measured else {}
         for i, question in enumerate(asked):

@@ -251,7 +251,8 @@ def _checked_manifest(path: Path, archive: zipfile.ZipFile) -> dict:
     except (ValueError, UnicodeDecodeError) as error:
         raise _fail(path, f"its {MANIFEST} is not JSON ({type(error).__name__})") from None
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
-        raise _fail(path, f"its {MANIFEST} is not one of `suite pack` (format {shown(manifest.get('format')) if isinstance(manifest, dict) else '?'})")
+        named = shown(manifest.get("format")) if isinstance(manifest, dict) else "?"
+        raise _fail(path, f"its {MANIFEST} is not one of `suite pack` (format {named})")
     if manifest.get("version") != VERSION:
         raise _fail(path, f"format version {shown(manifest.get('version'))}; this suite reads version {VERSION}")
     run = manifest.get("run")

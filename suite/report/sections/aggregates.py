@@ -77,10 +77,11 @@ def _anchors_table(record: Record) -> list[str]:
 def write(record: Record, out: Path) -> Part:
     found, names = aggregates(record), record.md_names
     if found.summary.empty and found.left_out:
+        tasks = ", ".join(record.task_names.get(e, e) for e in found.left_out)
         return Part(["## Beyond the paper: aggregate scores", "",
                      "No aggregate: normalising a final score needs a task's fixed 0 and 1 points, and "
-                     f"suite/data/score_references.csv has none for {', '.join(record.task_names.get(e, e) for e in found.left_out)} "
-                     "(`scripts/measure_score_references.py` measures them); every other section stands without them.", ""])
+                     f"suite/data/score_references.csv has none for {tasks} (`scripts/measure_score_references.py` "
+                     "measures them); every other section stands without them.", ""])
     found.summary.to_csv(out / "aggregate.csv", index=False)
     figures.aggregate_figure(found.groups, record.names, record.colours, found.thresholds, out / "fig_aggregate",
                              record.experiment.method_names())

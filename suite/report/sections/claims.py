@@ -88,7 +88,8 @@ def _below_untrained(record: Record, claim: Claim, look: Look) -> bool:
     """Whether every run judged, of both methods, ends below its own step-0 evaluation: a comparison of two
     policies worse than the one they started from says nothing about learning."""
     evaluations, scores = record.planned(record.evaluations), record.planned(record.scores)
-    start = evaluations[(evaluations.env == claim.env) & (evaluations.step == 0)].set_index(["algo", "seed"])["return_mean"]
+    at_zero = evaluations[(evaluations.env == claim.env) & (evaluations.step == 0)]
+    start = at_zero.set_index(["algo", "seed"])["return_mean"]
     final = scores[scores.env == claim.env].set_index(["algo", "seed"])["score"]
     runs = [(claim.method, s) for s in look.seeds] + [(claim.baseline, s) for s in look.baseline_seeds]
     return all(run in start.index and run in final.index and final.loc[run] < start.loc[run] for run in runs)
@@ -101,9 +102,9 @@ def _method_text(holm: bool) -> str:
             "experiment's budget, which is not the paper's statistic nor, in general, its budget: a verdict is about "
             "the final score at the budget it names. It compares the two methods' final scores (the difference of "
             "the means with a 95% bootstrap interval over seeds, and the Mann-Whitney rank test, its p exact (ties "
-            "included: every split of the pooled scores counted)" + (" and adjusted by Holm's method over the claims of "
-                                                                    if holm else ", not adjusted, the plan testing "
-                                                                    "each claim alone: the claims of "))
+            "included: every split of the pooled scores counted)"
+            + (" and adjusted by Holm's method over the claims of " if holm
+               else ", not adjusted, the plan testing each claim alone: the claims of "))
 
 
 def write(record: Record, out: Path) -> Part:
@@ -129,7 +130,8 @@ def write(record: Record, out: Path) -> Part:
         if not measured.empty and not compare.family_can_resolve(measured):
             lines += [compare.cannot_resolve(measured, "test"), ""]
         lines += ["| claim (paper) | published | measured (final score, mean ± sample std) | difference [95% CI] | "
-                  "P(method > baseline) | Mann-Whitney p (Holm) | verdict | standing |", "|---|---|---|---|---|---|---|---|"]
+                  "P(method > baseline) | Mann-Whitney p (Holm) | verdict | standing |",
+                  "|---|---|---|---|---|---|---|---|"]
         lines += [_claim_row(record, published, j) for j in judged]
         lines.append("")
     looks = list(record.earlier_looks)
@@ -145,7 +147,8 @@ def _standing_text(record: Record) -> str:
                 "seeds and test were not fixed before its runs (a study that declares them, with `[analysis]` in its "
                 "file, is judged only at its planned looks and its verdicts are confirmatory).")
     counts = ", ".join(str(len(seeds)) for seeds in planned_looks(analysis))
-    return (f"*Standing:* the analysis plan declared in the experiment file ({analysis.registered or 'no date given'}): "
+    registered = analysis.registered or "no date given"
+    return (f"*Standing:* the analysis plan declared in the experiment file ({registered}): "
             f"seeds {', '.join(map(str, analysis.seeds))}, the {analysis.statistic} score, the {analysis.test} test, "
             f"α = {analysis.alpha:g} split over {plural(len(planned_looks(analysis)), 'look')} (at {counts} seeds a "
             f"method: α = {analysis.alpha_per_look:.4g} each), multiplicity {analysis.multiplicity}. A verdict is "
