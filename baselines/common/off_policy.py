@@ -2,8 +2,8 @@
 
 It owns acting with Gaussian exploration, the replay buffer, the training schedule and the state
 hand-over; a subclass overrides the hooks `OffPolicyAgent` lists (at the least `update`, how one gradient
-update goes, and `actor_loss`, what its actor descends; TD3 also its critic, active multi-step TD its
-buffer, storage and sampling too).
+update goes, and `actor_loss`, what its actor descends; DDPG also its critic (`build_critic`: one Q
+where the default is TD3's twin), active multi-step TD its buffer, storage and sampling too).
 """
 
 from __future__ import annotations

@@ -1,4 +1,6 @@
-"""One run's directory: the only writer of a run's files (layout in suite/run/store.py)."""
+"""One run's directory: where its configuration, status, segments, tables, traces and policy are written
+(layout in suite/run/store.py; the checkpoint's files are suite/run/checkpoint.py's, the lock
+suite/run/locks.py's, the agent's own buffer the agent's)."""
 
 from __future__ import annotations
 

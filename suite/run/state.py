@@ -21,7 +21,9 @@ class RunState(StrEnum):
     FAILED = "failed"
     """The run raised, or its process died; `reason` says which."""
     CORRUPT = "corrupt"
-    """A checkpoint failed its checksum; never used, `--retry-failed` sets it aside."""
+    """A stored file cannot be trusted: a checkpoint failed its checksum or does not load as plain data, a
+    status, configuration or finished table is unreadable or disagrees with the run, or the run directory holds
+    a link or a special file. Never used; `--retry-failed` sets a bad checkpoint aside, or starts from zero."""
     CONFLICT = "conflict"
     """The store holds this run with another configuration (derived; never touched)."""
     STALE = "stale"
