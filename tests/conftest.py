@@ -43,8 +43,9 @@ def write_finished_run(results: Path, env: str, algo: str, seed: int, returns: l
     run_dir.mkdir(parents=True)
     store.write_json(run_dir / "config.json", {"run": {"budget": budget, "unit": "steps", "algo": algo},
                                                "provenance": {"commit": "abc123"}})
-    store.write_json(run_dir / "status.json", {"state": "done", "env_steps": step * (len(returns) - 1),
-                                               "episodes": 10, "wall_time_s": 1.0, "steps_per_second": 1000.0})
+    steps = step * (len(returns) - 1)
+    store.write_json(run_dir / "status.json", {"state": "done", "env_steps": steps, "episodes": 10,
+                                               "wall_time_s": 1.0, "steps_per_second": steps})
     store.write_table(run_dir / "eval.csv", [{"step": i * step, "episode": i, "return_mean": r}
                                              for i, r in enumerate(returns)])
     return run_dir

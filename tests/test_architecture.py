@@ -227,7 +227,7 @@ def draw_scatter_of_scores(record, figure, path):
 
 
 def test_a_figure_kind_joins_by_one_registry_row(tmp_path, monkeypatch):
-    from test_report import write_run
+    from conftest import write_finished_run as write_run
     from suite.matrix import experiment
     from suite.report.build import build_report
     rows = {**experiment.figure_kinds(), "scatter": {"draw": "test_architecture:draw_scatter_of_scores",

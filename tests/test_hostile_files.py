@@ -148,7 +148,7 @@ def test_a_name_with_an_invisible_or_direction_changing_character_is_refused(tmp
 
 
 def test_escape_sequences_in_stored_text_reach_neither_the_terminal_nor_the_report(tmp_path):
-    from test_report import write_run
+    from conftest import write_finished_run as write_run
     from suite.run import store
     results = tmp_path / "results"
     write_run(results, "Hopper-v5", "td3", 0, [0, 100, 200, 300])

@@ -15,7 +15,7 @@ import pandas as pd
 from suite.core.errors import UsageError
 from suite.core.names import markdown_cell, one_line
 from suite.envs.registry import env_spec, plan_env
-from suite.matrix.experiment import Experiment
+from suite.matrix.experiment import DEFAULT_EXPERIMENT, Experiment
 from suite.matrix.plan import planned_cells
 from suite.methods.registry import algorithm, algorithms
 from suite.report import aggregate, figures
@@ -93,7 +93,7 @@ def planned_runs(experiment: Experiment) -> list[tuple[str, str, int]]:
 
 def fill_command(experiment: Experiment) -> str:
     """The command that runs `experiment` under its profile, as a report names it."""
-    flag = "" if experiment.name == "paper" else f" --experiment {experiment.name}"
+    flag = "" if experiment.name == DEFAULT_EXPERIMENT else f" --experiment {experiment.name}"
     return f"`suite run --all{flag} --profile {experiment.profile.name}`"
 
 

@@ -49,7 +49,7 @@ def test_a_verdict_on_runs_of_mixed_simulator_versions_says_so_and_the_runs_are_
     versions table names two sets, that run as one whose segments differ, the comparison as mixed, and the
     claim's verdict says its runs were computed under more than one set."""
     import json as json_
-    from test_report import write_run
+    from conftest import write_finished_run as write_run
     from suite.matrix import experiment
     from suite.report.build import build_report
     results = tmp_path / "results"

@@ -9,7 +9,7 @@ import pytest
 from suite.matrix import experiment
 from suite.report.build import build_report, read_stored
 from suite.report.sections import milestones
-from test_report import write_run
+from conftest import write_finished_run as write_run
 
 STEP = 100_000
 # evaluations at 0, 100k, ..., 1M (11 points): amtd starts lower and ends level with td3

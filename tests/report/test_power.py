@@ -96,7 +96,7 @@ def test_suite_power_json_lists_every_claim_with_its_fields(tmp_path):
     """Two claims on a synthetic store: amtd far above td3 on Hopper (3 vs 3, resolvable with more seeds), a
     tie on Walker2d; every field the issue names, power_at keyed from 3 seeds (the fewest a verdict takes, here
     the seeds stored) to --max-seeds."""
-    from test_report import write_run
+    from conftest import write_finished_run as write_run
     results = tmp_path / "results"
     for seed in range(3):
         write_run(results, "Hopper-v5", "amtd", seed, [0, 500 + 10 * seed, 600, 700 + 10 * seed])

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import suite_cli
+from conftest import suite_cli, write_finished_run as write_run
 from suite.report.metrics import Cell, max_average_return
 from suite.run import store
 
@@ -19,20 +19,6 @@ CURVES = {
     ("amtd", 1): [0, 700, 800],
     ("ddpg", 0): [0, 50, 60, 70],
 }
-
-
-def write_run(results: Path, env: str, algo: str, seed: int, returns: list[float], step: int = 5000,
-              profile: str = "quick") -> Path:
-    run_dir = results / profile / env / algo / f"seed-{seed}"
-    budget = step * (len(returns) - 1)
-    run_dir.mkdir(parents=True)
-    store.write_json(run_dir / "config.json", {"run": {"budget": 20_000, "unit": "steps", "algo": algo},
-                                               "provenance": {"commit": "abc123"}})
-    store.write_json(run_dir / "status.json", {"state": "done", "env_steps": budget, "episodes": 10,
-                                               "wall_time_s": 1.0, "steps_per_second": budget})
-    store.write_table(run_dir / "eval.csv", [{"step": i * step, "episode": i, "return_mean": r}
-                                             for i, r in enumerate(returns)])
-    return run_dir
 
 
 @pytest.fixture

@@ -33,7 +33,8 @@ def write(record: Record, out: Path, lacks: dict[str, list[str]]) -> Part:
         absent += [f"{tasks.get(env, env)} (Table 1): {names[m]}" for (env, m), c in cells.items()
                    if c is None and names[m] not in lacks.get(env, [])]
     lines += [f"- no finished run: {entry}" for entry in absent] or ["- every panel has all its methods"]
-    not_done = record.planned(runs[runs.state != RunState.DONE])   # not another experiment's runs
+    stored = pd.concat([runs, record.off_plan])      # a corrupt run at an unplanned seed is named as corrupt too
+    not_done = record.planned(stored[stored.state != RunState.DONE])   # not another experiment's runs
     lines += [markdown_cell(f"- {r.env}/{r.algo}/seed-{r.seed}: {r.state}" + (f" ({r.reason})" if isinstance(r.reason, str) and r.reason else ""))
               for r in not_done.itertuples()]
     lines += [f"- took no gradient update (its curve is the untrained policy's): {', '.join(runs)}"
@@ -46,8 +47,9 @@ def write(record: Record, out: Path, lacks: dict[str, list[str]]) -> Part:
         lines.append(f"- not started ({len(not_started)}): {', '.join(not_started)}")
     lines += [f"- excluded: {r.env}/{r.algo}/seed-{r.seed} has a budget of {r.budget:,} {r.unit}, not the "
               f"profile's {record.budgets[r.env]:,}" for r in record.off_budget.itertuples()]
-    if not record.off_plan.empty:
-        outside = ", ".join(f"{r.env}/{r.algo}/seed-{r.seed}" for r in record.off_plan.itertuples())
+    off_plan_done = record.off_plan[record.off_plan.state == RunState.DONE]
+    if not off_plan_done.empty:
+        outside = ", ".join(f"{r.env}/{r.algo}/seed-{r.seed}" for r in off_plan_done.itertuples())
         lines.append(markdown_cell(f"- excluded, at seeds the experiment does not plan (another study's, in the same "
-                                   f"store; never counted) ({len(record.off_plan)}): {outside}"))
+                                   f"store; never counted) ({len(off_plan_done)}): {outside}"))
     return Part(lines)
