@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 
 from conftest import ROOT, SMALL_NETS, read_curve, suite_cli
-from test_resume import assert_kill_and_resume_is_exact, kill_midway, run_args, run_dir
+from conftest import assert_kill_and_resume_is_exact, kill_midway, run_args, run_dir
 
 WRAPPING = {"td3": "buffer_size=400", "amtd": "buffer_size=300", "dqn": "buffer_size=500"}
 """Buffers that fill and wrap several times inside the resume tests' budgets."""
@@ -206,7 +206,7 @@ def test_run_files_have_the_usual_permissions(tmp_path):
 def test_a_run_whose_results_directory_is_deleted_under_it_fails_and_recreates_nothing(tmp_path):
     from suite.core import config as cfg
     from suite.run.runner import build_spec, execute
-    from test_untrusted_results import ENV, STEPS
+    from conftest import ENV, STEPS
     results = tmp_path / "results"
     spec = build_spec("td3", ENV, 0, "smoke", steps=STEPS, overrides=cfg.parse_assignments(SMALL_NETS),
                       checkpoint_every_s=0.0)
@@ -221,7 +221,7 @@ def test_a_run_whose_results_directory_is_deleted_under_it_fails_and_recreates_n
 
 
 def test_a_status_without_its_config_is_a_corrupt_run_never_done_and_restarts_from_zero(tmp_path):
-    from test_untrusted_results import ARGS
+    from conftest import ARGS
     results = tmp_path / "results"
     suite_cli("run", *ARGS, "--results", str(results), check=True)
     run_dir = next(results.glob("smoke/*/td3/seed-0"))

@@ -4,7 +4,7 @@
 import subprocess
 
 from conftest import suite_cli
-from test_untrusted_results import ARGS, stopped_run
+from conftest import ARGS, stopped_run
 
 
 def snapshot(path):

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from conftest import suite_cli
-from test_untrusted_results import ARGS, ENV, STEPS, stopped_run
+from conftest import ARGS, ENV, STEPS, stopped_run
 
 
 def done_run(results: Path) -> Path:

@@ -10,26 +10,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from conftest import SMALL_NETS, suite_cli
-from suite.core import config as cfg
+from conftest import ARGS, ENV, SMALL_NETS, stopped_run, suite_cli
 from suite.run import checksum
-from suite.run.runner import build_spec, execute
 from suite.run.state import RunState
-
-ENV, STEPS = "InvertedPendulum-v5", 1500
-ARGS = ["--algo", "td3", "--env", ENV, "--profile", "smoke", "--steps", str(STEPS), "--seed", "0",
-        "--checkpoint-every", "0", "--set", *SMALL_NETS]
-
-
-def stopped_run(results: Path, after_steps: int = 700) -> Path:
-    """A td3 run stopped (checkpointed, resumable) at the first episode end past `after_steps`: no timed kill."""
-    spec = build_spec("td3", ENV, 0, "smoke", steps=STEPS, overrides=cfg.parse_assignments(SMALL_NETS),
-                      checkpoint_every_s=0.0)
-    progress = {"steps": 0}
-    state = execute(spec, results, on_progress=lambda done, total: progress.update(steps=done),
-                    stop_requested=lambda: progress["steps"] >= after_steps)
-    assert state == RunState.STOPPED
-    return spec.key.directory(results)
 
 
 class RunsAShellCommand:

@@ -11,7 +11,7 @@ import pytest
 from conftest import suite_cli
 from suite.core.errors import UsageError
 from suite.matrix import experiment
-from test_untrusted_results import ARGS, ENV
+from conftest import ARGS, ENV
 
 BLOCK = '[[matrix]]\nenvs = ["CartPole-v1"]\nmethods = ["dqn"]\n'
 
@@ -142,7 +142,8 @@ def test_report_out_naming_a_file_is_refused_before_anything_is_read(finished, t
 
 
 def test_an_interrupted_report_leaves_the_previous_one_whole(finished, tmp_path, monkeypatch):
-    from suite.report import build, figures
+    from suite.report import build
+    from suite.report.sections import header
     results, out = finished.parents[3], tmp_path / "report"
     chosen = experiment.load(None).with_profile("smoke")
     build.build_report(results, chosen, out)
@@ -150,7 +151,7 @@ def test_an_interrupted_report_leaves_the_previous_one_whole(finished, tmp_path,
 
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
-    monkeypatch.setattr(figures, "aggregate_figure", interrupted)
+    monkeypatch.setattr(header, "write", interrupted)           # every report writes its header
     with pytest.raises(KeyboardInterrupt):
         build.build_report(results, chosen, out)
     assert {p.relative_to(out): p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
