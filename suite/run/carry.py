@@ -54,6 +54,10 @@ same bytes, and git stores a carried file replaced by a later one as little more
 MAX_CHUNKS = 100_000
 MAX_PACK_BYTES = 16 * 2**30
 MAX_FILE_BYTES = 16 * 2**30
+MAX_UNPACKED_BYTES = 4 * 2**30
+"""The most a packed run may unpack to, all its files together (they are checked in memory before anything is
+written): a run of the paper's largest task at 10⁶ steps, Ant's full replay buffer, holds under 1 GiB, and a
+file that claims more is refused before it is inflated."""
 MAX_FILES = 100_000
 MAX_DEPTH = 4
 """checkpoint/agent/replay/<file> is the deepest a run's file lies."""
@@ -286,8 +290,10 @@ def _checked_manifest(path: Path, archive: zipfile.ZipFile) -> dict:
             raise _fail(path, f"{member.filename} is not a plain file (a link or a folder)")
         if member.file_size > MAX_FILE_BYTES:
             raise _fail(path, f"{member.filename} is larger than {MAX_FILE_BYTES:,} bytes")
-    if sum(archive.getinfo(name).file_size for name in listed) > MAX_PACK_BYTES * 4:
-        raise _fail(path, "it unpacks to more than the largest run this suite writes")
+    inflated = sum(archive.getinfo(name).file_size for name in listed)
+    if inflated > MAX_UNPACKED_BYTES or sum(entry["size"] for entry in files) > MAX_UNPACKED_BYTES:
+        raise _fail(path, f"it unpacks to more than {MAX_UNPACKED_BYTES:,} bytes, more than any run this suite "
+                          "writes")
     if "config.json" not in {entry["path"] for entry in files}:
         raise _fail(path, "it holds no config.json")
     return manifest

@@ -245,3 +245,10 @@ def test_the_cli_packs_and_says_what_it_holds(tmp_path):
     shown = suite_cli("unpack", str(out), "--results", str(tmp_path / "there"), "--dry-run")
     assert shown.returncode == 0 and "nothing was written" in shown.stdout
     assert not (tmp_path / "there").exists()
+
+
+def test_a_file_that_claims_to_unpack_to_more_than_any_run_is_refused_before_it_is_inflated(packed, tmp_path, monkeypatch):
+    monkeypatch.setattr(carry, "MAX_UNPACKED_BYTES", 1000)
+    with pytest.raises(carry.CarryError, match="unpacks to more than 1,000 bytes"):
+        carry.unpack(packed, tmp_path / "results")
+    assert not (tmp_path / "results").exists()
