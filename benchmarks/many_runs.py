@@ -1,7 +1,7 @@
 """`suite status` and `suite report` over a synthetic store of many runs: wall time and peak memory of each
 (the targets: 3,000 runs, status under 10 s, the report under 2 minutes and 1.5 GB).
 
-    python benchmarks/many_runs.py --runs 3000 --points 20
+    python benchmarks/many_runs.py --runs 3000
 
 Each command runs in a process of its own, as a user runs it; its peak resident memory is the child's
 `ru_maxrss`. Take it on a quiet machine (no study running beside it).
@@ -17,10 +17,43 @@ import tempfile
 import time
 from pathlib import Path
 
-from report_time import synthesize
+import numpy as np
 
-from suite.envs.registry import environments
+from suite.envs.registry import environments, plan_env, profile
+from suite.matrix.experiment import EXPERIMENTS_DIR
 from suite.methods.registry import of_kind
+from suite.run import store
+
+
+def synthesize(results: Path, seeds: int, episodes: int) -> int:
+    """`seeds` finished runs of every method-task pair of the registry at the quick profile's budgets (so that
+    the paper's experiment counts every one), each with its evaluation curve at the profile's evaluation points
+    and `episodes` training episodes."""
+    rng = np.random.default_rng(0)
+    count = 0
+    quick = profile("quick")
+    for env_id, spec in environments().items():
+        plan = plan_env(env_id, quick)
+        points = plan.budget // plan.eval_every
+        for algo in of_kind(spec.kind):
+            for seed in range(seeds):
+                run_dir = results / "quick" / env_id / algo / f"seed-{seed}"
+                run_dir.mkdir(parents=True)
+                store.write_json(run_dir / "config.json", {
+                    "run": {"profile": "quick", "env": env_id, "algo": algo, "seed": seed, "budget": plan.budget,
+                            "unit": plan.unit}, "method": {"name": algo}, "provenance": {"commit": "synthetic"}})
+                store.write_json(run_dir / "status.json", {
+                    "state": "done", "env_steps": plan.budget * 50, "episodes": episodes, "evaluations": points + 1,
+                    "wall_time_s": 1.0, "steps_per_second": 100.0})
+                returns = np.cumsum(rng.normal(1, 5, points + 1))
+                store.write_table(run_dir / "eval.csv", [
+                    {"step": i * plan.eval_every, "episode": i * plan.eval_every, "return_mean": r}
+                    for i, r in enumerate(returns)])
+                store.write_table(run_dir / "episodes.csv", [
+                    {"episode": i, "step": (i + 1) * 50, "return": r}
+                    for i, r in enumerate(np.interp(np.linspace(0, points, episodes), range(points + 1), returns))])
+                count += 1
+    return count
 
 
 def measured(command: list[str]) -> tuple[float, float]:
@@ -36,18 +69,24 @@ def measured(command: list[str]) -> tuple[float, float]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3000, help="about this many runs (whole seeds of every pair)")
-    parser.add_argument("--points", type=int, default=20, help="evaluation points per run")
+    parser.add_argument("--episodes", type=int, default=200, help="training episodes per run")
     args = parser.parse_args()
     pairs = sum(len(of_kind(spec.kind)) for spec in environments().values())
     seeds = math.ceil(args.runs / pairs)
     with tempfile.TemporaryDirectory() as tmp:
         results = Path(tmp) / "results"
-        runs = synthesize(results, seeds, args.points)
+        runs = synthesize(results, seeds, args.episodes)
+        planned = Path(tmp) / "paper-all-seeds.toml"         # the paper's experiment, planning every seed stored
+        planned.write_text(f"seeds = {list(range(seeds))}\n" + (EXPERIMENTS_DIR / "paper.toml").read_text())
         suite = [sys.executable, "-m", "suite"]
         status = measured([*suite, "status", "--results", str(results)])
-        report = measured([*suite, "report", "--results", str(results), "--out", str(Path(tmp) / "report")])
-    print(f"{runs} runs ({seeds} seeds of {pairs} method-task pairs, {args.points + 1} evaluations and "
-          f"{args.points * 10} episodes each)")
+        report = measured([*suite, "report", "--experiment", str(planned), "--results", str(results),
+                           "--out", str(Path(tmp) / "report")])
+        counted = next(line for line in (Path(tmp) / "report" / "README.md").read_text().splitlines()
+                       if line.startswith("Finished:"))
+    print(f"{runs} runs ({seeds} seeds of {pairs} method-task pairs at the quick profile's budgets, the "
+          f"profile's evaluations and {args.episodes} episodes each), all planned by the paper's experiment")
+    print(f"  the report: {counted}")
     for name, (seconds, peak) in (("suite status", status), ("suite report", report)):
         print(f"  {name}: {seconds:.1f} s, peak {peak:.0f} MiB")
 
