@@ -114,7 +114,8 @@ def run(args) -> int:
                     task = bar.add_task(str(spec.key), total=spec.plan.budget, unit=spec.plan.unit)
                     state = execute(spec, args.results, on_progress=lambda done, total: bar.update(task, completed=done),
                                     on_steps=(None if spec.discrete else lambda steps: bar.update(task, completed=steps)),
-                                    stop_requested=_stop_when(stop, deadline), retry=args.retry_failed)
+                                    stop_requested=stop.requested if deadline is None else
+                                    deadline.or_asked(stop.requested), retry=args.retry_failed)
             except store.UnsafeRunDir as error:
                 failed.append(spec.key)
                 errors.print(f"[red]refused[/] {spec.key}: {escape(str(error))}", highlight=False, soft_wrap=True)
@@ -137,13 +138,6 @@ def run(args) -> int:
     for spec in specs:
         console.print(f"results in {spec.key.directory(args.results).resolve()}", highlight=False)
     return 1 if failed else 0
-
-
-def _stop_when(stop: "StopOnSignal", deadline: Deadline | None):
-    """Polled at every episode end: a signal, or the time limit (polled each time: it times the episodes)."""
-    if deadline is None:
-        return stop.requested
-    return lambda: deadline.stop_requested() or stop.requested()
 
 
 class StopOnSignal:

@@ -44,8 +44,7 @@ def run_planned(spec: RunSpec, results: Path, stop_requested: Callable[[], bool]
     refused.
     """
     if deadline is not None:
-        asked = stop_requested or (lambda: False)
-        stop_requested = lambda: deadline.stop_requested() or asked()   # noqa: E731 - polled every episode
+        stop_requested = deadline.or_asked(stop_requested)
     lock = RunLock(spec.key.directory(results))
     try:
         if not lock.acquire():

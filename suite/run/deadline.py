@@ -14,6 +14,7 @@ from __future__ import annotations
 import re
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 EXIT_TIME_LIMIT = 75
 """The exit status of a command ended by its time limit: sysexits' EX_TEMPFAIL ("try again later"). A
@@ -65,6 +66,10 @@ class Deadline:
 
     def leaves_time_to_start(self) -> bool:
         return self.remaining() > min(START_RESERVE_S, self.limit_s / 10)
+
+    def or_asked(self, asked: Callable[[], bool] | None) -> Callable[[], bool]:
+        """A run's stop poll: the deadline (polled every time: it times the episodes), or `asked` (a signal)."""
+        return lambda: self.stop_requested() or (asked is not None and asked())
 
     def stop_requested(self) -> bool:
         """True from the first episode end where another episode as long as the longest so far (the time
