@@ -25,9 +25,11 @@ The pack and its commit come after the run stops, inside the limit (PACK_RESERVE
 from __future__ import annotations
 
 import argparse
+import json
 import subprocess
 import sys
 import time
+import zipfile
 from pathlib import Path
 
 from suite.envs.registry import KINDS, env_spec
@@ -94,6 +96,13 @@ def bring_back(packed: Path, run_dir: Path, results: Path) -> None:
                     *(["--replace"] if replace else [])], check=True)
 
 
+def packed_steps(packed: Path) -> int:
+    """The steps in the manifest of a file this process just had packed (read as it is, without this process's
+    imported, possibly older, reading of the format)."""
+    with zipfile.ZipFile(packed) as archive:
+        return int(json.loads(archive.read(carry.MANIFEST))["env_steps"])
+
+
 def mebibytes(path: Path) -> str:
     return f"{path.stat().st_size / 2**20:.1f} MiB"
 
@@ -155,12 +164,14 @@ def main() -> int:
         if after in (RunState.PARTIAL, RunState.NEW) and not held_elsewhere(run_dir):
             if exit_code != EXIT_TIME_LIMIT or after != RunState.PARTIAL:
                 return 130                                      # stopped: resume with the same command
-            info = carry.pack(run_dir, packed)
-            print(f"{time.strftime('%H:%M:%S')} {key}: packed at {info.env_steps:,} steps into {packed} "
+            # packed by this tree's suite as it is now, not as this process imported it hours ago
+            subprocess.run([sys.executable, "-m", "suite", "pack", str(run_dir), "--out", str(packed)], check=True)
+            steps = packed_steps(packed)
+            print(f"{time.strftime('%H:%M:%S')} {key}: packed at {steps:,} steps into {packed} "
                   f"({mebibytes(packed)})", flush=True)
             if not args.no_commit:
                 commit([packed], f"{chosen.name} study: {key.env}/{key.algo}/seed-{key.seed} carried at "
-                                 f"{info.env_steps:,} of {run.spec.plan.budget:,} steps ({mebibytes(packed)}, "
+                                 f"{steps:,} of {run.spec.plan.budget:,} steps ({mebibytes(packed)}, "
                                  f"replacing the one carried before, if any)")
             return EXIT_TIME_LIMIT
     return 0

@@ -34,7 +34,13 @@ def test_a_checkpoint_changed_on_disk_is_never_used_and_retry_resumes_from_the_l
     straight, killed = tmp_path / "straight", tmp_path / "killed"
     suite_cli(*run_args("td3", straight), check=True)
     directory = run_dir(killed, "td3")
-    kill_midway(run_args("td3", killed), directory, min_episodes=30)
+    for _ in range(3):          # a kill between a save's two renames leaves only state.prev.pt: run it again
+        kill_midway(run_args("td3", killed), directory, min_episodes=30)
+        if all((directory / "checkpoint" / name).exists() for name in ("state.pt", "state.prev.pt")):
+            break
+        shutil.rmtree(killed)
+    else:
+        pytest.fail("three kills in a row fell between a save's renames")
     checkpoint = directory / "checkpoint" / "state.pt"
     data = bytearray(checkpoint.read_bytes())
     data[len(data) // 2: len(data) // 2 + 64] = bytes(64)          # bytes overwritten in the middle
