@@ -24,18 +24,26 @@ from scipy import stats
 from suite.report.metrics import SPREAD_DDOF
 
 BOOTSTRAP = 5000
-EXACT_MAX_RUNS = 60
-"""Up to this many scores in all, `rank_test_p` counts every split exactly (C(60, 30) ≈ 1.2·10¹⁷ fits an int64)."""
+EXACT_MAX_RUNS = 200
+"""Up to this many scores in all, `rank_test_p` counts every split (in integers up to INTEGER_MAX_RUNS, where
+C(60, 30) ≈ 1.2·10¹⁷ still fits an int64; in float64 above, exact to rounding: the counts' table is then at
+most 101 × 40,201 values). Above it, the normal approximation with the tie and continuity corrections."""
+INTEGER_MAX_RUNS = 60
+ROWS_EXACT_MAX_RUNS = INTEGER_MAX_RUNS
+"""Above this many scores a row of `rank_test_p_rows` with ties takes the normal approximation: a power
+simulation tests thousands of rows, each tie pattern would need its own table, and at these sizes the
+approximation's error (about 10⁻³ near p = 0.05 at 31 against 31) is far below the simulation's own."""
 
 
 @cache
-def _rank_sum_null(blocks: tuple[int, ...], n: int) -> tuple[np.ndarray, int]:
+def _rank_sum_null(blocks: tuple[int, ...], n: int) -> tuple[np.ndarray, float]:
     """How many of the C(N, n) ways to give n of N pooled scores to the first method give each doubled rank
     sum, where the pooled scores form tie blocks of these sizes in rank order (midranks, doubled so that
     they are integers): a subset-sum count over the blocks, choosing k of a block's equal ranks C(size, k)
-    ways. Returns the count per doubled sum and C(N, n)."""
+    ways. Returns the count per doubled sum and C(N, n) (integers up to INTEGER_MAX_RUNS scores, floats above)."""
     total = sum(blocks)
-    counts = np.zeros((n + 1, total * (total + 1) + 1), dtype=np.int64)
+    dtype = np.int64 if total <= INTEGER_MAX_RUNS else np.float64
+    counts = np.zeros((n + 1, total * (total + 1) + 1), dtype=dtype)
     counts[0, 0] = 1
     first = 1
     for size in blocks:
@@ -43,28 +51,33 @@ def _rank_sum_null(blocks: tuple[int, ...], n: int) -> tuple[np.ndarray, int]:
         grown = np.zeros_like(counts)
         for k in range(min(size, n) + 1):
             shift = k * doubled
-            grown[k:, shift:] += math.comb(size, k) * counts[:n + 1 - k, :counts.shape[1] - shift]
+            grown[k:, shift:] += dtype(math.comb(size, k)) * counts[:n + 1 - k, :counts.shape[1] - shift]
         counts = grown
         first += size
-    return counts[n], math.comb(total, n)
+    return counts[n], math.comb(total, n) if dtype is np.int64 else float(math.comb(total, n))
+
+
+def _normal_p(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The two-sided Mann-Whitney p of every row of x against y by the normal approximation, ties and
+    continuity corrected (scipy's asymptotic method)."""
+    return stats.mannwhitneyu(x, y, alternative="two-sided", method="asymptotic", axis=-1).pvalue
 
 
 def rank_test_p(x: np.ndarray, y: np.ndarray) -> float:
     """The two-sided Mann-Whitney p, exact with ties: the share of all C(n + m, n) splits of the pooled scores
     (midranks) whose rank sum lies at least as far from its mean as the observed one. scipy's default falls
     back to a normal approximation as soon as two scores tie (0.047 for 3 against 3 where the exact p is
-    0.100); this never does, up to EXACT_MAX_RUNS scores (then scipy's permutation method, 10⁵ resamples)."""
+    0.100); this never does, up to EXACT_MAX_RUNS scores (then it does, with the tie correction)."""
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     pooled = np.concatenate([x, y])
     if len(pooled) > EXACT_MAX_RUNS:
-        method = stats.PermutationMethod(n_resamples=100_000, random_state=0)
-        return float(stats.mannwhitneyu(x, y, alternative="two-sided", method=method).pvalue)
+        return float(_normal_p(x, y))
     _, blocks = np.unique(pooled, return_counts=True)
     doubled_sum = int(round(2 * stats.rankdata(pooled)[:len(x)].sum()))
     counts, splits = _rank_sum_null(tuple(int(b) for b in blocks), len(x))
     centre2 = len(x) * (len(pooled) + 1)                    # 2 × the rank sum's mean
     far = np.abs(np.arange(len(counts)) - centre2) >= abs(doubled_sum - centre2)
-    return min(1.0, int(counts[far].sum()) / splits)
+    return min(1.0, counts[far].sum().item() / splits)
 
 
 @cache
@@ -77,20 +90,25 @@ def _untied_tail(n: int, total: int) -> np.ndarray:
 
 
 def rank_test_p_rows(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """`rank_test_p` of every row of x (rows × n) against the same row of y (rows × m), at once where a row
-    has no ties (one exact null distribution serves them all), one by one where it has."""
+    """`rank_test_p` of every row of x (rows × n) against the same row of y (rows × m): at once where a row
+    has no ties (one exact null distribution serves them all), one by one where it has (by the normal
+    approximation above ROWS_EXACT_MAX_RUNS scores)."""
     pooled = np.concatenate([x, y], axis=1)
     n, total = x.shape[1], pooled.shape[1]
     if total > EXACT_MAX_RUNS:
-        return np.array([rank_test_p(a, b) for a, b in zip(x, y)])
+        return _normal_p(x, y)
     order = np.argsort(pooled, axis=1, kind="stable")
     tied = (np.diff(np.take_along_axis(pooled, order, axis=1), axis=1) == 0).any(axis=1)
     ranks = np.empty_like(order)
     np.put_along_axis(ranks, order, np.arange(1, total + 1)[None, :].repeat(len(pooled), 0), axis=1)
     centre2 = n * (total + 1)
     p = np.minimum(1.0, _untied_tail(n, total)[np.abs(2 * ranks[:, :n].sum(axis=1) - centre2)])
-    for row in np.flatnonzero(tied):
-        p[row] = rank_test_p(x[row], y[row])
+    rows = np.flatnonzero(tied)
+    if total > ROWS_EXACT_MAX_RUNS:
+        p[rows] = _normal_p(x[rows], y[rows])
+    else:
+        for row in rows:
+            p[row] = rank_test_p(x[row], y[row])
     return p
 
 

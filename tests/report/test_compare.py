@@ -187,3 +187,40 @@ def test_the_rank_test_p_is_scipys_exact_p_without_ties():
     for n, m in ((3, 3), (5, 3), (7, 9)):
         x, y = rng.normal(size=n), rng.normal(0.5, 1, size=m)
         assert rank_test_p(x, y) == pytest.approx(stats.mannwhitneyu(x, y, method="exact").pvalue, abs=1e-12)
+
+
+def test_the_rank_test_p_stays_exact_past_what_an_int64_can_count():
+    """40 against 40 (C(80, 40) ≈ 1.1·10²³ splits): untied, scipy's exact p; two tie blocks (scores 0 and 1),
+    the rank sum is linear in how many ones x holds, a hypergeometric count, so the exact p is the
+    hypergeometric mass at least as far from its mean as the observed 30 ones of x (45 ones among 80)."""
+    from scipy import stats
+    from suite.report.compare import INTEGER_MAX_RUNS, rank_test_p
+    rng = np.random.default_rng(3)
+    x, y = rng.normal(0.6, 1, 40), rng.normal(0, 1, 40)
+    assert 80 > INTEGER_MAX_RUNS
+    assert rank_test_p(x, y) == pytest.approx(stats.mannwhitneyu(x, y, method="exact").pvalue, rel=1e-9)
+    x, y = np.r_[np.ones(30), np.zeros(10)], np.r_[np.ones(15), np.zeros(25)]
+    ones = stats.hypergeom(80, 45, 40)
+    k = np.arange(41)
+    exact = ones.pmf(k)[np.abs(k - ones.mean()) >= abs(30 - ones.mean()) - 1e-9].sum()
+    assert rank_test_p(x, y) == pytest.approx(exact, rel=1e-9)
+    assert rank_test_p(x, y) != pytest.approx(stats.mannwhitneyu(x, y, method="asymptotic").pvalue, rel=1e-3)
+
+
+def test_many_rows_of_many_seeds_are_tested_exactly_without_ties_and_by_the_normal_approximation_with():
+    """A power simulation at 41 against 41 seeds: untied rows take the exact p, tied rows scipy's asymptotic
+    one (ties and continuity corrected), and past EXACT_MAX_RUNS every row does, as one comparison does."""
+    from scipy import stats
+    from suite.report.compare import EXACT_MAX_RUNS, rank_test_p_rows, rank_test_p
+    rng = np.random.default_rng(4)
+    x, y = rng.normal(0.5, 1, (6, 41)), rng.normal(0, 1, (6, 41))
+    x[3:] = np.round(x[3:], 1)
+    y[3:] = np.round(y[3:], 1)
+    p = rank_test_p_rows(x, y)
+    exact = [stats.mannwhitneyu(a, b, method="exact").pvalue for a, b in zip(x[:3], y[:3])]
+    np.testing.assert_allclose(p[:3], exact, rtol=1e-9)
+    np.testing.assert_allclose(p[3:], stats.mannwhitneyu(x[3:], y[3:], method="asymptotic", axis=1).pvalue)
+    assert all(abs(p[i] - rank_test_p(x[i], y[i])) < 2e-3 for i in range(3, 6))
+    many = EXACT_MAX_RUNS // 2 + 1
+    a, b = rng.normal(0.3, 1, many), rng.normal(0, 1, many)
+    assert rank_test_p(a, b) == pytest.approx(stats.mannwhitneyu(a, b, method="asymptotic").pvalue, rel=1e-12)
