@@ -13,16 +13,16 @@ import torch.nn.functional as F
 
 from baselines.common.batch import Batch
 from baselines.common.networks import Critic, gradient_step
-from baselines.common.off_policy import OffPolicyAgent, OffPolicyConfig
+from baselines.common.off_policy import DeterministicPolicyAgent, DeterministicPolicyConfig
 from baselines.common.targets import one_step_target
 
 
 @dataclass(frozen=True)
-class DDPGConfig(OffPolicyConfig):
+class DDPGConfig(DeterministicPolicyConfig):
     pass
 
 
-class DDPG(OffPolicyAgent):
+class DDPG(DeterministicPolicyAgent):
     Config = DDPGConfig
 
     def build_critic(self) -> torch.nn.Module:

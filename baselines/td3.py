@@ -10,13 +10,13 @@ import torch.nn.functional as F
 
 from baselines.common.batch import Batch
 from baselines.common.networks import gradient_step
-from baselines.common.off_policy import OffPolicyAgent, OffPolicyConfig
+from baselines.common.off_policy import DeterministicPolicyAgent, DeterministicPolicyConfig
 from baselines.common.targets import clipped_double_q_target, smoothed_target_action
 from suite.core.config import param
 
 
 @dataclass(frozen=True)
-class TD3Config(OffPolicyConfig):
+class TD3Config(DeterministicPolicyConfig):
     policy_noise: float = param(0.2, "std of the target policy smoothing noise (action half-range units)", low=0)
     noise_clip: float = param(0.5, "clip of the target smoothing noise (action half-range units)", low=0)
     policy_delay: int = param(2, "critic updates per actor and target update", low=1)
@@ -29,7 +29,7 @@ class Target(NamedTuple):
     metrics: dict[str, torch.Tensor] = {}
 
 
-class TD3(OffPolicyAgent):
+class TD3(DeterministicPolicyAgent):
     Config = TD3Config
 
     def target_action(self, next_obs: torch.Tensor) -> torch.Tensor:

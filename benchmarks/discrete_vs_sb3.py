@@ -21,12 +21,12 @@ from pathlib import Path
 import numpy as np
 
 from suite.core import config as cfg
-from suite.envs.registry import env_spec, make_env
 from suite.methods.variant import Method
 from suite.run.runner import build_spec, execute
 from suite.run.store import read_table
 
-EVAL_EPISODES = 10
+from sb3_evaluation import EVAL_EPISODES, greedy_return, monitored   # benchmarks/sb3_evaluation.py, beside this script
+
 
 ADAM = ["optimizer=adam", "actor_max_grad_norm=0", "critic_max_grad_norm=0"]
 """Adam without clipping: the settings of every round-3 reading before the optimiser and clipping existed."""
@@ -85,17 +85,11 @@ def suite_return(algo: str, sets: list[str], env: str, episodes: int, seed: int,
 def sb3_return(kind: str, kwargs: dict, env_id: str, episodes: int, seed: int) -> float:
     import stable_baselines3 as sb3
     from stable_baselines3.common.callbacks import StopTrainingOnMaxEpisodes
-    from stable_baselines3.common.evaluation import evaluate_policy
-    from stable_baselines3.common.monitor import Monitor
 
-    env = Monitor(make_env(env_spec(env_id)))
     extra = {"exploration_fraction": DQN_DECAY_STEPS / SB3_TIMESTEPS} if kind == "DQN" else {}
-    model = getattr(sb3, kind)("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **kwargs, **extra)
+    model = getattr(sb3, kind)("MlpPolicy", monitored(env_id), seed=seed, device="cpu", verbose=0, **kwargs, **extra)
     model.learn(SB3_TIMESTEPS, callback=StopTrainingOnMaxEpisodes(max_episodes=episodes, verbose=0))
-    evaluation = Monitor(make_env(env_spec(env_id)))
-    evaluation.reset(seed=10_000 + seed)
-    mean, _ = evaluate_policy(model, evaluation, n_eval_episodes=EVAL_EPISODES, deterministic=True)
-    return float(mean)
+    return greedy_return(model, env_id, seed)
 
 
 def main() -> None:

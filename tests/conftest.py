@@ -84,6 +84,7 @@ RUN = {
     "ac": ("CliffWalking-v1", ["--episodes", "120"], ["hidden=[20]"]),
     "amtd": ("InvertedPendulum-v5", ["--steps", "2500"], [*SMALL_NETS, "selection=random"]),
     "active-ac": ("CartPole-v1", ["--episodes", "150"], ["hidden=[20]", "selection=random"]),
+    "sac": ("Pendulum-v1", ["--steps", "2000"], SMALL_NETS),
 }
 
 

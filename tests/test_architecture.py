@@ -70,15 +70,28 @@ summary = "a test's algorithm: TD3 in a module of its own"
 '''
 
 
+OWN_EXPERIMENT = """
+description = "a test's algorithm beside TD3"
+profile = "smoke"
+compare = [["td3-twin", "td3"]]
+
+[[matrix]]
+envs = ["InvertedPendulum-v5"]
+methods = ["td3-twin", "td3"]
+"""
+
+
 def test_an_algorithm_joins_the_suite_with_one_module_and_one_registry_row(tmp_path):
     """In a copy of the project, one new file and one row appended to suite/data/algorithms.toml: the
-    algorithm is listed, runs, is in the paper's `--all` (whose blocks name no methods) and in its report."""
+    algorithm is listed with its fields, runs in an experiment that names it and is in that report; the
+    paper's experiment, which names the paper's methods, plans exactly the runs it planned before."""
     repo = tmp_path / "repo"
     for folder in ("suite", "baselines", "algorithms", "experiments"):
         shutil.copytree(ROOT / folder, repo / folder, ignore=shutil.ignore_patterns("__pycache__"))
     (repo / "algorithms" / "td3_twin.py").write_text(NEW_ALGORITHM)
     registry = repo / "suite" / "data" / "algorithms.toml"
     registry.write_text(registry.read_text() + REGISTRY_ROW)
+    (repo / "experiments" / "twin.toml").write_text(OWN_EXPERIMENT)
     results, report = tmp_path / "results", tmp_path / "report"
 
     listed = suite_cli("list", "algos", cwd=repo, check=True).stdout
@@ -87,16 +100,13 @@ def test_an_algorithm_joins_the_suite_with_one_module_and_one_registry_row(tmp_p
     assert "td3-twin (continuous): a test's algorithm" in fields and "exploration_noise" in fields
     planned = suite_cli("run", "--all", "--profile", "smoke", "--dry-run", "--results", str(results), cwd=repo,
                         check=True).stdout
-    from suite.envs.registry import env_spec
-    from suite.matrix import experiment
     from test_matrix import smoke_pairings
-    continuous = [env for env in experiment.load("paper").envs() if env_spec(env).kind == "continuous"]
-    assert "td3-twin" in planned and f"{smoke_pairings() + len(continuous)} runs" in planned   # one more per continuous task
-    suite_cli("run", "--all", "--profile", "smoke", "--envs", "InvertedPendulum-v5", "--algos", "td3-twin,td3",
-              "--results", str(results), cwd=repo, check=True)
+    assert "td3-twin" not in planned and f"{smoke_pairings()} runs" in planned
+    suite_cli("run", "--all", "--experiment", "twin", "--results", str(results), cwd=repo, check=True)
     curve = pd.read_csv(results / "smoke" / "InvertedPendulum-v5" / "td3-twin" / "seed-0" / "eval.csv")
     assert curve["step"].iloc[-1] == 1000
-    suite_cli("report", "--profile", "smoke", "--results", str(results), "--out", str(report), cwd=repo, check=True)
+    suite_cli("report", "--experiment", "twin", "--results", str(results), "--out", str(report), cwd=repo,
+              check=True)
     index = (report / "README.md").read_text()
     assert "TD3 twin" in index
     table = pd.read_csv(report / "table1.csv")
@@ -183,6 +193,42 @@ def test_the_first_algorithm_recipe_in_docs_gives_a_working_double_dqn_as_writte
     read = lambda algo, name: pd.read_csv(results / "smoke" / "CartPole-v1" / algo / "seed-0" / name)
     assert read("ddqn", "episodes.csv")["updates"].max() > 0 and read("dqn", "episodes.csv")["updates"].max() > 0
     assert not read("ddqn", "episodes.csv")["losses/td"].equals(read("dqn", "episodes.csv")["losses/td"])
+
+
+def test_the_continuous_recipe_in_docs_gives_a_working_decaying_td3_as_written(tmp_path):
+    """The second half of docs/your-first-algorithm.md followed literally in a copy of the project: its module
+    (under 35 lines), its row and its test; its test and the agent-state tests over every registered algorithm
+    pass, it lists its new field, and on the smoke profile it updates and explores otherwise than td3."""
+    import re
+    import subprocess
+    import sys
+    recipe = (ROOT / "docs" / "your-first-algorithm.md").read_text()
+    python_blocks = re.findall(r"```python\n(.*?)```", recipe, re.S)
+    toml_blocks = re.findall(r"```toml\n(.*?)```", recipe, re.S)
+    module, test, row = python_blocks[2], python_blocks[3], toml_blocks[2]
+    assert len(module.strip().splitlines()) < 35
+    repo = tmp_path / "repo"
+    for folder in ("suite", "baselines", "algorithms", "experiments", "docs", "tests"):
+        shutil.copytree(ROOT / folder, repo / folder, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(ROOT / "pyproject.toml", repo / "pyproject.toml")
+    (repo / "baselines" / "decaying_td3.py").write_text(module)
+    registry = repo / "suite" / "data" / "algorithms.toml"
+    registry.write_text(registry.read_text() + "\n" + row)
+    (repo / "tests" / "baselines" / "test_decaying_td3.py").write_text(test)
+    tested = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-rA",
+                             "tests/baselines/test_decaying_td3.py", "tests/run/test_agent_state.py"],
+                            cwd=repo, capture_output=True, text=True, timeout=600)
+    assert tested.returncode == 0, tested.stdout[-3000:] + tested.stderr[-2000:]
+    assert "PASSED tests/baselines/test_decaying_td3.py" in tested.stdout and "[decaying-td3]" in tested.stdout
+    assert "noise_decay_steps" in suite_cli("list", "algos", "decaying-td3", cwd=repo, check=True).stdout
+    results = tmp_path / "results"
+    for algo in ("decaying-td3", "td3"):
+        suite_cli("run", "--algo", algo, "--env", "InvertedPendulum-v5", "--profile", "smoke", "--results",
+                  str(results), "--set", "noise_decay_steps=300" if algo != "td3" else "tau=0.005", cwd=repo,
+                  check=True)
+    read = lambda algo: pd.read_csv(results / "smoke" / "InvertedPendulum-v5" / algo / "seed-0" / "episodes.csv")
+    assert read("decaying-td3")["updates"].max() > 0
+    assert not read("decaying-td3")["losses/critic"].equals(read("td3")["losses/critic"])   # other actions stored
 
 
 NAMED_HERE = {("suite/envs/registry.py", "quick"): "DEFAULT_PROFILE, the one place the default profile is chosen",

@@ -5,6 +5,7 @@ budget) are run by scripts/learning_checks.sh, not here.
 """
 
 import pandas as pd
+import pytest
 
 from conftest import suite_cli
 
@@ -27,3 +28,14 @@ def test_dqn_improves_on_cartpole(results):
               "gradient_steps=128", check=True)     # DQN's own schedule, not the smoke profile's
     returns = curve(results, "CartPole-v1", "dqn")["return_mean"]
     assert returns.max() >= 100 > returns.iloc[0] * 2
+
+
+@pytest.mark.slow
+def test_sac_learns_to_swing_the_pendulum_up(results):
+    """Pendulum's untrained policy scores about −1,200 to −1,800 an episode (it never swings up); SAC with its
+    own defaults holds it up by 5,000 steps (−150 is the usual 'solved'; benchmarks/sac_vs_sb3.py has the
+    20,000-step numbers beside Stable-Baselines3's). Its [64, 64] networks had not learnt by then."""
+    suite_cli("run", "--algo", "sac", "--env", "Pendulum-v1", "--profile", "quick", "--steps", "5000",
+              "--results", str(results), check=True)
+    returns = pd.read_csv(results / "quick" / "Pendulum-v1" / "sac" / "seed-0" / "eval.csv")["return_mean"]
+    assert returns.iloc[0] < -900 and returns.iloc[-1] > -400

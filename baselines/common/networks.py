@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from contextlib import contextmanager
 from typing import Iterator
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 
@@ -19,22 +21,81 @@ def mlp(in_dim: int, hidden: tuple[int, ...], out_dim: int) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-class DeterministicActor(nn.Module):
-    """μ(s): a tanh-squashed MLP scaled to the action bounds."""
+class BoundedActor(nn.Module):
+    """An actor whose actions are offset + scale · tanh(·) inside the action bounds."""
 
-    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], low, high):
+    def __init__(self, low, high):
         super().__init__()
-        self.body = mlp(obs_dim, hidden, act_dim)
         low, high = torch.as_tensor(low, dtype=torch.float32), torch.as_tensor(high, dtype=torch.float32)
         self.register_buffer("scale", (high - low) / 2)
         self.register_buffer("offset", (high + low) / 2)
 
     def squash(self, pre_activation: torch.Tensor) -> torch.Tensor:
-        """The body's output mapped into the action bounds."""
+        """A pre-activation mapped into the action bounds."""
         return self.offset + self.scale * torch.tanh(pre_activation)
+
+
+class DeterministicActor(BoundedActor):
+    """μ(s): a tanh-squashed MLP scaled to the action bounds."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], low, high):
+        super().__init__(low, high)
+        self.body = mlp(obs_dim, hidden, act_dim)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.squash(self.body(obs))
+
+
+LOG_STD_BOUNDS = (-20.0, 2.0)
+"""Where SAC's actor clamps log σ (Stable-Baselines3's bounds): σ from 2·10⁻⁹ to e² half-ranges."""
+
+
+def squashed_gaussian_log_prob(pre_tanh: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """log π(a|s) of a = tanh(u), u ~ N(mean, exp(log_std)²), summed over the action's dimensions: the
+    Gaussian's log-density of u less log |da/du| = log(1 − tanh²u), written 2(log 2 − u − softplus(−2u)) so
+    that it stays finite where tanh u rounds to ±1. The action is in the bounds' normalised units ([−1, 1],
+    as Stable-Baselines3 measures the entropy that SAC's target −dim A refers to)."""
+    gaussian = torch.distributions.Normal(mean, log_std.exp()).log_prob(pre_tanh)
+    log_jacobian = 2.0 * (math.log(2.0) - pre_tanh - F.softplus(-2.0 * pre_tanh))
+    return (gaussian - log_jacobian).sum(dim=-1)
+
+
+class SquashedGaussianActor(BoundedActor):
+    """π(·|s): a = offset + scale · tanh(u), u ~ N(μ(s), σ(s)²), μ and log σ two heads on one ReLU trunk
+    (SAC's actor, Haarnoja et al. 2018); called, it gives the mode offset + scale · tanh(μ(s))."""
+
+    def __init__(self, obs_dim: int, act_dim: int, hidden: tuple[int, ...], low, high):
+        super().__init__(low, high)
+        self.body = nn.Sequential(mlp(obs_dim, hidden[:-1], hidden[-1]), nn.ReLU())
+        self.mean = nn.Linear(hidden[-1], act_dim)
+        self.log_std = nn.Linear(hidden[-1], act_dim)
+
+    def distribution(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """μ(s) and log σ(s), the latter clamped to LOG_STD_BOUNDS."""
+        latent = self.body(obs)
+        return self.mean(latent), self.log_std(latent).clamp(*LOG_STD_BOUNDS)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.squash(self.distribution(obs)[0])
+
+    def sample(self, obs: torch.Tensor, noise: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+        """A reparameterised draw u = μ + σ·ε (ε standard normal, drawn here where not given) as an action in
+        the bounds, and its log π."""
+        mean, log_std = self.distribution(obs)
+        pre_tanh = mean + log_std.exp() * (torch.randn_like(mean) if noise is None else noise)
+        return self.squash(pre_tanh), squashed_gaussian_log_prob(pre_tanh, mean, log_std)
+
+
+class Temperature(nn.Module):
+    """SAC's entropy temperature α, learnt as log α (so it stays positive)."""
+
+    def __init__(self, initial: float):
+        super().__init__()
+        self.log_value = nn.Parameter(torch.tensor([math.log(initial)]))
+
+    def value(self) -> torch.Tensor:
+        """α, detached: what the targets and the actor's loss weigh log π by."""
+        return self.log_value.detach().exp()
 
 
 class Critic(nn.Module):

@@ -1,9 +1,11 @@
-"""The skeleton every deterministic-actor off-policy agent shares (DDPG, TD3, active multi-step TD).
+"""The skeleton every off-policy actor-critic agent shares (DDPG, TD3, active multi-step TD, SAC).
 
-It owns acting with Gaussian exploration, the replay buffer, the training schedule and the state
-hand-over; a subclass overrides the hooks `OffPolicyAgent` lists (at the least `update`, how one gradient
-update goes, and `actor_loss`, what its actor descends; DDPG also its critic (`build_critic`: one Q
-where the default is TD3's twin), active multi-step TD its buffer, storage and sampling too).
+`OffPolicyAgent` owns the replay buffer, the training schedule, the actor's step and the target updates,
+and the state hand-over; how the actor is built and acts is a hook, so a stochastic actor (SAC's) uses
+the same skeleton as a deterministic one. `DeterministicPolicyAgent` is the deterministic actor with
+Gaussian exploration and a target copy that DDPG, TD3 and active multi-step TD share. A subclass
+overrides the hooks `OffPolicyAgent` lists (at the least `update`, how one gradient update goes, and
+`actor_loss`, what its actor descends).
 """
 
 from __future__ import annotations
@@ -42,8 +44,6 @@ class OffPolicyConfig:
     batch_size: int = param(100, "minibatch size per update", low=1)
     gamma: float = param(0.99, "discount factor", low=0, high=1)
     tau: float = param(0.005, "target network Polyak rate", low=0, high=1)
-    exploration_noise: float = param(0.1, "std of the Gaussian exploration noise, in units of the action half-range",
-                                     low=0)
     buffer_size: int = param(1_000_000, "replay capacity in transitions", low=1)
     schedule: Schedule = param(DEFAULT_SCHEDULE, "per-episode: at each episode end, one update per step of the "
                                "episode (2018 TD3 code); per-step: one update after every step")
@@ -58,15 +58,25 @@ class OffPolicyConfig:
         return self.batch_size
 
 
-class OffPolicyAgent(abc.ABC):
-    """Acts with μ(s) + N(0, σ²), stores transitions, and trains on the configured schedule.
+@dataclass(frozen=True)
+class DeterministicPolicyConfig(OffPolicyConfig):
+    exploration_noise: float = param(0.1, "std of the Gaussian exploration noise, in units of the action half-range",
+                                     low=0)
 
-    A subclass overrides these hooks (each returns what it computes):
-      build_critic() → the critic module;  build_buffer() → the replay buffer (called once, in __init__)
+
+class OffPolicyAgent(abc.ABC):
+    """Acts through its actor, stores transitions, and trains on the configured schedule.
+
+    A subclass overrides these hooks (each returns what it computes; the build hooks are called once, in
+    __init__, in this order, so that the networks' initial weights come from the seed in one order):
+      build_actor() → the actor module     build_actor_target() → its target copy, or None (SAC has none)
+      build_critic() → the critic module   build_buffer() → the replay buffer
+      policy_action(state, explore) → a    the action before clipping to the bounds (`act` clips)
       store(transition)                    after every step, in `observe`: what goes into the buffer
       sample_batch() → a batch             before every update
       update(batch) → metrics              one gradient step (loss tensors, not floats: no host sync)
-      actor_loss(batch) → loss             what update_actor_and_targets descends (DDPG's, TD3's step)
+      actor_loss(batch) → loss             what update_actor_and_targets descends, the critic frozen
+      update_targets()                     after each actor step: every target network τ toward its network
       end_episode() → metrics              the agent protocol's; the default is
                                            learn_at_episode_end(take_episode_steps())
     """
@@ -84,8 +94,8 @@ class OffPolicyAgent(abc.ABC):
         self.high = torch.as_tensor(space.high, dtype=torch.float32, device=self.device)
         self.action_scale = (self.high - self.low) / 2
         self._np_low, self._np_high = space.low.astype(np.float32), space.high.astype(np.float32)
-        self.actor = DeterministicActor(obs_dim, act_dim, config.actor_hidden, space.low, space.high).to(self.device)
-        self.actor_target = copy.deepcopy(self.actor)
+        self.actor = self.build_actor().to(self.device)
+        self.actor_target = self.build_actor_target()
         self.actor_optimizer = adam(self.actor.parameters(), config.actor_lr)
         self.critic = self.build_critic().to(self.device)
         self.critic_target = copy.deepcopy(self.critic)
@@ -96,10 +106,16 @@ class OffPolicyAgent(abc.ABC):
         self.episode_steps = 0
         self.updates = 0
         self.pending_metrics: list[dict[str, torch.Tensor]] = []
-        self.last_exploration = np.zeros(act_dim, np.float32)
-        """The exploration noise added to the last exploring action, before clipping to the bounds."""
 
     # -- construction hooks ------------------------------------------------------------------
+    @abc.abstractmethod
+    def build_actor(self) -> torch.nn.Module:
+        """The actor (moved to the device by the caller)."""
+
+    def build_actor_target(self) -> torch.nn.Module | None:
+        """A target copy of the actor, τ-averaged after each actor step (None: the algorithm has none)."""
+        return copy.deepcopy(self.actor)
+
     def build_critic(self) -> torch.nn.Module:
         return TwinCritic(self.obs_dim, self.act_dim, self.config.critic_hidden)
 
@@ -114,12 +130,12 @@ class OffPolicyAgent(abc.ABC):
     @torch.no_grad()
     def act(self, obs: np.ndarray, explore: bool) -> np.ndarray:
         state = torch.as_tensor(obs, dtype=torch.float32, device=self.device).reshape(1, -1)
-        action = self.actor(state)[0].cpu().numpy()
-        if explore:
-            noise = self.rng.normal(0.0, self.config.exploration_noise, size=action.shape)
-            self.last_exploration = noise.astype(np.float32) * ((self._np_high - self._np_low) / 2)
-            action = action + self.last_exploration
-        return np.clip(action, self._np_low, self._np_high).astype(np.float32)
+        return np.clip(self.policy_action(state, explore), self._np_low, self._np_high).astype(np.float32)
+
+    @abc.abstractmethod
+    def policy_action(self, state: torch.Tensor, explore: bool) -> np.ndarray:
+        """The action for one state (a 1 × obs_dim tensor), exploring or not, before clipping to the bounds;
+        exploration noise drawn from `self.rng`, whose state the checkpoint carries."""
 
     def observe(self, transition: Transition) -> None:
         self.store(transition)
@@ -170,18 +186,23 @@ class OffPolicyAgent(abc.ABC):
         """One gradient step on `batch`; returns loss tensors (not floats: no host sync here)."""
 
     def update_actor_and_targets(self, batch: Batch) -> torch.Tensor:
-        """One actor step down `actor_loss` (the critic frozen), then both target networks τ toward their
-        networks; returns the actor's loss. The deterministic policy gradient's step, as DDPG and TD3 take it."""
+        """One actor step down `actor_loss` (the critic frozen), then `update_targets`; returns the actor's
+        loss. The step DDPG, TD3 and SAC take (SAC's loss holds its log π and temperature)."""
         with frozen(self.critic):
             actor_loss = self.actor_loss(batch)
         gradient_step(self.actor_optimizer, actor_loss)
-        soft_update(self.critic_target, self.critic, self.config.tau)
-        soft_update(self.actor_target, self.actor, self.config.tau)
+        self.update_targets()
         return actor_loss.detach()
+
+    def update_targets(self) -> None:
+        """The critic's target, then the actor's where there is one, τ toward their networks."""
+        soft_update(self.critic_target, self.critic, self.config.tau)
+        if self.actor_target is not None:
+            soft_update(self.actor_target, self.actor, self.config.tau)
 
     @abc.abstractmethod
     def actor_loss(self, batch: Batch) -> torch.Tensor:
-        """The actor's loss on `batch` (DDPG's −Q, TD3's −Q1), called with the critic frozen."""
+        """The actor's loss on `batch` (DDPG's −Q, TD3's −Q1, SAC's α log π − min Q), the critic frozen."""
 
     def policy_modules(self) -> dict[str, torch.nn.Module]:
         """What acting without exploration needs (stored alone as the run's policy.pt)."""
@@ -189,8 +210,8 @@ class OffPolicyAgent(abc.ABC):
 
     # -- state -------------------------------------------------------------------------------
     def modules(self) -> dict[str, torch.nn.Module | torch.optim.Optimizer]:
-        return {"actor": self.actor, "actor_target": self.actor_target, "critic": self.critic,
-                "critic_target": self.critic_target, "actor_optimizer": self.actor_optimizer,
+        return {"actor": self.actor, **({"actor_target": self.actor_target} if self.actor_target is not None else {}),
+                "critic": self.critic, "critic_target": self.critic_target, "actor_optimizer": self.actor_optimizer,
                 "critic_optimizer": self.critic_optimizer}
 
     def state_dict(self) -> dict:
@@ -207,3 +228,28 @@ class OffPolicyAgent(abc.ABC):
         for name, value in state["counters"].items():
             setattr(self, name, value)
 
+
+
+class DeterministicPolicyAgent(OffPolicyAgent):
+    """μ(s), tanh-squashed to the bounds, exploring with μ(s) + N(0, σ²) (σ: `exploration_noise` half-ranges),
+    and a target copy of the actor: DDPG's, TD3's and active multi-step TD's actor."""
+
+    Config = DeterministicPolicyConfig
+
+    def __init__(self, config: DeterministicPolicyConfig, info: EnvInfo):
+        super().__init__(config, info)
+        self.last_exploration = np.zeros(self.act_dim, np.float32)
+        """The exploration noise added to the last exploring action, before clipping to the bounds."""
+
+    def build_actor(self) -> torch.nn.Module:
+        space = self.info.action_space
+        return DeterministicActor(self.obs_dim, self.act_dim, self.config.actor_hidden, space.low, space.high)
+
+    @torch.no_grad()
+    def policy_action(self, state: torch.Tensor, explore: bool) -> np.ndarray:
+        action = self.actor(state)[0].cpu().numpy()
+        if explore:
+            noise = self.rng.normal(0.0, self.config.exploration_noise, size=action.shape)
+            self.last_exploration = noise.astype(np.float32) * ((self._np_high - self._np_low) / 2)
+            action = action + self.last_exploration
+        return action

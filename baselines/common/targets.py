@@ -20,6 +20,12 @@ def clipped_double_q_target(reward: torch.Tensor, terminated: torch.Tensor, next
     return reward + gamma * (1.0 - terminated) * torch.minimum(next_q1, next_q2)
 
 
+def soft_q_target(reward: torch.Tensor, terminated: torch.Tensor, next_q1: torch.Tensor, next_q2: torch.Tensor,
+                  next_log_prob: torch.Tensor, temperature: torch.Tensor, gamma: float) -> torch.Tensor:
+    """SAC's target y = r + γ (1 − terminated) (min(Q'₁, Q'₂)(s', a') − α log π(a'|s')), a' ~ π(·|s')."""
+    return reward + gamma * (1.0 - terminated) * (torch.minimum(next_q1, next_q2) - temperature * next_log_prob)
+
+
 def one_step_target(reward: torch.Tensor, terminated: torch.Tensor, next_q: torch.Tensor,
                     gamma: float) -> torch.Tensor:
     """DDPG's target y = r + γ (1 − terminated) Q'(s', μ'(s'))."""

@@ -30,6 +30,7 @@ def _algorithms(args) -> int:
     row whose agent cannot be imported is named on stderr (exit 2) after the others are listed."""
     from suite.cli.common import errors
     from suite.methods.registry import algorithm, algorithms
+    from suite.run.runner import PRECEDENCE
     chosen = [algorithm(args.name)] if args.name else list(algorithms().values())
     broken = []
     if not (args.full or args.name):
@@ -51,7 +52,7 @@ def _algorithms(args) -> int:
                 broken.append(str(error))
                 continue
             fields = Table("field", "type", "default", "help", title=f"{entry.name} ({entry.kind}): {entry.summary}",
-                           title_justify="left")
+                           title_justify="left", caption=PRECEDENCE, caption_justify="left")
             for name, kind, default, text in described:
                 fields.add_row(name, kind, json.dumps(list(default) if isinstance(default, tuple) else default), text)
             console.print(fields)

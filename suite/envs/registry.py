@@ -198,8 +198,12 @@ def with_env_kwargs(spec: EnvSpec, kwargs: dict) -> EnvSpec:
     return updated
 
 
-def plan_env(env_id: str, prof: Profile | str, budget: int | None = None) -> EnvPlan:
-    """Resolve budget, evaluation schedule and random-start steps for one env under one profile."""
+def plan_env(env_id: str, prof: Profile | str, budget: int | None = None, random_steps: int | None = None) -> EnvPlan:
+    """Resolve budget, evaluation schedule and random-start steps for one env under one profile.
+
+    The random warm-up is the algorithm's where its config declares one (`random_steps`, after the
+    profile's `set`, a variant's and `--set` overrides, in that order), else the environment's (envs.toml);
+    a profile's `random_steps` caps either (it keeps short profiles short)."""
     spec = env_spec(env_id)
     prof = profile(prof) if isinstance(prof, str) else prof
     discrete = spec.kind == "discrete"
@@ -210,7 +214,8 @@ def plan_env(env_id: str, prof: Profile | str, budget: int | None = None) -> Env
         raise UsageError(f"the budget must be a positive number of {spec.budget_unit}, got {budget}")
     eval_every = (prof.eval_every_episodes if discrete else prof.eval_every_steps) or spec.eval_every
     eval_episodes = prof.eval_episodes or spec.eval_episodes
-    random_steps = spec.random_steps if prof.random_steps is None else min(spec.random_steps, prof.random_steps)
+    declared = spec.random_steps if random_steps is None else random_steps
+    random_steps = declared if prof.random_steps is None else min(declared, prof.random_steps)
     if prof.max_episode_steps is not None:
         limit = spec.max_episode_steps if spec.max_episode_steps is not None else (
             gym.spec(env_id).max_episode_steps if env_id in gym.registry else None)

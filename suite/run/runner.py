@@ -41,6 +41,12 @@ def resolve_device(device: str) -> str:
     return device
 
 
+PRECEDENCE = ("a field's value: its default here, then the profile's `set`, then the method's (a variant's) "
+              "overrides, then `--set`, each replacing the one before; the random warm-up is `random_steps` where "
+              "the algorithm has that field, else the environment's, capped by the profile's `random_steps`")
+"""The one rule `build_spec` applies, as `suite list algos NAME` states it."""
+
+
 def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile | str = DEFAULT_PROFILE, *,
                steps: int | None = None, episodes: int | None = None, overrides: dict | None = None,
                device: str = "cpu", threads: int = 1, checkpoint_every_s: float = 60.0,
@@ -63,13 +69,13 @@ def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile 
         raise UsageError(f"{env} is discrete and budgets in episodes: use --episodes, not --steps")
     if episodes is not None and kind == "continuous":
         raise UsageError(f"{env} is continuous and budgets in steps: use --steps, not --episodes")
-    plan = plan_env(env, prof, steps if steps is not None else episodes)
-    if env_kwargs:
-        plan = dataclasses.replace(plan, spec=with_env_kwargs(plan.spec, env_kwargs))
     agent_class = entry.agent_class()
     fields = {f.name for f in dataclasses.fields(agent_class.Config)}
     profile_defaults = {key: value for key, value in prof.set.items() if key in fields}
     config = cfg.with_overrides(agent_class.Config(), {**profile_defaults, **method.overrides, **(overrides or {})})
+    plan = plan_env(env, prof, steps if steps is not None else episodes, getattr(config, "random_steps", None))
+    if env_kwargs:
+        plan = dataclasses.replace(plan, spec=with_env_kwargs(plan.spec, env_kwargs))
     _check_learns_within(config, plan, env)
     return RunSpec(key=RunKey(prof.name, env, method.name, seed), plan=plan, agent_class=agent_class,
                    config=config, method=method, device=resolve_device(device), threads=threads,

@@ -68,7 +68,7 @@ def test_any_gymnasium_id_runs_with_a_budget_from_the_command_line(results):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--algo", "sac", "--env", "Hopper-v5"], "unknown algorithm 'sac'"),
+    (["--algo", "no-such-algorithm", "--env", "Hopper-v5"], "unknown algorithm 'no-such-algorithm'"),
     (["--algo", "td3", "--env", "Hopper-v99"], "unknown environment 'Hopper-v99'"),
     (["--algo", "td3", "--env", "Hopper-v5", "--profile", "huge"], "unknown profile 'huge'"),
     (["--algo", "td3", "--env", "Hopper-v5", "--set", "learning_rate=3"], "unknown config key"),

@@ -67,7 +67,7 @@ def test_a_plain_report_after_a_plain_run_shows_that_run(tmp_path):
 
 
 def test_experiment_files_name_the_bad_entry_and_the_valid_choices(tmp_path):
-    cases = [('[[matrix]]\nenvs = ["Hopper-v5"]\nmethods = ["sac"]\n', "unknown method"),
+    cases = [('[[matrix]]\nenvs = ["Hopper-v5"]\nmethods = ["no-such-algorithm"]\n', "unknown method"),
              ('[[matrix]]\nenvs = ["Hopper-v5"]\nmethods = ["dqn"]\n', "cannot run on Hopper-v5"),
              ('profile = "huge"\n[[matrix]]\nenvs = ["Hopper-v5"]\nmethods = ["td3"]\n', "unknown profile"),
              ('colour = 1\n', "unknown key"),

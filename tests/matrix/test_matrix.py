@@ -46,7 +46,7 @@ def test_dry_run_lists_every_pairing_and_writes_nothing(results):
 
 
 def test_bad_matrix_filters_exit_2(results):
-    for args, message in [(["--algos", "sac"], "unknown method"), (["--envs", "Pong-v5"], "unknown environment"),
+    for args, message in [(["--algos", "no-such-algorithm"], "unknown method"), (["--envs", "Pong-v5"], "unknown environment"),
                           (["--algos", "td3", "--envs", "CartPole-v1"], "leave no run"),
                           (["--set", "nonsense=1"], "unknown config key"),
                           (["--threads", "0"], "threads must be >= 1")]:
