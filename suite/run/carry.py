@@ -49,8 +49,9 @@ SHUFFLED = "byteshuffle-chunks"
 """The encoding of a `.npy` file: its header as the member `run/<path>`, then its rows in chunks of CHUNK_ROWS,
 each the member `run/<path>#<i>` with its values' bytes grouped by position (byte-shuffled)."""
 CHUNK_ROWS = 16_384
-"""Rows per chunk: a replay buffer only grows between two carries of a run, so its earlier chunks pack to the
-same bytes, and git stores a carried file replaced by a later one as little more than its new chunks."""
+"""Rows per chunk: shuffling and compressing one chunk at a time keeps a copy of one chunk in memory, not of the
+whole buffer. (It does not make git store a carried file replaced by a later one as only its new chunks: measured,
+git kept both whole; docs/reproducibility.md.)"""
 MAX_CHUNKS = 100_000
 MAX_PACK_BYTES = 16 * 2**30
 MAX_FILE_BYTES = 16 * 2**30
