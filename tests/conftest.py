@@ -148,3 +148,11 @@ def assert_kill_and_resume_is_exact(algo: str, tmp_path: Path, extra: tuple[str,
     train_columns = ["episode", "step", "return", "length"]
     pd.testing.assert_frame_equal(pd.read_csv(run_dir(killed, algo) / "episodes.csv")[train_columns],
                                   pd.read_csv(run_dir(straight, algo) / "episodes.csv")[train_columns])
+
+
+def smoke_pairings() -> int:
+    """The paper experiment's runs under the smoke profile, counted from the registry and the experiment."""
+    from suite.matrix import experiment
+    from suite.matrix.plan import planned_cells
+    return len(set((env, method, seed) for _, env, method, seed in
+                   planned_cells(experiment.load("paper").with_profile("smoke"))))

@@ -100,7 +100,7 @@ def test_an_algorithm_joins_the_suite_with_one_module_and_one_registry_row(tmp_p
     assert "td3-twin (continuous): a test's algorithm" in fields and "exploration_noise" in fields
     planned = suite_cli("run", "--all", "--profile", "smoke", "--dry-run", "--results", str(results), cwd=repo,
                         check=True).stdout
-    from test_matrix import smoke_pairings
+    from conftest import smoke_pairings
     assert "td3-twin" not in planned and f"{smoke_pairings()} runs" in planned
     suite_cli("run", "--all", "--experiment", "twin", "--results", str(results), cwd=repo, check=True)
     curve = pd.read_csv(results / "smoke" / "InvertedPendulum-v5" / "td3-twin" / "seed-0" / "eval.csv")
@@ -286,3 +286,16 @@ def test_a_figure_kind_joins_by_one_registry_row(tmp_path, monkeypatch):
     build_report(tmp_path / "results", chosen, tmp_path / "report")
     assert (tmp_path / "report" / "fig_scatter.png").stat().st_size > 0
     assert "1 final scores scattered" in (tmp_path / "report" / "README.md").read_text()
+
+
+def test_no_test_module_imports_another():
+    """Shared helpers live in conftest.py and tests/agents.py: a test module importing another runs (and
+    collects) that module's tests' setup for nothing, and ties one file's rewrite to the other's."""
+    found = []
+    for path in sorted((ROOT / "tests").rglob("test_*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [node.module or ""] if isinstance(node, ast.ImportFrom) else \
+                [alias.name for alias in node.names] if isinstance(node, ast.Import) else []
+            found += [f"{path.relative_to(ROOT)}:{node.lineno} imports {name}" for name in names
+                      if name.split(".")[-1].startswith("test_")]
+    assert not found, "\n".join(found)

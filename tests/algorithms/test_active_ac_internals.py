@@ -9,7 +9,7 @@ import torch
 
 from algorithms.selection import argmax_in_intervals, selection_score
 from algorithms.thinning import gaps_and_accumulated_rewards
-from test_ac_step_schedule import agent_of, transition
+from agents import discrete_agent as agent_of, transition
 
 pytestmark = pytest.mark.pinned
 

@@ -1,7 +1,7 @@
 """Active multi-step TD: the target gathered from a thinned replay, by hand; and K = 1, l = 1, b ≡ 1
 reducing exactly to TD3."""
 
-from pathlib import Path
+from agents import AMTD_GAMMA as GAMMA, agent_with_two_episodes, constant_critic, targets
 
 import gymnasium as gym
 import numpy as np
@@ -13,35 +13,6 @@ from algorithms.amtd import AMTD, AMTDConfig
 from algorithms.thinning import gaps_and_accumulated_rewards
 from conftest import SMALL_NETS, suite_cli
 from suite.core.agent import EnvInfo
-
-GAMMA = 0.5
-
-
-def constant_critic(critic, value):
-    with torch.no_grad():
-        for p in critic.parameters():
-            p.zero_()
-        critic.body[-1].bias.fill_(value)
-
-
-def agent_with_two_episodes(tmp_path: Path, **overrides) -> AMTD:
-    """Q'₁ ≡ 2, Q'₂ ≡ 4 (min 2, mean 3); episode 1 (terminated): tuples 0-2; episode 2 (truncated): 3-4."""
-    info = EnvInfo(gym.spaces.Box(-1, 1, (2,)), gym.spaces.Box(-1, 1, (1,)), 0, 0, "cpu", tmp_path)
-    config = AMTDConfig(gamma=GAMMA, lookahead=3, critic_hidden=(1,), actor_hidden=(4,), **overrides)
-    agent = AMTD(config, info)
-    constant_critic(agent.critic_target.critic1, 2.0)
-    constant_critic(agent.critic_target.critic2, 4.0)
-    rows = [  # action, terminated, G, Δ, episode, episode terminated
-        (1.0, 0, 1.5, 2, 1, 1), (0.0, 0, 1.75, 3, 1, 1), (1.0, 1, 1.0, 1, 1, 1),
-        (0.0, 0, 1.5, 2, 2, 0), (0.0, 0, 1.5, 2, 2, 0)]
-    for action, terminated, g, gap, episode, episode_terminated in rows:
-        agent.buffer.add(obs=np.zeros(2), action=[action], reward=1.0, next_obs=np.zeros(2), terminated=terminated,
-                         accumulated=g, gap=gap, episode=episode, episode_terminated=episode_terminated)
-    return agent
-
-
-def targets(agent: AMTD) -> torch.Tensor:
-    return agent.critic_target_values(agent.buffer.sequences(torch.arange(5), agent.config.lookahead)).values
 
 
 def test_adaptive_target_with_termination_and_truncation_inside_the_lookahead(tmp_path):
@@ -117,8 +88,9 @@ def test_bad_method_settings_are_refused(results):
     assert result.returncode == 2 and "out of range" in result.stderr
     assert not results.exists()
 
-
 @pytest.mark.parametrize("selection", ["score", "random", "first"])
+
+
 def test_amtd_runs_and_logs_its_diagnostics(selection, results):
     suite_cli("run", "--algo", "amtd", "--env", "InvertedPendulum-v5", "--profile", "smoke", "--steps", "600",
               "--results", str(results), "--set", *SMALL_NETS, f"selection={selection}",

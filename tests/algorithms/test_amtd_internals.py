@@ -10,8 +10,7 @@ import torch.nn.functional as F
 
 from algorithms.adaptive_target import adaptive_target, multi_step_backups
 from suite.core.agent import EnvInfo
-from test_amtd import agent_with_two_episodes, targets
-from test_updates import BOX, OBS, agent_of, transitions
+from agents import BOX, OBS, agent_with_two_episodes, continuous_agent as agent_of, targets, transitions
 
 pytestmark = pytest.mark.pinned
 

@@ -8,7 +8,7 @@ import torch
 
 from algorithms.selection import IntervalSelector, argmax_in_intervals, selection_score
 from baselines.common.batch import Batch
-from test_updates import ACT, OBS, agent_of, transitions
+from agents import ACT, OBS, continuous_agent as agent_of, transitions
 
 pytestmark = pytest.mark.pinned
 
@@ -165,6 +165,6 @@ def test_amtd_refuses_a_gaussian_policy_term_without_exploration_noise_and_only_
 @pytest.mark.parametrize("updates, expected", [("selected", 2), ("steps", 5)])
 def test_active_acs_episode_schedule_takes_its_updates_from_the_kept_or_all_steps(updates, expected, tmp_path):
     """Catches: the two settings swapped, or the batches counted with the wrong division."""
-    from test_ac_step_schedule import agent_of as discrete_agent
+    from agents import discrete_agent
     agent = discrete_agent("active-ac", tmp_path, schedule="episode", updates=updates, batch_size=2, epochs=1)
     assert agent.gradient_steps(episode_length=10, kept=4) == expected

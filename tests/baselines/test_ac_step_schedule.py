@@ -1,39 +1,10 @@
 """The actor-critic's per-step schedule (the paper's vanilla actor-critic): the TD(0) target and advantage
 by hand, which networks change at each step, the target critic's τ, and active-ac's per-interval update."""
 
-import gymnasium as gym
-import numpy as np
 import pytest
 import torch
 
-from baselines.common.batch import Batch
-from suite.core import config as cfg
-from suite.core.agent import EnvInfo, Transition
-from suite.methods.registry import algorithm
-
-OBS = 4
-
-
-def agent_of(algo: str, tmp_path, **overrides):
-    entry = algorithm(algo)
-    config = cfg.with_overrides(entry.config_class()(), {"hidden": [8], **overrides})
-    info = EnvInfo(observation_space=gym.spaces.Box(0, 1, (OBS,), np.float32), action_space=gym.spaces.Discrete(3),
-                   random_steps=0, seed=0, device="cpu", workdir=tmp_path)
-    torch.manual_seed(0)
-    return entry.agent_class()(config, info)
-
-
-def constant(module: torch.nn.Module, value: float) -> None:
-    """Every weight 0 and the output bias `value`: V(s) = value for every s."""
-    with torch.no_grad():
-        for parameter in module.parameters():
-            parameter.zero_()
-        list(module.parameters())[-1].fill_(value)
-
-
-def transition(t: int, terminated: bool = False) -> Transition:
-    obs = np.eye(OBS, dtype=np.float32)[t % OBS]
-    return Transition(obs, t % 3, 0.5, np.eye(OBS, dtype=np.float32)[(t + 1) % OBS], terminated, False)
+from agents import constant, discrete_agent as agent_of, hand_set, transition
 
 
 def snapshot(module: torch.nn.Module) -> list[torch.Tensor]:
@@ -42,14 +13,6 @@ def snapshot(module: torch.nn.Module) -> list[torch.Tensor]:
 
 def changed(before: list[torch.Tensor], module: torch.nn.Module) -> bool:
     return any(not torch.equal(a, b) for a, b in zip(before, module.parameters()))
-
-
-def hand_set(agent) -> Batch:
-    """V ≡ 2, V' ≡ 1, and two transitions of reward 0.5, the second one terminal."""
-    constant(agent.nets.critic, 2.0)
-    constant(agent.nets.critic_target, 1.0)
-    return Batch(obs=torch.eye(OBS)[:2], action=torch.tensor([0, 1]), reward=torch.tensor([0.5, 0.5]),
-                 next_obs=torch.eye(OBS)[1:3], terminated=torch.tensor([0.0, 1.0]))
 
 
 def test_the_td0_target_and_advantage_by_hand(tmp_path):
@@ -96,8 +59,9 @@ def test_the_episode_schedule_learns_nothing_until_the_episode_ends(tmp_path):
     agent.end_episode()
     assert changed(actor, agent.nets.actor)
 
-
 @pytest.mark.parametrize("updates, steps_per_interval", [("selected", 1), ("steps", 4)])
+
+
 def test_active_ac_on_the_step_schedule_learns_once_per_interval_from_its_kept_step(updates, steps_per_interval,
                                                                                      tmp_path):
     agent = agent_of("active-ac", tmp_path, schedule="step", intervals=[4], updates=updates)

@@ -10,7 +10,7 @@ import torch.nn.functional as F
 from baselines.ac import actor_critic_update
 from baselines.common.metrics import mean_metrics
 from baselines.common.networks import DeterministicActor, adam
-from test_ac_step_schedule import agent_of, hand_set, transition
+from agents import discrete_agent as agent_of, hand_set, transition
 
 pytestmark = pytest.mark.pinned
 
@@ -77,7 +77,7 @@ def test_ddpg_regresses_on_its_target_networks_one_step_value_and_steps_the_acto
     import copy
 
     from baselines.common.batch import Batch
-    from test_updates import OBS as OBS_C, agent_of as continuous_agent
+    from agents import OBS as OBS_C, continuous_agent
     agent = continuous_agent("ddpg", tmp_path, gamma=0.5, actor_lr=1e-4)
     with torch.no_grad():                                          # online ≠ target networks
         for p in [*agent.critic.parameters(), *agent.actor.parameters()]:
@@ -107,7 +107,7 @@ def test_ddpg_regresses_on_its_target_networks_one_step_value_and_steps_the_acto
 
 
 def reinforce_agent(tmp_path, **overrides):
-    from test_ac_step_schedule import agent_of as discrete_agent
+    from agents import discrete_agent
     return discrete_agent("reinforce", tmp_path, **overrides)
 
 
@@ -153,7 +153,7 @@ def test_dqn_regresses_its_q_of_the_taken_action_on_the_target_networks_max(tmp_
     """Catches: the online network in the target, the max replaced, the taken action's Q not the one
     regressed, or a metric under another name."""
     from baselines.common.batch import Batch
-    from test_ac_step_schedule import agent_of as discrete_agent
+    from agents import discrete_agent
     agent = discrete_agent("dqn", tmp_path, gamma=0.5)
     with torch.no_grad():
         for p in agent.q.parameters():
@@ -170,7 +170,7 @@ def test_dqn_regresses_its_q_of_the_taken_action_on_the_target_networks_max(tmp_
 
 
 def discrete(algo, tmp_path, **overrides):
-    from test_ac_step_schedule import agent_of as discrete_agent
+    from agents import discrete_agent
     return discrete_agent(algo, tmp_path, **overrides)
 
 
@@ -215,7 +215,7 @@ def test_dqn_explores_from_its_own_seed_only_when_asked_and_logs_its_epsilon(tmp
 
 def test_off_policy_metrics_are_the_mean_of_the_updates_that_report_them(tmp_path):
     """Catches: a metric summed, subtracted or counted wrongly over an episode's updates."""
-    from test_updates import agent_of as continuous_agent
+    from agents import continuous_agent
     agent = continuous_agent("td3", tmp_path)
     values = iter([{"a": torch.tensor(1.0), "b": torch.tensor(4.0)}, {"a": torch.tensor(2.0)},
                    {"a": torch.tensor(6.0), "b": torch.tensor(8.0)}])

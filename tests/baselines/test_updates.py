@@ -9,36 +9,13 @@ import numpy as np
 import pytest
 import torch
 
+from agents import ACT, OBS, continuous_agent as agent_of, transitions
 from baselines.common.batch import Batch
 from baselines.common.networks import gradient_step, soft_update
 from baselines.common.replay import ReplayBuffer
-from suite.core import config as cfg
-from suite.core.agent import EnvInfo, Transition
-from suite.methods.registry import algorithm
+from suite.core.agent import Transition
 
 pytestmark = pytest.mark.pinned
-
-OBS, ACT = 3, 2
-BOX = gym.spaces.Box(-2.0, 2.0, (ACT,), np.float32)          # a half-range of 2: a forgotten scale shows
-
-
-def agent_of(algo: str, tmp_path, space=BOX, obs_dim=OBS, **overrides):
-    entry = algorithm(algo)
-    small = {"actor_hidden": [8], "critic_hidden": [8], "batch_size": 4} if entry.kind == "continuous" else {}
-    config = cfg.with_overrides(entry.config_class()(), {**small, **overrides})
-    info = EnvInfo(observation_space=gym.spaces.Box(-1, 1, (obs_dim,), np.float32), action_space=space,
-                   random_steps=0, seed=0, device="cpu", workdir=tmp_path / algo, max_transitions=64)
-    torch.manual_seed(0)
-    return entry.agent_class()(config, info)
-
-
-def transitions(count: int, truncate_last: bool = False, terminate_last: bool = False, seed: int = 0):
-    rng = np.random.default_rng(seed)
-    for t in range(count):
-        last = t == count - 1
-        yield Transition(rng.uniform(-1, 1, OBS).astype(np.float32), rng.uniform(-2, 2, ACT).astype(np.float32),
-                         float(rng.normal()), rng.uniform(-1, 1, OBS).astype(np.float32),
-                         terminated=terminate_last and last, truncated=truncate_last and last)
 
 
 def parameters(module: torch.nn.Module) -> list[torch.Tensor]:
@@ -48,8 +25,9 @@ def parameters(module: torch.nn.Module) -> list[torch.Tensor]:
 def same(a: list[torch.Tensor], b: list[torch.Tensor]) -> bool:
     return all(torch.equal(x, y) for x, y in zip(a, b))
 
-
 @pytest.mark.parametrize("algo", ["td3", "amtd"])
+
+
 def test_td3_updates_the_actor_and_both_targets_every_second_update_and_the_targets_by_tau(algo, tmp_path):
     """Catches: a policy delay of 1, targets updated every step, or a τ applied the wrong way round."""
     agent = agent_of(algo, tmp_path, intervals=[1], lookahead=1) if algo == "amtd" else agent_of(algo, tmp_path)
@@ -132,8 +110,9 @@ def test_the_actor_step_raises_the_first_critics_value_of_its_action(tmp_path):
     after = critic.q1(obs, agent.actor(obs)).mean().item()
     assert after > before and metrics["losses/actor"].item() == pytest.approx(-before, abs=1e-5)
 
-
 @pytest.mark.parametrize("delay, actor_updates", [(2, [2, 4, 6]), (3, [3, 6])])
+
+
 def test_the_actor_is_updated_on_every_policy_delay_th_critic_update(delay, actor_updates, tmp_path):
     """Catches: a delay counted from the wrong update ((u − 1) % d is (u + 1) % d for d = 2, not for 3)."""
     agent = agent_of("td3", tmp_path, policy_delay=delay)
@@ -183,8 +162,9 @@ def test_the_td3_critic_target_is_r_plus_gamma_min_of_the_twin_targets_at_the_sm
     expected = batch.reward + agent.config.gamma * (1 - batch.terminated) * torch.minimum(q1, q2)
     torch.testing.assert_close(target, expected)
 
-
 @pytest.mark.parametrize("algo", ["td3", "ddpg"])
+
+
 def test_a_truncation_is_stored_as_not_terminal_and_a_termination_as_terminal(algo, tmp_path):
     """Catches: `terminated or truncated` stored as the termination flag."""
     agent = agent_of(algo, tmp_path)

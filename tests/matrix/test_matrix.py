@@ -11,7 +11,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from conftest import ROOT, suite_cli
+from conftest import ROOT, smoke_pairings, suite_cli
 
 SMALL = ["--set", "actor_hidden=[32,32]", "critic_hidden=[32,32]", "hidden=[16]"]  # keys apply where they exist
 MATRIX = ["run", "--all", "--profile", "smoke", "--algos", "td3,ac", "--envs", "InvertedPendulum-v5,CartPole-v1",
@@ -27,14 +27,6 @@ def run_dir(results: Path, env: str, algo: str, seed: int) -> Path:
 def status(results: Path, key) -> dict:
     path = run_dir(results, *key) / "status.json"
     return json.loads(path.read_text()) if path.exists() else {}
-
-
-def smoke_pairings() -> int:
-    """The paper experiment's runs under the smoke profile, counted from the registry and the experiment."""
-    from suite.matrix import experiment
-    from suite.matrix.plan import planned_cells
-    return len(set((env, method, seed) for _, env, method, seed in
-                   planned_cells(experiment.load("paper").with_profile("smoke"))))
 
 
 def test_dry_run_lists_every_pairing_and_writes_nothing(results):
