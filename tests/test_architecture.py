@@ -299,3 +299,33 @@ def test_no_test_module_imports_another():
             found += [f"{path.relative_to(ROOT)}:{node.lineno} imports {name}" for name in names
                       if name.split(".")[-1].startswith("test_")]
     assert not found, "\n".join(found)
+
+
+def _runtime_imports(path: Path) -> list[tuple[int, str]]:
+    """(line, module) of every import that runs: `if TYPE_CHECKING:` blocks (types for annotations) left out."""
+    tree = ast.parse(path.read_text())
+    typing_only = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If)
+                   and getattr(node.test, "id", None) == "TYPE_CHECKING" for n in ast.walk(node)}
+    found = []
+    for node in ast.walk(tree):
+        if id(node) in typing_only:
+            continue
+        if isinstance(node, ast.ImportFrom):
+            found += [(node.lineno, node.module or "")]
+        elif isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names]
+    return found
+
+
+def test_report_sections_import_no_other_section_and_the_power_analysis_reads_no_store():
+    """A section renders what suite.report.findings (or its own module) computes; one that imports another
+    section couples their order and computes twice. The power analysis takes its record's scores and run
+    costs, never the planner or the stores (issue 54)."""
+    sections = ROOT / "suite" / "report" / "sections"
+    crossing = [f"{path.name}:{line} imports {module}" for path in sorted(sections.glob("*.py"))
+                for line, module in _runtime_imports(path) if module.startswith("suite.report.sections.")]
+    assert not crossing, "\n".join(crossing)
+    power = [f"power.py:{line} imports {module}" for line, module in
+             _runtime_imports(ROOT / "suite" / "report" / "power.py")
+             if module.startswith(("suite.matrix", "suite.run"))]
+    assert not power, "\n".join(power)

@@ -43,7 +43,7 @@ def run(args) -> int:
     if args.calibrate is not None:
         return _calibrate(args, chosen, scores, simulations, stored)
     table = power.analyse(scores, power.questions(chosen, scores), args.max_seeds, args.target,
-                          power.hours_per_run(chosen, stored.stores), simulations)
+                          stored.run_hours, simulations)
     if table.empty:
         raise UsageError(f"experiment {chosen.name!r} has no claims, comparisons or factorial to analyse")
     if args.format == "json":

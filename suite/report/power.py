@@ -23,16 +23,17 @@ resamples (the report's own uses `compare.BOOTSTRAP`), the rank test is the repo
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cache
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
-from suite.matrix.experiment import Experiment
 from suite.report import compare, factorial
 from suite.report.metrics import of_method
+
+if TYPE_CHECKING:                                   # a type only: the power analysis reads what it is given
+    from suite.matrix.experiment import Experiment
 
 SIMULATIONS = 500
 """Simulated families per number of seeds: the power's standard error is at most 0.5/√500 ≈ 0.022."""
@@ -135,20 +136,6 @@ def questions(experiment: Experiment, scores: pd.DataFrame) -> list[Question]:
         asked += [Question("factorial effects", env, method, baseline)
                   for env, method, baseline in factorial.effect_tests(experiment.factorial)]
     return asked
-
-
-def hours_per_run(experiment: Experiment, stores: list[Path]) -> Callable[[str, str], float]:
-    """(env, method) → core-hours of one run at the experiment's budget, at the dry-run's rates (the median
-    of the stored finished runs of that pairing, else the fallbacks `plan.rate_of` names)."""
-    from suite.matrix import plan
-    from suite.run.runner import build_spec
-    rates = pd.concat([plan.measured_rates(results) for results in stores], ignore_index=True)
-
-    @cache
-    def hours(env: str, method: str) -> float:
-        spec = build_spec(experiment.methods[method], env, 0, experiment.profile)
-        return spec.plan.budget / plan.rate_of(rates, spec)[0] / 3600
-    return hours
 
 
 def _scores(scores: pd.DataFrame, env: str, method: str) -> np.ndarray:
@@ -278,13 +265,13 @@ REPORT_TARGET, REPORT_MAX_SEEDS = 0.8, 10
 """What the report's section asks: power 0.8 within 10 seeds a method (`suite power` asks for more)."""
 
 
-def section(experiment: Experiment, scores: pd.DataFrame, stores: list[Path], display: dict[str, str],
+def section(experiment: Experiment, scores: pd.DataFrame, run_hours, display: dict[str, str],
             env_names: dict[str, str], out: Path) -> tuple[list[str], list[Path]]:
     """The report's "What more seeds would resolve" section and power.csv (a column per number of seeds)."""
     asked = questions(experiment, scores)
     if not asked:
         return [], []
-    table = analyse(scores, asked, REPORT_MAX_SEEDS, REPORT_TARGET, hours_per_run(experiment, stores))
+    table = analyse(scores, asked, REPORT_MAX_SEEDS, REPORT_TARGET, run_hours)
     wide = table.drop(columns="power_at").join(pd.DataFrame(
         [{f"power_at_{n}": p for n, p in row.items()} for row in table.power_at], index=table.index))
     wide.to_csv(out / "power.csv", index=False)

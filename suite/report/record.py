@@ -16,7 +16,7 @@ from suite.core.errors import UsageError
 from suite.core.names import markdown_cell, one_line
 from suite.envs.registry import env_spec, plan_env
 from suite.matrix.experiment import DEFAULT_EXPERIMENT, Experiment
-from suite.matrix.plan import planned_cells
+from suite.matrix.plan import measured_rates, planned_cells, rate_of
 from suite.methods.registry import algorithm, algorithms
 from suite.report import aggregate, figures
 from suite.report.metrics import of_method
@@ -148,6 +148,18 @@ class Record:
         (its `FIGURE_COLUMNS`), None where it declares none."""
         agent = algorithm(self.experiment.methods[method].algo).agent_class()
         return getattr(agent, "FIGURE_COLUMNS", {}).get(figure)
+
+    def run_hours(self, env: str, method: str) -> float:
+        """Core-hours of one run of `method` on `env` at the experiment's budget, at the dry-run's rates (the
+        median of the stored finished runs of that pairing, else the fallbacks `plan.rate_of` names)."""
+        from suite.run.runner import build_spec
+        rates = self.once("rates", lambda r: pd.concat([measured_rates(results) for results in r.stores],
+                                                        ignore_index=True))
+        hours = self.once("run_hours", lambda r: {})
+        if (env, method) not in hours:
+            spec = build_spec(self.experiment.methods[method], env, 0, self.experiment.profile)
+            hours[env, method] = spec.plan.budget / rate_of(rates, spec)[0] / 3600
+        return hours[env, method]
 
     def once(self, name: str, compute: Callable[[Record], Any]) -> Any:
         """`compute(self)`, computed the first time a section asks for it (one section's statistics that

@@ -3,60 +3,12 @@ bootstrap intervals, performance profiles, probability of improvement), after rl
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-import pandas as pd
-
 from suite.report import aggregate, figures
+from suite.report.findings import aggregates
 from suite.report.record import Record
 from suite.report.sections import Part
-
-SUMMARY_COLUMNS = ["group", "algo", "iqm", "ci_low", "ci_high", "runs", "tasks"]
-
-
-@dataclass
-class Aggregates:
-    summary: pd.DataFrame           # one row per (kind of task, method)
-    groups: dict                    # kind → (its summary, its performance profiles)
-    improvements: dict              # (method, baseline) → P(method > baseline), averaged over tasks
-    left_out: list[str]             # tasks without fixed normalisation points
-    thresholds: np.ndarray
-
-
-def compute(record: Record) -> Aggregates:
-    experiment = record.experiment
-    scores = record.planned(record.scores)
-    by_kind: dict[str, list[str]] = {}
-    for name in experiment.method_names():
-        by_kind.setdefault(experiment.methods[name].kind, []).append(name)
-    per_kind, left_out = {}, []
-    for kind, methods in by_kind.items():
-        chosen = scores[scores.algo.isin(methods)]
-        normalised, without = aggregate.normalise(chosen) if not chosen.empty else (chosen, [])
-        left_out += without
-        per_kind[kind] = (methods, normalised)
-    top = max([1.0, *(n["normalised"].max() for _, n in per_kind.values() if not n.empty)])
-    thresholds = np.linspace(0, top, 51)          # a score may pass the reference (1): the profile shows it
-    groups, frames, improvements = {}, [], {}
-    for kind, (methods, normalised) in per_kind.items():
-        if normalised.empty:
-            groups[kind] = (pd.DataFrame(columns=["algo", "iqm", "ci_low", "ci_high"]), {})
-            continue
-        summary = aggregate.summary(normalised)
-        summary.insert(0, "group", kind)
-        frames.append(summary)
-        groups[kind] = (summary, aggregate.performance_profile(normalised, thresholds))
-        for better, baseline in experiment.compare:
-            if better in methods and baseline in methods:
-                improvements[better, baseline] = aggregate.probability_of_improvement(normalised, better, baseline)
-    summary = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
-    return Aggregates(summary, groups, improvements, left_out, thresholds)
-
-
-def aggregates(record: Record) -> Aggregates:
-    return record.once("aggregates", compute)
 
 
 def _anchors_table(record: Record) -> list[str]:

@@ -12,11 +12,10 @@ import pandas as pd
 
 from suite.matrix.experiment import Claim
 from suite.report import compare, identity, tables, verdicts
+from suite.report.findings import aggregates, run_versions
 from suite.report.record import Record
 from suite.report.verdicts import Look, Standing, Verdict, planned_looks, with_look
 from suite.report.sections import Part
-from suite.report.sections.aggregates import aggregates
-from suite.report.sections.code_identity import run_versions
 from suite.report.words import plural, plus_minus
 
 

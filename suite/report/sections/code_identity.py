@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from suite.report import identity
+from suite.report.findings import comparisons, run_versions
 from suite.report.record import Record
 from suite.report.sections import Part
-from suite.report.sections.comparisons import comparisons
 
 
 def write(record: Record, out: Path) -> Part:
@@ -17,8 +17,3 @@ def write(record: Record, out: Path) -> Part:
         (r.env, r.method, r.baseline) for r in comparisons(record).itertuples()]
     return Part(lines + identity.versions_section(done, run_versions(record), tests, record.md_names,
                                                   record.task_names))
-
-
-def run_versions(record: Record) -> tuple:
-    """`identity.version_sets` of the experiment's finished runs, read once per report (claims quote it too)."""
-    return record.once("version_sets", lambda r: identity.version_sets(r.planned(r.done)))

@@ -8,20 +8,11 @@ from pathlib import Path
 import pandas as pd
 
 from suite.report import compare
+from suite.report.findings import comparisons
 from suite.report.metrics import of_method
 from suite.report.record import Record
 from suite.report.sections import Part
 from suite.report.words import plural, plus_minus
-
-
-def comparisons(record: Record) -> pd.DataFrame:
-    """The table's rows, one family (Holm over all of them)."""
-    def compute(record: Record) -> pd.DataFrame:
-        scores, pairs = record.planned(record.scores), record.experiment.compare
-        raw = pd.concat([compare.per_task(scores, better, baseline) for better, baseline in pairs],
-                        ignore_index=True) if not scores.empty and pairs else pd.DataFrame()
-        return compare.adjusted(raw)
-    return record.once("comparisons", compute)
 
 
 def _final_scores_table(record: Record, scores: pd.DataFrame) -> list[str]:

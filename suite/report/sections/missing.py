@@ -9,9 +9,9 @@ from pathlib import Path
 import pandas as pd
 
 from suite.core.names import markdown_cell
+from suite.report.findings import cells_per_table
 from suite.report.record import Record, planned_runs
 from suite.report.sections import Part
-from suite.report.sections.table1 import cells_per_table
 from suite.run.state import RunState
 
 

@@ -12,6 +12,6 @@ from suite.report.sections import Part
 def write(record: Record, out: Path) -> Part:
     if not record.experiment.profile.measures:        # smoke: what more seeds would resolve says nothing
         return Part()
-    lines, files = power.section(record.experiment, record.planned(record.scores), record.stores, record.md_names,
+    lines, files = power.section(record.experiment, record.planned(record.scores), record.run_hours, record.md_names,
                                  record.task_names, out)
     return Part(lines, files)

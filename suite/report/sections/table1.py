@@ -6,14 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from suite.report import tables
-from suite.report.record import Record, x_of
+from suite.report.findings import cells_per_table
+from suite.report.record import Record
 from suite.report.sections import Part
-
-
-def cells_per_table(record: Record) -> list[dict]:
-    """The measured cells, one dict per matrix block's table (`tables.joined`)."""
-    return record.once("table1", lambda r: tables.joined(
-        [tables.table1(r.evaluations, block.envs, block.methods, x_of(block.envs)) for block in r.experiment.matrix]))
 
 
 def _untrained(record: Record) -> list[str]:
