@@ -26,4 +26,5 @@ def test_an_experiment_on_a_task_without_score_references_is_reported(tmp_path):
         assert "No aggregate: normalising a final score needs a task's fixed 0 and 1 points" in readme
         assert "has none for Pendulum" in readme and "| TD3 |" in readme
         assert not (tmp_path / name / "fig_aggregate.png").exists()
+        assert "## Figures" not in readme                  # the experiment lists none: no empty section
     assert "| DDPG |" in (tmp_path / "both" / "README.md").read_text()

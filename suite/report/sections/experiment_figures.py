@@ -16,6 +16,8 @@ BANDS = ("Each curve is the mean over seeds at every point all of its seeds reac
 
 
 def write(record: Record, out: Path) -> Part:
+    if not record.experiment.figures:                  # an experiment that lists none gets no empty heading
+        return Part()
     part = Part(["## Figures", "", BANDS, ""])
     notes = []
     for figure in record.experiment.figures:
