@@ -55,7 +55,7 @@ def main() -> None:
     import stable_baselines3
     import torch
     torch.set_num_threads(1)
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    commit = subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True).stdout.strip()
     rows = []
     with tempfile.TemporaryDirectory(prefix="sac-vs-sb3-") as scratch:
         for seed in range(args.seeds):
