@@ -156,3 +156,22 @@ def smoke_pairings() -> int:
     from suite.matrix.plan import planned_cells
     return len(set((env, method, seed) for _, env, method, seed in
                    planned_cells(experiment.load("paper").with_profile("smoke"))))
+
+
+# Hopper: td3 has seeds 0, 1, 2; amtd has seeds 0 and 1 only (a seed missing); amtd's seed 1 curve is shorter.
+SYNTHETIC_CURVES = {
+    ("td3", 0): [0, 100, 300, 200],
+    ("td3", 1): [0, 200, 100, 400],
+    ("td3", 2): [0, 300, 200, 300],
+    ("amtd", 0): [0, 500, 600, 900],
+    ("amtd", 1): [0, 700, 800],
+    ("ddpg", 0): [0, 50, 60, 70],
+}
+
+
+@pytest.fixture
+def synthetic(tmp_path) -> Path:
+    results = tmp_path / "results"
+    for (algo, seed), returns in SYNTHETIC_CURVES.items():
+        write_finished_run(results, "Hopper-v5", algo, seed, returns)
+    return results
