@@ -169,14 +169,15 @@ def test_every_method_takes_gradient_updates_within_the_smoke_budget(tmp_path):
     """Ant's episodes outlast the smoke budget uncapped (the per-episode schedule would never update) and
     MountainCar's 5 episodes are 1,000 steps, DQN's default learning start: under the smoke profile every
     method's runs count updates > 0 (the report names any run that took none)."""
-    from suite.methods.registry import algorithms
+    from suite.matrix import experiment
     results = tmp_path / "results"
     suite_cli("run", "--all", "--profile", "smoke", "--envs", "Ant-v5,MountainCar-v0", "--results", str(results),
               "--workers", "2", check=True)
     counted = {}
     for episodes in results.glob("smoke/*/*/seed-0/episodes.csv"):
         counted[episodes.parent.parent.name] = pd.read_csv(episodes)["updates"].max()
-    assert set(counted) == set(algorithms()) and all(count > 0 for count in counted.values()), counted
+    paper = set(experiment.load("paper").method_names())
+    assert set(counted) == paper and all(count > 0 for count in counted.values()), counted
 
 
 def test_the_estimate_counts_only_what_a_partial_run_has_left(tmp_path):
