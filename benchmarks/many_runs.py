@@ -19,40 +19,45 @@ from pathlib import Path
 
 import numpy as np
 
-from suite.envs.registry import environments, plan_env, profile
+from suite.envs.registry import plan_env, profile
+from suite.matrix import experiment
 from suite.matrix.experiment import EXPERIMENTS_DIR
-from suite.methods.registry import of_kind
 from suite.run import store
 
 
+def paper_pairs() -> list[tuple[str, str]]:
+    """(task, method) of every cell of the paper's experiment (its blocks name the paper's methods)."""
+    paper = experiment.load("paper")
+    return list(dict.fromkeys((env, method) for block in paper.matrix for env in block.envs for method in block.methods))
+
+
 def synthesize(results: Path, seeds: int, episodes: int) -> int:
-    """`seeds` finished runs of every method-task pair of the registry at the quick profile's budgets (so that
-    the paper's experiment counts every one), each with its evaluation curve at the profile's evaluation points
-    and `episodes` training episodes."""
+    """`seeds` finished runs of every method-task pair of the paper's experiment at the quick profile's budgets
+    (so that it counts every one), each with its evaluation curve at the profile's evaluation points and
+    `episodes` training episodes."""
     rng = np.random.default_rng(0)
     count = 0
     quick = profile("quick")
-    for env_id, spec in environments().items():
+    for env_id, algo in paper_pairs():
         plan = plan_env(env_id, quick)
         points = plan.budget // plan.eval_every
-        for algo in of_kind(spec.kind):
-            for seed in range(seeds):
-                run_dir = results / "quick" / env_id / algo / f"seed-{seed}"
-                run_dir.mkdir(parents=True)
-                store.write_json(run_dir / "config.json", {
-                    "run": {"profile": "quick", "env": env_id, "algo": algo, "seed": seed, "budget": plan.budget,
-                            "unit": plan.unit}, "method": {"name": algo}, "provenance": {"commit": "synthetic"}})
-                store.write_json(run_dir / "status.json", {
-                    "state": "done", "env_steps": plan.budget * 50, "episodes": episodes, "evaluations": points + 1,
-                    "wall_time_s": 1.0, "steps_per_second": 100.0})
-                returns = np.cumsum(rng.normal(1, 5, points + 1))
-                store.write_table(run_dir / "eval.csv", [
-                    {"step": i * plan.eval_every, "episode": i * plan.eval_every, "return_mean": r}
-                    for i, r in enumerate(returns)])
-                store.write_table(run_dir / "episodes.csv", [
-                    {"episode": i, "step": (i + 1) * 50, "return": r}
-                    for i, r in enumerate(np.interp(np.linspace(0, points, episodes), range(points + 1), returns))])
-                count += 1
+        for seed in range(seeds):
+            run_dir = results / "quick" / env_id / algo / f"seed-{seed}"
+            run_dir.mkdir(parents=True)
+            store.write_json(run_dir / "config.json", {
+                "run": {"profile": "quick", "env": env_id, "algo": algo, "seed": seed, "budget": plan.budget,
+                        "unit": plan.unit}, "method": {"name": algo}, "provenance": {"commit": "synthetic"}})
+            store.write_json(run_dir / "status.json", {
+                "state": "done", "env_steps": plan.budget * 50, "episodes": episodes, "evaluations": points + 1,
+                "wall_time_s": 1.0, "steps_per_second": 100.0})
+            returns = np.cumsum(rng.normal(1, 5, points + 1))
+            store.write_table(run_dir / "eval.csv", [
+                {"step": i * plan.eval_every, "episode": i * plan.eval_every, "return_mean": r}
+                for i, r in enumerate(returns)])
+            store.write_table(run_dir / "episodes.csv", [
+                {"episode": i, "step": (i + 1) * 50, "return": r}
+                for i, r in enumerate(np.interp(np.linspace(0, points, episodes), range(points + 1), returns))])
+            count += 1
     return count
 
 
@@ -71,7 +76,7 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=3000, help="about this many runs (whole seeds of every pair)")
     parser.add_argument("--episodes", type=int, default=200, help="training episodes per run")
     args = parser.parse_args()
-    pairs = sum(len(of_kind(spec.kind)) for spec in environments().values())
+    pairs = len(paper_pairs())
     seeds = math.ceil(args.runs / pairs)
     with tempfile.TemporaryDirectory() as tmp:
         results = Path(tmp) / "results"
