@@ -206,7 +206,7 @@ def _scope(record: Record, family: pd.DataFrame) -> str:
     family = family[family.seeds.gt(0) & family.baseline_seeds.gt(0)] if not family.empty else family
     budgets = sorted({record.budget_text(env) for env in family.env}) if not family.empty else []
     seeds = sorted({f"{r.seeds} vs {r.baseline_seeds}" for r in family.itertuples()}) if not family.empty else []
-    seeds_text = f"{' / '.join(seeds)} seeds" if seeds else "no finished runs of both methods yet"
+    seeds_text = f"{' / '.join(seeds)} seeds" if seeds else "no claim judged yet on seeds of both methods"
     over = (f"the {plural(len(claims), 'claim')}" if len({c.family for c in claims}) == 1 else "each family of claims")
     adjustment = ("the rank test's p not adjusted (the plan tests each claim alone)" if not _holm(record)
                   else f"the rank test's p Holm-adjusted over {over}")
