@@ -329,3 +329,19 @@ def test_report_sections_import_no_other_section_and_the_power_analysis_reads_no
              _runtime_imports(ROOT / "suite" / "report" / "power.py")
              if module.startswith(("suite.matrix", "suite.run"))]
     assert not power, "\n".join(power)
+
+
+def test_every_section_has_the_same_two_functions_and_the_report_runs_each_the_same_way():
+    """build.py treats no section specially (issue 54): each module of suite/report/sections is in SECTIONS
+    once, says whether it shows (`shows(record)`) and renders with `write(record, out)` alone; what one
+    section needs of another's work comes from suite.report.findings, never as an extra argument."""
+    import inspect
+    from suite.report import build
+    modules = {path.stem for path in (ROOT / "suite" / "report" / "sections").glob("*.py")} - {"__init__"}
+    listed = [section.__name__.rsplit(".", 1)[-1] for section in build.SECTIONS]
+    assert sorted(listed) == sorted(modules) and len(set(listed)) == len(listed)
+    for section in build.SECTIONS:
+        assert list(inspect.signature(section.shows).parameters) == ["record"], section.__name__
+        assert list(inspect.signature(section.write).parameters) == ["record", "out"], section.__name__
+    source = inspect.getsource(build.write)
+    assert not any(f"{name}." in source for name in listed), "build.write names a section"

@@ -21,10 +21,10 @@ from suite.report.sections import (agent_figures, aggregates, claims, code_ident
                                    table1)
 
 SECTIONS = (header, claims, milestones, design, table1, experiment_figures, aggregates, comparisons, agent_figures,
-            power_analysis, speed, others, code_identity)
+            power_analysis, speed, others, code_identity, missing)
 """The README's sections in the order a reader needs them: what was measured, what it found (the claims, the
 factorial, the results table), the figures and the statistics beyond the paper, then what more seeds would
-resolve and the provenance; the missing runs and the list of files close it."""
+resolve and the provenance; the missing runs close it, before the list of files. Each says whether it shows."""
 
 
 def read_stored(results: Path | list[Path], experiment: Experiment) -> Record:
@@ -49,15 +49,8 @@ def build_report(results: Path | list[Path], experiment: Experiment, out: Path) 
 
 
 def write(record: Record, out: Path) -> list[Path]:
-    """Every section into `out`, then the README that indexes them."""
-    sections = SECTIONS if record.holds_experiment else (header, others)   # nothing of its own: no empty tables
-    parts = [section.write(record, out) for section in sections]
-    lacks: dict[str, list[str]] = {}
-    for part in parts:
-        for env, names in part.lacks.items():
-            lacks[env] = sorted(set(lacks.get(env, [])) | set(names))
-    if record.holds_experiment:
-        parts.append(missing.write(record, out, lacks))
+    """Every section that has something to show into `out`, then the README that indexes them."""
+    parts = [section.write(record, out) for section in SECTIONS if section.shows(record)]
     files = [path for part in parts for path in part.files] + [out / "README.md"]
     lines = [line for part in parts for line in part.lines]
     lines += ["", "## Files", ""] + [f"- `{path.relative_to(out)}`" for path in files]

@@ -59,7 +59,7 @@ def training(ylabel: str) -> Plotted:
 
 
 def draw_curves(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], colours: dict[str, str],
-                plotted: Plotted, title: str, legend_columns: int = 2, returns: bool = True) -> list[str]:
+                plotted: Plotted, title: str, legend_columns: int = 2, returns: bool = True) -> None:
     """Mean ± std over seeds per method; the legend below the axes (it never covers a curve). Curves that
     coincide show only the one drawn last: the legend names it beside each one it hides, or a note says that
     every curve coincides. `returns`: the y axis is a return, kept to a readable span (`_keep_a_readable_span`)."""
@@ -91,7 +91,6 @@ def draw_curves(ax, curves: dict[str, pd.DataFrame], display: dict[str, str], co
     if len(missing) < len(curves):
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(0.0, -0.18), ncol=legend_columns, frameon=False)
     ax.grid(alpha=0.3)
-    return missing
 
 
 def mark_milestones(ax, milestones: tuple[int, ...]) -> None:
@@ -161,7 +160,7 @@ def spread_note(seed_counts: set[int]) -> str:
 
 def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.DataFrame]], display: dict[str, str],
                   colours: dict[str, str], kind: str, suptitle: str, path: Path,
-                  metric: str | None = None, milestones: tuple[int, ...] = ()) -> dict[str, list[str]]:
+                  metric: str | None = None, milestones: tuple[int, ...] = ()) -> None:
     """One row of panels (a), (b), (c): evaluation curves (continuous) or smoothed training returns (discrete);
     with `metric`, that per-episode column of episodes.csv instead of the return, smoothed, by episode, on
     either kind, a method whose runs do not record it named in the panel, not drawn as missing runs.
@@ -170,20 +169,20 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
     single = len(panels) == 1
     # one panel: wider, its legend in one column under it (two columns of long names squeezed the axes)
     fig, axes = plt.subplots(1, len(panels), figsize=(7.0, 6.0) if single else (5.2 * len(panels), 4.8))
-    missing, seeds = {}, set()
+    seeds = set()
     column = metric or "return"
     for letter, ax, (env, name) in zip(LETTERS, np.atleast_1d(axes), panels):
         title = name if len(panels) == 1 else f"({letter}) {name}"     # one panel needs no letter
         if kind == "continuous" and metric is None:
             drawn = data[env]
-            missing[env] = draw_curves(ax, drawn, display, colours, EVALUATION, title, 1 if single else 2)
+            draw_curves(ax, drawn, display, colours, EVALUATION, title, 1 if single else 2)
             mark_milestones(ax, milestones)
         else:
             drawn = {m: f for m, f in data[env].items() if f.empty or (column in f and f[column].notna().any())}
             smoothed = {m: smoothed_training(f, column) if not f.empty else f for m, f in drawn.items()}
             ylabel = f"{metric or 'training return'} (smoothed over {SMOOTHING})"
-            missing[env] = draw_curves(ax, smoothed, display, colours, training(ylabel), title, 1 if single else 2,
-                                       returns=metric is None)
+            draw_curves(ax, smoothed, display, colours, training(ylabel), title, 1 if single else 2,
+                        returns=metric is None)
             unrecorded = [display[m] for m in data[env] if m not in drawn]
             if unrecorded:
                 ax.text(0.98, 0.97, textwrap.fill(f"not recorded by: {'; '.join(unrecorded)}", width=48),
@@ -193,11 +192,10 @@ def curves_figure(panels: list[tuple[str, str]], data: dict[str, dict[str, pd.Da
     fig.suptitle(suptitle + spread_note(seeds))
     fig.tight_layout()
     save(fig, path)
-    return missing
 
 
 def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame, display: dict[str, str],
-                        colours: dict[str, str], max_return: float, name: str, path: Path) -> list[str]:
+                        colours: dict[str, str], max_return: float, name: str, path: Path) -> None:
     """(a) episodes to reach the maximum return, mean ± std over seeds; (b) per seed; (c) smoothed return.
     Where no run reached the maximum, (a) and (b) would be empty axes: the figure is the curves alone, and the
     report's table of episodes to the maximum says that none reached it."""
@@ -205,13 +203,13 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
     ylabel = f"training return (smoothed over {SMOOTHING}; exploring)"
     if to_max["episodes_to_max_return"].isna().all():
         fig, ax = plt.subplots(figsize=(7.0, 6.0))
-        missing = draw_curves(ax, smoothed, display, colours, training(ylabel),
-                              f"{name}: smoothed training return\n"
-                              f"(no run reached a training return of {max_return:g})", 1)
+        draw_curves(ax, smoothed, display, colours, training(ylabel),
+                    f"{name}: smoothed training return\n"
+                    f"(no run reached a training return of {max_return:g})", 1)
         _cut_first_episodes(ax, smoothed)
         fig.tight_layout()
         save(fig, path)
-        return missing
+        return
     fig, axes = plt.subplots(1, 3, figsize=(15.6, 4.8))
     methods = list(episodes)
     labels = [textwrap.fill(display[m], 16) for m in methods]      # long variant names on several lines
@@ -239,12 +237,11 @@ def cliffwalking_figure(episodes: dict[str, pd.DataFrame], to_max: pd.DataFrame,
     ax.set_ylabel("episodes, per seed")
     ax.set_title("(b) per seed")
     ax.grid(alpha=0.3)
-    missing = draw_curves(axes[2], smoothed, display, colours, training(ylabel), f"(c) {name}")
+    draw_curves(axes[2], smoothed, display, colours, training(ylabel), f"(c) {name}")
     _cut_first_episodes(axes[2], smoothed)
     fig.suptitle(name)
     fig.tight_layout()
     save(fig, path)
-    return missing
 
 
 EARLY_EPISODES = 50
@@ -334,19 +331,16 @@ def aggregate_figure(groups: dict[str, tuple[pd.DataFrame, dict[str, np.ndarray]
 
 def final_scores_figure(panels: list[tuple[str, str]], scores: pd.DataFrame, methods: list[str],
                         display: dict[str, str], colours: dict[str, str], suptitle: str, budget: dict[str, str],
-                        path: Path) -> dict[str, list[str]]:
+                        path: Path) -> None:
     """Per task, every run's final score as a point per seed, with each method's mean ± sample std: many
     variants on one task read apart here, where their overlapping curve bands could not."""
     fig, axes = plt.subplots(1, len(panels), figsize=(max(6.0, 1.3 * len(methods) + 2.0) * len(panels), 4.8),
                              squeeze=False)
-    missing = {}
     labels = [textwrap.fill(display[m], 16) for m in methods]
     for letter, ax, (env, name) in zip(LETTERS, axes[0], panels):
-        missing[env] = []
         for i, method in enumerate(methods):
             values = of_method(scores, env, method)["score"].to_numpy(dtype=float)
             if not len(values):
-                missing[env].append(display[method])
                 ax.text(i, 0.03, "no run", transform=ax.get_xaxis_transform(), ha="center", color="crimson",
                         fontsize=8)
                 continue
@@ -364,4 +358,3 @@ def final_scores_figure(panels: list[tuple[str, str]], scores: pd.DataFrame, met
     fig.suptitle(suptitle + "\n(points: one per seed; bars: mean ± sample std)", fontsize=11)
     fig.tight_layout()
     save(fig, path)
-    return missing

@@ -1,5 +1,5 @@
 """What more than one section of a report shows, computed once per report from its record (memoised on it,
-`Record.once`): the sections import these, never one another, and render them."""
+`Record.derived`): the sections import these, never one another, and render them."""
 
 from __future__ import annotations
 
@@ -53,25 +53,35 @@ def _aggregates(record: Record) -> Aggregates:
 
 def aggregates(record: Record) -> Aggregates:
     """Final scores normalised per task and aggregated per kind of task (IQM, profiles, improvement)."""
-    return record.once("aggregates", _aggregates)
+    return record.derived(_aggregates)
+
+
+def _comparisons(record: Record) -> pd.DataFrame:
+    scores, pairs = record.planned(record.scores), record.experiment.compare
+    raw = pd.concat([compare.per_task(scores, better, baseline) for better, baseline in pairs],
+                    ignore_index=True) if not scores.empty and pairs else pd.DataFrame()
+    return compare.adjusted(raw)
 
 
 def comparisons(record: Record) -> pd.DataFrame:
     """The table's rows, one family (Holm over all of them)."""
-    def compute(record: Record) -> pd.DataFrame:
-        scores, pairs = record.planned(record.scores), record.experiment.compare
-        raw = pd.concat([compare.per_task(scores, better, baseline) for better, baseline in pairs],
-                        ignore_index=True) if not scores.empty and pairs else pd.DataFrame()
-        return compare.adjusted(raw)
-    return record.once("comparisons", compute)
+    return record.derived(_comparisons)
+
+
+def _run_versions(record: Record) -> tuple:
+    return identity.version_sets(record.planned(record.done))
 
 
 def run_versions(record: Record) -> tuple:
     """`identity.version_sets` of the experiment's finished runs, read once per report (claims quote it too)."""
-    return record.once("version_sets", lambda r: identity.version_sets(r.planned(r.done)))
+    return record.derived(_run_versions)
+
+
+def _cells_per_table(record: Record) -> list[dict]:
+    return tables.joined([tables.table1(record.evaluations, block.envs, block.methods, x_of(block.envs))
+                          for block in record.experiment.matrix])
 
 
 def cells_per_table(record: Record) -> list[dict]:
     """The measured cells, one dict per matrix block's table (`tables.joined`)."""
-    return record.once("table1", lambda r: tables.joined(
-        [tables.table1(r.evaluations, block.envs, block.methods, x_of(block.envs)) for block in r.experiment.matrix]))
+    return record.derived(_cells_per_table)

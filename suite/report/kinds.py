@@ -19,10 +19,8 @@ from suite.report.record import Record
 
 @dataclass
 class Drawn:
-    """What a drawn figure tells the report: per task, the methods its panel has no run of (display names),
-    a caption under it where it shows less than its title says, and any Markdown the README shows after the
-    figures (a table of what the figure plots)."""
-    missing: dict[str, list[str]] = field(default_factory=dict)
+    """What a drawn figure tells the report beside its picture: a caption under it where it shows less than its
+    title says, and any Markdown the README shows after the figures (a table of what the figure plots)."""
     notes: list[str] = field(default_factory=list)
     caption: str = ""
 
@@ -38,15 +36,16 @@ def curves(record: Record, figure: Figure, path: Path) -> Drawn:
     source = record.episodes if discrete or figure.metric is not None else record.evaluations
     panels = [(env, record.task_names[env]) for env in figure.envs]
     data = {env: {m: of_method(source, env, m) for m in figure.methods} for env in figure.envs}
-    return Drawn(figures.curves_figure(panels, data, record.names, record.colours,
-                                       "discrete" if discrete else "continuous", figure.title, path, figure.metric,
-                                       milestones=record.experiment.milestones))
+    figures.curves_figure(panels, data, record.names, record.colours, "discrete" if discrete else "continuous",
+                          figure.title, path, figure.metric, milestones=record.experiment.milestones)
+    return Drawn()
 
 
 def final_scores(record: Record, figure: Figure, path: Path) -> Drawn:
-    return Drawn(figures.final_scores_figure(
+    figures.final_scores_figure(
         [(env, record.task_names[env]) for env in figure.envs], record.scores, list(figure.methods), record.names,
-        record.colours, figure.title, {env: record.budget_text(env) for env in figure.envs}, path))
+        record.colours, figure.title, {env: record.budget_text(env) for env in figure.envs}, path)
+    return Drawn()
 
 
 def episodes_to_max(record: Record, figure: Figure, path: Path) -> Drawn:
@@ -54,8 +53,8 @@ def episodes_to_max(record: Record, figure: Figure, path: Path) -> Drawn:
     name, max_return = record.task_names[env], env_spec(env).max_return
     to_max = record.done[record.done.env == env][["algo", "seed", "episodes_to_max_return"]].copy()
     to_max["episodes_to_max_return"] = pd.to_numeric(to_max["episodes_to_max_return"])
-    missing = figures.cliffwalking_figure({m: record.select("episodes", env, m) for m in figure.methods}, to_max,
-                                          record.names, record.colours, max_return, name, path)
+    figures.cliffwalking_figure({m: of_method(record.episodes, env, m) for m in figure.methods}, to_max,
+                                record.names, record.colours, max_return, name, path)
     lines = [f"### {name}: training episodes until the return first reached {max_return:g}", "",
              "| method | seeds that reached it | episodes, per seed (— never) |", "|---|---|---|"]
     for method in figure.methods:
@@ -66,4 +65,4 @@ def episodes_to_max(record: Record, figure: Figure, path: Path) -> Drawn:
     caption = ("" if to_max["episodes_to_max_return"].notna().any() else
                f"No run reached a training return of {max_return:g}: the figure is the smoothed training return "
                "alone (exploring episodes, below what the greedy policy scores in Table 1).")
-    return Drawn({env: missing}, lines + [""], caption)
+    return Drawn(lines + [""], caption)

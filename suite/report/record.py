@@ -1,7 +1,7 @@
 """What a report is computed from, read from the stores once: one typed record that every section reads.
 
 Its tables have fixed columns even when empty (a section filters, it never checks whether a column exists),
-and `select(table, env, method)` is the one filter of a task's method.
+and `metrics.of_method(table, env, method)` is the one filter of a task's method.
 """
 
 from __future__ import annotations
@@ -19,7 +19,6 @@ from suite.matrix.experiment import DEFAULT_EXPERIMENT, Experiment
 from suite.matrix.plan import measured_rates, planned_cells, rate_of
 from suite.methods.registry import algorithm, algorithms
 from suite.report import aggregate, figures
-from suite.report.metrics import of_method
 from suite.run import store
 from suite.run.state import RunState
 
@@ -122,11 +121,7 @@ class Record:
     colours: dict[str, str]         # method → its colour in every figure
     earlier_looks: list = field(default_factory=list)   # what the report already in the out folder judged
     looks_known: bool = True        # False where that folder's looks.json could not be read
-    _derived: dict[str, Any] = field(default_factory=dict, repr=False)
-
-    def select(self, table: str, env: str, method: str) -> pd.DataFrame:
-        """The rows of `table` ("evaluations", "episodes", "scores", "done", ...) of one method on one task."""
-        return of_method(getattr(self, table), env, method)
+    _derived: dict[Callable, Any] = field(default_factory=dict, repr=False)
 
     @property
     def holds_experiment(self) -> bool:
@@ -153,20 +148,20 @@ class Record:
         """Core-hours of one run of `method` on `env` at the experiment's budget, at the dry-run's rates (the
         median of the stored finished runs of that pairing, else the fallbacks `plan.rate_of` names)."""
         from suite.run.runner import build_spec
-        rates = self.once("rates", lambda r: pd.concat([measured_rates(results) for results in r.stores],
-                                                        ignore_index=True))
-        hours = self.once("run_hours", lambda r: {})
-        if (env, method) not in hours:
-            spec = build_spec(self.experiment.methods[method], env, 0, self.experiment.profile)
-            hours[env, method] = spec.plan.budget / rate_of(rates, spec)[0] / 3600
-        return hours[env, method]
+        spec = build_spec(self.experiment.methods[method], env, 0, self.experiment.profile)
+        return spec.plan.budget / rate_of(self.derived(_rates), spec)[0] / 3600
 
-    def once(self, name: str, compute: Callable[[Record], Any]) -> Any:
-        """`compute(self)`, computed the first time a section asks for it (one section's statistics that
-        another quotes, e.g. the aggregate IQMs in the claims' summary)."""
-        if name not in self._derived:
-            self._derived[name] = compute(self)
-        return self._derived[name]
+    def derived(self, compute: Callable[[Record], Any]) -> Any:
+        """`compute(self)`, computed the first time anything asks for it and kept (what more than one section
+        shows: `suite.report.findings`); `compute` is a module-level function, its own key."""
+        if compute not in self._derived:
+            self._derived[compute] = compute(self)
+        return self._derived[compute]
+
+
+def _rates(record: Record) -> pd.DataFrame:
+    """The stores' measured rates of finished runs (`plan.measured_rates`), read once per record."""
+    return pd.concat([measured_rates(results) for results in record.stores], ignore_index=True)
 
 
 def read(stores: list[Path], experiment: Experiment) -> Record:

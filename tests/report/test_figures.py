@@ -60,12 +60,19 @@ def test_one_colour_per_method_for_every_figure_of_a_report():
     assert len(set(factorial.values())) == 4 and factorial["v1"] == palette(["ddpg"], registry)["ddpg"]
 
 
-def test_a_final_scores_figure_shows_each_seed_and_names_a_method_without_runs(tmp_path):
-    from suite.report.figures import final_scores_figure, palette
+def test_a_final_scores_figure_shows_each_seed_and_names_a_method_without_runs(tmp_path, monkeypatch):
+    from suite.report import figures
+    drawn = {}
+    monkeypatch.setattr(figures, "save", lambda fig, path: drawn.setdefault("fig", fig))
     scores = pd.DataFrame({"env": "Walker2d-v5", "algo": ["amtd"] * 3, "seed": [0, 1, 2], "score": [1.0, 5.0, 9.0]})
-    missing = final_scores_figure([("Walker2d-v5", "Walker2d")], scores, ["amtd", "td3"], {"amtd": "A", "td3": "T"},
-                                  palette(["amtd", "td3"]), "t", {"Walker2d-v5": "100 steps"}, tmp_path / "fig")
-    assert missing == {"Walker2d-v5": ["T"]} and (tmp_path / "fig.png").stat().st_size > 0
+    figures.final_scores_figure([("Walker2d-v5", "Walker2d")], scores, ["amtd", "td3"], {"amtd": "A", "td3": "T"},
+                                figures.palette(["amtd", "td3"]), "t", {"Walker2d-v5": "100 steps"}, tmp_path / "fig")
+    (ax,) = drawn["fig"].axes
+    (points,) = ax.collections[:1]                              # amtd's three seeds, at x = 0
+    assert sorted(points.get_offsets()[:, 1]) == [1.0, 5.0, 9.0] and abs(points.get_offsets()[:, 0].mean()) < 1e-12
+    labels = {(round(t.get_position()[0]), t.get_text()) for t in ax.texts}
+    assert (1, "no run") in labels and (0, "3 seeds") in labels
+    assert not any(x == 1 and text.endswith("seeds") for x, text in labels)     # no count for the method without runs
 
 
 def test_a_flat_curve_is_not_magnified_into_apparent_learning():
@@ -97,12 +104,11 @@ def test_a_metric_figure_draws_the_smoothed_column_and_names_who_does_not_record
     runs = pd.DataFrame([{"seed": seed, "episode": e, "return": 1.0, "policy/entropy": float(e + 10 * seed)}
                          for seed in (0, 1) for e in range(1, 21)])
     dqn = runs.drop(columns="policy/entropy").assign(**{"explore/epsilon": 0.1})
-    missing = figures.curves_figure([("Acrobot-v1", "Acrobot")],
-                                    {"Acrobot-v1": {"ac": runs, "dqn": dqn, "reinforce": runs.iloc[:0]}},
-                                    {"ac": "AC", "dqn": "DQN", "reinforce": "R"},
-                                    figures.palette(["ac", "dqn", "reinforce"]), "discrete", "entropy",
-                                    tmp_path / "fig", metric="policy/entropy")
-    assert missing == {"Acrobot-v1": ["R"]}
+    figures.curves_figure([("Acrobot-v1", "Acrobot")],
+                          {"Acrobot-v1": {"ac": runs, "dqn": dqn, "reinforce": runs.iloc[:0]}},
+                          {"ac": "AC", "dqn": "DQN", "reinforce": "R"},
+                          figures.palette(["ac", "dqn", "reinforce"]), "discrete", "entropy",
+                          tmp_path / "fig", metric="policy/entropy")
     (ax,) = drawn["fig"].axes
     (line,) = ax.get_lines()                                   # only AC is drawn
     assert line.get_label() == "AC (2 seeds)"

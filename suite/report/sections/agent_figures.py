@@ -10,7 +10,7 @@ import pandas as pd
 
 from suite.report import declared_figures
 from suite.report.record import Record
-from suite.report.sections import Part
+from suite.report.sections import Part, of_the_experiment
 
 
 def _first_logging(record: Record, figure: str) -> tuple[str, str] | None:
@@ -41,6 +41,9 @@ def _selection_trace(record: Record) -> tuple[pd.DataFrame, object] | None:
     row = traces.sort_values(["method_rank", "rank", "env", "seed", "episode"],
                              ascending=[True, True, True, True, False]).iloc[0]
     return pd.read_csv(row.path), row
+
+
+shows = of_the_experiment
 
 
 def write(record: Record, out: Path) -> Part:

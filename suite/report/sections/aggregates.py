@@ -8,7 +8,7 @@ from pathlib import Path
 from suite.report import aggregate, figures
 from suite.report.findings import aggregates
 from suite.report.record import Record
-from suite.report.sections import Part
+from suite.report.sections import Part, of_the_experiment
 
 
 def _anchors_table(record: Record) -> list[str]:
@@ -24,6 +24,9 @@ def _anchors_table(record: Record) -> list[str]:
              f"measured at commit {str(anchors['measured_commit'].iloc[0])[:12]} by "
              "`scripts/measure_score_references.py`):", "",
              "| task | 0 | from | 1 | from |", "|---|---|---|---|---|"] + rows + [""])
+
+
+shows = of_the_experiment
 
 
 def write(record: Record, out: Path) -> Part:

@@ -15,7 +15,7 @@ from suite.report import compare, identity, tables, verdicts
 from suite.report.findings import aggregates, run_versions
 from suite.report.record import Record
 from suite.report.verdicts import Look, Standing, Verdict, planned_looks, with_look
-from suite.report.sections import Part
+from suite.report.sections import Part, of_the_experiment
 from suite.report.words import plural, plus_minus
 
 
@@ -37,7 +37,7 @@ class Judged:
 def families(record: Record) -> dict[str, list[Judged]]:
     """Family → its claims judged: on every finished seed where no plan is declared; at the plan's looks, on
     its seeds, at its α per look, where one is (`suite.report.verdicts`)."""
-    return record.once("claims", _judge)
+    return record.derived(_judge)
 
 
 def _judge(record: Record) -> dict[str, list[Judged]]:
@@ -106,10 +106,11 @@ def _method_text(holm: bool) -> str:
                else ", not adjusted, the plan testing each claim alone: the claims of "))
 
 
+def shows(record: Record) -> bool:
+    return of_the_experiment(record) and bool(record.experiment.claims)
+
+
 def write(record: Record, out: Path) -> Part:
-    experiment = record.experiment
-    if not experiment.claims:
-        return Part()
     found = families(record)
     published = tables.published()
     several = len(found) > 1

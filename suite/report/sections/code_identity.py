@@ -7,7 +7,10 @@ from pathlib import Path
 from suite.report import identity
 from suite.report.findings import comparisons, run_versions
 from suite.report.record import Record
-from suite.report.sections import Part
+from suite.report.sections import Part, of_the_experiment
+
+
+shows = of_the_experiment
 
 
 def write(record: Record, out: Path) -> Part:

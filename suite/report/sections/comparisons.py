@@ -11,7 +11,7 @@ from suite.report import compare
 from suite.report.findings import comparisons
 from suite.report.metrics import of_method
 from suite.report.record import Record
-from suite.report.sections import Part
+from suite.report.sections import Part, of_the_experiment
 from suite.report.words import plural, plus_minus
 
 
@@ -30,6 +30,9 @@ def _final_scores_table(record: Record, scores: pd.DataFrame) -> list[str]:
                 lines.append(f"| {record.task_names.get(env, env)} | {record.md_names[method]} | "
                              + ", ".join(f"seed {r.seed}: {r.score:.1f}" for r in runs.itertuples()) + " |")
     return lines
+
+
+shows = of_the_experiment
 
 
 def write(record: Record, out: Path) -> Part:

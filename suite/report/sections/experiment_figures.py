@@ -6,7 +6,7 @@ from pathlib import Path
 
 from suite.report import figures, kinds
 from suite.report.record import Record
-from suite.report.sections import Part
+from suite.report.sections import Part, of_the_experiment
 
 BANDS = ("Each curve is the mean over seeds at every point all of its seeds reached, shaded ± one sample standard "
          "deviation across seeds (ddof 1, as in the tables; none with one seed) cut to the range of the seeds' own "
@@ -15,15 +15,16 @@ BANDS = ("Each curve is the mean over seeds at every point all of its seeds reac
          "number of seeds.")
 
 
+def shows(record: Record) -> bool:
+    """An experiment that lists no figure gets no empty heading."""
+    return of_the_experiment(record) and bool(record.experiment.figures)
+
+
 def write(record: Record, out: Path) -> Part:
-    if not record.experiment.figures:                  # an experiment that lists none gets no empty heading
-        return Part()
     part = Part(["## Figures", "", BANDS, ""])
     notes = []
     for figure in record.experiment.figures:
         drawn = kinds.drawer(figure.kind)(record, figure, out / figure.name)
-        for env, names in drawn.missing.items():
-            part.lacks[env] = sorted(set(part.lacks.get(env, [])) | set(names))
         notes += drawn.notes
         part.lines += [f"### {figure.title}", ""]
         if figure.metric is not None:

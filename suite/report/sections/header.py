@@ -9,7 +9,7 @@ from pathlib import Path
 from suite.envs.registry import env_spec
 from suite.report import tables
 from suite.report.record import Record, fill_command, planned_runs
-from suite.report.sections import Part
+from suite.report.sections import Part, always
 from suite.report.words import plural
 from suite.core.names import plain_id
 from suite.run.provenance import git_commit
@@ -22,6 +22,9 @@ PUBLISHED = ("Every number in `table1.*` and every curve is **measured** by this
              "which are over 10 trials; `suite/data/published_results.csv` in this repository), shown for comparison "
              "and never mixed with the measured numbers. A measured cell names its number of seeds and its budget "
              "where they differ from the paper's.")
+
+
+shows = always
 
 
 def write(record: Record, out: Path) -> Part:

@@ -12,8 +12,9 @@ import pandas as pd
 from matplotlib.ticker import FuncFormatter, NullFormatter
 
 from suite.report import aggregate, compare, figures, tables
+from suite.report.metrics import of_method
 from suite.report.record import Record
-from suite.report.sections import Part
+from suite.report.sections import Part, of_the_experiment
 from suite.report.words import plural, plus_minus
 
 COLUMNS = ["env", "method", "baseline", "milestone", "seeds", "baseline_seeds", "mean", "std", "baseline_mean",
@@ -34,7 +35,7 @@ def table(record: Record) -> pd.DataFrame:
                                + [(env, a, b) for a, b in experiment.compare for env in experiment.envs()]))
     rows = []
     for env, method, baseline in pairs:
-        ours, theirs = record.select("evaluations", env, method), record.select("evaluations", env, baseline)
+        ours, theirs = of_method(record.evaluations, env, method), of_method(record.evaluations, env, baseline)
         if ours.empty or theirs.empty:
             continue
         reached = min(ours.step.max(), theirs.step.max())          # a milestone past the runs' last evaluation waits
@@ -84,7 +85,7 @@ def _figure(record: Record, rows: pd.DataFrame, path: Path) -> None:
     env, method, baseline = rows.iloc[0][["env", "method", "baseline"]]
     fig, axes = figures.plt.subplots(1, 2, figsize=(13.0, 4.8), gridspec_kw={"width_ratios": [3, 2]})
     ax = axes[0]
-    figures.draw_curves(ax, {m: record.select("evaluations", env, m) for m in (method, baseline)}, record.names,
+    figures.draw_curves(ax, {m: of_method(record.evaluations, env, m) for m in (method, baseline)}, record.names,
                         record.colours, figures.EVALUATION,
                         f"(a) {record.task_names[env]}: mean over seeds, shaded ± 1 sample std (cut to the seeds' "
                         "range)")
@@ -106,9 +107,11 @@ def _figure(record: Record, rows: pd.DataFrame, path: Path) -> None:
     figures.save(fig, path)
 
 
+def shows(record: Record) -> bool:
+    return of_the_experiment(record) and bool(record.experiment.milestones)
+
+
 def write(record: Record, out: Path) -> Part:
-    if not record.experiment.milestones:
-        return Part()
     found = table(record)
     found.to_csv(out / "milestones.csv", index=False)
     part = Part(["## The claims at each milestone", "",

@@ -11,7 +11,7 @@ import pandas as pd
 from suite.core.names import markdown_cell
 from suite.report.findings import cells_per_table
 from suite.report.record import Record, planned_runs
-from suite.report.sections import Part
+from suite.report.sections import Part, of_the_experiment
 from suite.run.state import RunState
 
 
@@ -24,10 +24,24 @@ def _without_updates(episodes: pd.DataFrame) -> list[str]:
     return [f"{env}/{algo}/seed-{seed}" for (env, algo, seed), count in last.items() if count == 0]
 
 
-def write(record: Record, out: Path, lacks: dict[str, list[str]]) -> Part:
-    """`lacks`: what the other sections had no finished run of (task → display names)."""
+shows = of_the_experiment
+
+
+def _figure_gaps(record: Record) -> dict[str, list[str]]:
+    """Per task, the methods (display names, sorted) that a listed figure has a panel for and no finished run
+    of: the panel says "no finished run yet", this section names them once."""
+    finished = set(zip(record.done.env, record.done.algo))
+    gaps: dict[str, set[str]] = {}
+    for figure in record.experiment.figures:
+        for env in figure.envs:
+            gaps.setdefault(env, set()).update(record.md_names[m] for m in figure.methods if (env, m) not in finished)
+    return {env: sorted(names) for env, names in gaps.items()}
+
+
+def write(record: Record, out: Path) -> Part:
     tasks, names, runs = record.task_names, record.md_names, record.runs
     lines = ["## Missing, failed and excluded runs", ""]
+    lacks = _figure_gaps(record)
     absent = [f"{tasks.get(env, env)}: {', '.join(methods)}" for env, methods in lacks.items() if methods]
     for cells in cells_per_table(record):
         absent += [f"{tasks.get(env, env)} (Table 1): {names[m]}" for (env, m), c in cells.items()

@@ -6,12 +6,15 @@ from pathlib import Path
 
 from suite.report import power
 from suite.report.record import Record
-from suite.report.sections import Part
+from suite.report.sections import Part, of_the_experiment
+
+
+def shows(record: Record) -> bool:
+    """Not for a profile that measures nothing (smoke): what more seeds would resolve says nothing there."""
+    return of_the_experiment(record) and record.experiment.profile.measures
 
 
 def write(record: Record, out: Path) -> Part:
-    if not record.experiment.profile.measures:        # smoke: what more seeds would resolve says nothing
-        return Part()
     lines, files = power.section(record.experiment, record.planned(record.scores), record.run_hours, record.md_names,
                                  record.task_names, out)
     return Part(lines, files)

@@ -5,7 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from suite.report.record import Record
-from suite.report.sections import Part
+from suite.report.sections import Part, of_the_experiment
+
+
+shows = of_the_experiment
 
 
 def write(record: Record, out: Path) -> Part:

@@ -8,7 +8,7 @@ from pathlib import Path
 from suite.report import tables
 from suite.report.findings import cells_per_table
 from suite.report.record import Record
-from suite.report.sections import Part
+from suite.report.sections import Part, of_the_experiment
 
 
 def _untrained(record: Record) -> list[str]:
@@ -36,6 +36,9 @@ def _untrained(record: Record) -> list[str]:
         lines.append(f"| {record.task_names[env]} | {at_zero.min():.1f} to {at_zero.max():.1f} | "
                      f"{'—' if top is None else f'{top:.1f}'} | {below} of {len(both)} |")
     return lines + [""]
+
+
+shows = of_the_experiment
 
 
 def write(record: Record, out: Path) -> Part:
