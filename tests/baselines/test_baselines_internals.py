@@ -63,12 +63,23 @@ def test_the_deterministic_actor_maps_its_pre_activation_onto_asymmetric_bounds(
     torch.testing.assert_close(actor.squash(pre), expected)
 
 
-def test_adam_takes_the_learning_rate_it_is_given_and_its_fused_kernel():
+def test_adam_steps_by_the_learning_rate_it_is_given_in_the_order_of_operations_runs_were_computed_with():
     """Catches: the rate dropped (Adam's default 1e-3 is also the configs' default, so only another rate
-    shows it), or the fused kernel dropped: the same update in another order of operations, so a run (and a
-    study resumed across the change) would no longer compute the numbers it computed before."""
-    group = adam([torch.nn.Parameter(torch.zeros(1))], 0.02).param_groups[0]
-    assert group["lr"] == 0.02 and group["fused"] is True
+    shows it), or another kernel (the for-each or the single-tensor loop): the same update in another order of
+    operations, which departs in the last bit within 20 steps, so a run (and a study resumed across the
+    change) would no longer compute the numbers it computed before."""
+    def steps(make) -> torch.Tensor:
+        parameter = torch.nn.Parameter(torch.zeros(1000))
+        optimiser, grads = make([parameter]), torch.Generator().manual_seed(1)
+        for _ in range(20):
+            parameter.grad = torch.randn(1000, generator=grads)
+            optimiser.step()
+            if _ == 0:          # Adam's first step is lr · g / (|g| + ε): the rate, by hand
+                torch.testing.assert_close(parameter.detach(), -0.02 * parameter.grad / (parameter.grad.abs() + 1e-8))
+        return parameter.detach()
+    ours = steps(lambda params: adam(params, 0.02))
+    assert torch.equal(ours, steps(lambda params: torch.optim.Adam(params, lr=0.02, fused=True)))
+    assert not torch.equal(ours, steps(lambda params: torch.optim.Adam(params, lr=0.02, foreach=True)))
 
 
 def test_ddpg_regresses_on_its_target_networks_one_step_value_and_steps_the_actor_up_its_critic(tmp_path):
