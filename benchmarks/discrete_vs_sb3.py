@@ -23,6 +23,7 @@ import numpy as np
 from suite.core import config as cfg
 from suite.methods.variant import Method
 from suite.run.runner import build_spec, execute
+from suite.run.spec import RunRequest
 from suite.run.store import read_table
 
 from sb3_evaluation import EVAL_EPISODES, greedy_return, monitored   # benchmarks/sb3_evaluation.py, beside this script
@@ -77,7 +78,7 @@ DQN_DECAY_STEPS = 8000
 def suite_return(algo: str, sets: list[str], env: str, episodes: int, seed: int, results: Path) -> float:
     name = f"{algo}-" + hashlib.sha256(" ".join(sets).encode()).hexdigest()[:8]
     method = Method(name, algo, name, cfg.parse_assignments(sets))
-    spec = build_spec(method, env, seed, "quick", episodes=episodes)
+    spec = build_spec(method, env, seed, "quick", RunRequest(episodes=episodes))
     execute(spec, results)
     return float(read_table(spec.key.directory(results), "eval.csv")["return_mean"].iloc[-1])
 

@@ -19,6 +19,7 @@ from pathlib import Path
 from suite.run import store
 from suite.run.provenance import git_commit
 from suite.run.runner import build_spec, execute
+from suite.run.spec import RunRequest
 from suite.viewer import rerun_log as viewer
 from suite.viewer.rerun_log import ViewerOptions
 
@@ -45,7 +46,7 @@ def time_inside_viewer(algo: str, env: str, steps: int) -> tuple[float, float, f
 
 def wall_time(algo: str, env: str, steps: int, viewer_options: ViewerOptions | None) -> tuple[float, int]:
     with tempfile.TemporaryDirectory() as results:
-        spec = build_spec(algo, env, 0, "smoke", steps=steps, viewer=viewer_options)
+        spec = build_spec(algo, env, 0, "smoke", RunRequest(steps=steps, viewer=viewer_options))
         started = time.perf_counter()
         execute(spec, Path(results))
         elapsed = time.perf_counter() - started

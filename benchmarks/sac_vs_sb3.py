@@ -23,6 +23,7 @@ import numpy as np
 
 from suite.report.compare import rank_test_p
 from suite.run.runner import build_spec, execute
+from suite.run.spec import RunRequest
 from suite.run.store import read_json, read_table
 
 from sb3_evaluation import EVAL_EPISODES, greedy_return, monitored   # benchmarks/sb3_evaluation.py, beside this script
@@ -30,7 +31,7 @@ from sb3_evaluation import EVAL_EPISODES, greedy_return, monitored   # benchmark
 
 def suite_return(env: str, steps: int, seed: int, results: Path) -> tuple[float, int]:
     """The final evaluation return of the suite's sac, and the random warm-up its run recorded."""
-    spec = build_spec("sac", env, seed, "quick", steps=steps)
+    spec = build_spec("sac", env, seed, "quick", RunRequest(steps=steps))
     execute(spec, results)
     run_dir = spec.key.directory(results)
     if spec.plan.eval_episodes != EVAL_EPISODES:

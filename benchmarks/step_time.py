@@ -16,6 +16,7 @@ from pathlib import Path
 from suite.run import store
 from suite.run.provenance import git_commit
 from suite.run.runner import build_spec, execute
+from suite.run.spec import RunRequest
 
 VARIANTS = {
     "td3": ("td3", {}),
@@ -26,7 +27,7 @@ VARIANTS = {
 
 def measure(name: str, env: str, steps: int, seed: int, results: Path) -> float:
     algo, overrides = VARIANTS[name]
-    spec = build_spec(algo, env, seed, "quick", steps=steps, overrides=overrides)
+    spec = build_spec(algo, env, seed, "quick", RunRequest(steps=steps, overrides=overrides))
     # One short evaluation at the end only, so that the comparison is about training.
     spec = dataclasses.replace(spec, plan=dataclasses.replace(spec.plan, eval_every=steps, eval_episodes=1))
     run_dir = results / name.replace(" ", "_")

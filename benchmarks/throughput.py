@@ -28,6 +28,7 @@ import torch
 
 from suite.run.provenance import git_commit
 from suite.run.runner import build_spec, execute
+from suite.run.spec import RunRequest
 
 BATCH = 100
 HIDDEN = (400, 300)
@@ -99,9 +100,9 @@ def env_step_seconds(env_id: str, steps: int = 3000) -> float:
 
 def ours(algo: str, env: str, steps: int, learning_starts: int, seed: int, threads: int, overrides: dict) -> float:
     """Env steps per second of `suite run` after learning starts."""
-    spec = build_spec(algo, env, seed, "quick", steps=learning_starts + steps, threads=threads,
+    spec = build_spec(algo, env, seed, "quick", RunRequest(steps=learning_starts + steps, threads=threads,
                       overrides={"batch_size": BATCH, "actor_hidden": list(HIDDEN), "critic_hidden": list(HIDDEN),
-                                 **overrides})
+                                 **overrides}))
     budget = learning_starts + steps
     spec = dataclasses.replace(spec, plan=dataclasses.replace(spec.plan, random_steps=learning_starts,
                                                               eval_every=budget + 1, eval_episodes=1))

@@ -64,9 +64,10 @@ def stopped_run(results: Path, after_steps: int = 700) -> Path:
     """A td3 run stopped (checkpointed, resumable) at the first episode end past `after_steps`: no timed kill."""
     from suite.core import config as cfg
     from suite.run.runner import build_spec, execute
+    from suite.run.spec import RunRequest
     from suite.run.state import RunState
-    spec = build_spec("td3", ENV, 0, "smoke", steps=STEPS, overrides=cfg.parse_assignments(SMALL_NETS),
-                      checkpoint_every_s=0.0)
+    spec = build_spec("td3", ENV, 0, "smoke", RunRequest(steps=STEPS, overrides=cfg.parse_assignments(SMALL_NETS),
+                      checkpoint_every_s=0.0))
     progress = {"steps": 0}
     state = execute(spec, results, on_progress=lambda done, total: progress.update(steps=done),
                     stop_requested=lambda: progress["steps"] >= after_steps)

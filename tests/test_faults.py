@@ -212,10 +212,11 @@ def test_run_files_have_the_usual_permissions(tmp_path):
 def test_a_run_whose_results_directory_is_deleted_under_it_fails_and_recreates_nothing(tmp_path):
     from suite.core import config as cfg
     from suite.run.runner import build_spec, execute
+    from suite.run.spec import RunRequest
     from conftest import ENV, STEPS
     results = tmp_path / "results"
-    spec = build_spec("td3", ENV, 0, "smoke", steps=STEPS, overrides=cfg.parse_assignments(SMALL_NETS),
-                      checkpoint_every_s=0.0)
+    spec = build_spec("td3", ENV, 0, "smoke", RunRequest(steps=STEPS, overrides=cfg.parse_assignments(SMALL_NETS),
+                      checkpoint_every_s=0.0))
     deleted = []
 
     def delete_after_some_episodes(done, total):

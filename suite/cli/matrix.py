@@ -11,10 +11,10 @@ from rich.markup import escape
 from rich.table import Table
 
 from suite.cli.progress import progress_bar
-from suite.cli.view import viewer_options
+from suite.cli.run import run_request
 from suite.core import config as cfg
 from suite.core.errors import UsageError
-from suite.envs.registry import env_kwargs, profiles
+from suite.envs.registry import profiles
 from suite.matrix import experiment
 from suite.matrix.executors import LocalExecutor, RayExecutor
 from suite.matrix.plan import DEFAULT_RATES, estimate, plan
@@ -36,10 +36,8 @@ def run_matrix(args, console: Console, errors: Console) -> int:
     deadline = Deadline.after(args.time_limit) if args.time_limit else None
     seeds = [s for group in args.seed for s in group] if args.seed else None
     chosen = experiment.load(args.experiment).with_profile(args.profile)
-    runs = plan(chosen, args.results, args.algos, args.envs, seeds, cfg.parse_assignments(args.overrides),
-                device=args.device, threads=args.threads, checkpoint_every_s=args.checkpoint_every,
-                viewer=viewer_options(args),
-                env_kwargs=env_kwargs(cfg.parse_assignments(args.env_kwargs)), same_versions=args.same_versions)
+    runs = plan(chosen, args.results, args.algos, args.envs, seeds,
+                run_request(args, cfg.parse_assignments(args.overrides)))
     table = estimate(runs, args.results)
     conflicts = [r for r in runs if r.state == RunState.CONFLICT]
     if args.dry_run:

@@ -18,6 +18,7 @@ from suite.core import config as cfg
 from suite.core.errors import UsageError
 from suite.run import store
 from suite.run.deadline import EXIT_TIME_LIMIT, Deadline
+from suite.run.spec import RunRequest
 from suite.run.state import RETRIED, RunState
 
 
@@ -75,6 +76,15 @@ def add_parser(commands) -> None:
     matrix.add_argument("--dry-run", action="store_true", help="print the plan and its compute estimate, write nothing")
 
 
+def run_request(args, overrides: dict) -> RunRequest:
+    """The one request every run this command names is built with (`--set` given as `overrides`)."""
+    from suite.envs.registry import env_kwargs
+    return RunRequest(steps=args.steps, episodes=args.episodes, overrides=overrides, device=args.device,
+                      threads=args.threads, checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args),
+                      env_kwargs=env_kwargs(cfg.parse_assignments(args.env_kwargs)),
+                      same_versions=args.same_versions)
+
+
 def run(args) -> int:
     from suite.run.spec import resolved_config
     from suite.run.runner import build_spec, check_stored_config, execute
@@ -85,17 +95,13 @@ def run(args) -> int:
     if not args.algo or not args.env:
         raise UsageError("suite run needs --algo and --env (or --all for the matrix)")
     from suite.methods.variant import variant
-    from suite.envs.registry import DEFAULT_PROFILE, env_kwargs
+    from suite.envs.registry import DEFAULT_PROFILE
 
     seeds = [s for group in args.seed or [[0]] for s in group]
     overrides = cfg.parse_assignments(args.overrides)
-    method = variant(args.name, args.algo, overrides, args.display)
-    profile_name = args.profile or DEFAULT_PROFILE
-    specs = [build_spec(method, args.env, seed, profile_name, steps=args.steps, episodes=args.episodes,
-                        overrides={} if args.name else overrides, device=args.device, threads=args.threads,
-                        checkpoint_every_s=args.checkpoint_every, viewer=viewer_options(args),
-                        env_kwargs=env_kwargs(cfg.parse_assignments(args.env_kwargs)),
-                        same_versions=args.same_versions) for seed in seeds]
+    method = variant(args.name, args.algo, overrides, args.display)     # a named variant holds the overrides
+    request = run_request(args, {} if args.name else overrides)
+    specs = [build_spec(method, args.env, seed, args.profile or DEFAULT_PROFILE, request) for seed in seeds]
     for spec in specs:
         check_stored_config(spec, args.results)
     console.print("[bold]resolved configuration[/]")

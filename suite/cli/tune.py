@@ -8,6 +8,7 @@ import json
 import re
 import signal
 import threading
+from dataclasses import replace
 from pathlib import Path
 
 from rich.console import Console
@@ -82,6 +83,7 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
 
     from suite.methods.registry import algorithm
     from suite.run.runner import build_spec
+    from suite.run.spec import RunRequest
     from suite.tune.study import TooManyFailures, TuneSpec, counted_trials, make_sampler, open_storage, open_study, run_worker
 
     if args.trials < 1:
@@ -100,13 +102,14 @@ def run_tune(args, seeds: list[int], console: Console) -> int:
     for name in (d.name for d in dimensions):
         if field_of(name) in fixed:
             raise UsageError(f"{name} is both searched and fixed with --set; drop one")
-    unit = [build_spec(args.algo, args.env, seed, args.profile, steps=args.steps, episodes=args.episodes,
-                       overrides=fixed, device=args.device, threads=args.threads).plan.unit for seed in seeds][0]
+    request = RunRequest(steps=args.steps, episodes=args.episodes, overrides=fixed, device=args.device,
+                         threads=args.threads)
+    unit = [build_spec(args.algo, args.env, seed, args.profile, request).plan.unit for seed in seeds][0]
     for dimension in dimensions:        # every trial must be able to learn within the budget, its extremes too
         for value in dimension.extremes():
             try:
-                build_spec(args.algo, args.env, seeds[0], args.profile, steps=args.steps, episodes=args.episodes,
-                           overrides={**fixed, **to_overrides({dimension.name: value})})
+                build_spec(args.algo, args.env, seeds[0], args.profile,
+                           replace(request, overrides={**fixed, **to_overrides({dimension.name: value})}))
             except UsageError as error:
                 raise UsageError(f"the search space's {dimension.name} = {value}: {error}; narrow it with --space") from None
     storage = args.storage or f"sqlite:///{args.results / 'tune' / 'optuna.db'}"

@@ -20,7 +20,7 @@ from suite.run.locks import RunLock
 from suite.run.store import UnsafeRunDir, check_run_tree
 from suite.run.rundir import RunDir
 from suite.run.deadline import Deadline
-from suite.run.runner import execute, stored_state
+from suite.run.runner import execute
 from suite.run.spec import RunSpec
 from suite.run.state import ENDED, RunState
 
@@ -51,9 +51,7 @@ def run_planned(spec: RunSpec, results: Path, stop_requested: Callable[[], bool]
             return Outcome(RunState.LOCKED)
     except UnsafeRunDir as error:
         return Outcome(RunState.CORRUPT, str(error))
-    try:
-        if stored_state(spec, results) == RunState.DONE:
-            return Outcome(RunState.DONE)
+    try:                    # `execute` judges the stored run, under the lock, and leaves a finished one alone
         return Outcome(execute(spec, results, stop_requested=stop_requested, retry=retry))
     except UnsafeRunDir as error:
         return Outcome(RunState.CORRUPT, str(error))

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import pandas as pd
@@ -22,7 +22,7 @@ from suite.matrix.experiment import MAX_PLANNED_RUNS, Experiment
 from suite.methods.registry import algorithm
 from suite.run import store
 from suite.run.runner import build_spec, stored_state
-from suite.run.spec import RunSpec
+from suite.run.spec import RunRequest, RunSpec
 from suite.run.state import RunState
 
 DEFAULT_RATES = {"continuous": 60.0, "discrete": 4.0}
@@ -41,19 +41,18 @@ class PlannedRun:
 
 
 def plan(experiment: Experiment, results: Path, methods: list[str] | None = None, envs: list[str] | None = None,
-         seeds: list[int] | None = None, overrides: dict | None = None, device: str = "cpu", threads: int = 1,
-         checkpoint_every_s: float = 60.0, viewer=None, env_kwargs: dict | None = None,
-         same_versions: bool = False) -> list[PlannedRun]:
-    """Every run of the experiment's matrix with its stored state (new / partial / done / failed / conflict)."""
+         seeds: list[int] | None = None, request: RunRequest = RunRequest()) -> list[PlannedRun]:
+    """Every run of the experiment's matrix, narrowed to `methods`, `envs` and `seeds`, with its stored state
+    (new / partial / done / failed / conflict). The request's overrides reach the methods whose algorithm has
+    each field; its environment keyword arguments go on top of each matrix block's own."""
     for name in methods or []:
         if name not in experiment.method_names():
             raise unknown(f"method of experiment {experiment.name!r}", name, experiment.method_names())
     for env_id in envs or []:
         if env_id not in experiment.envs():
             raise unknown(f"environment of experiment {experiment.name!r}", env_id, experiment.envs())
-    overrides = overrides or {}
     chosen = [experiment.methods[m] for m in experiment.method_names() if not methods or m in methods]
-    _check_overrides_apply(overrides, chosen)
+    _check_overrides_apply(request.overrides, chosen)
     names = [m.name for m in chosen]
     planned = sum(1 for _ in planned_cells(experiment, names, envs, seeds))
     if planned > MAX_PLANNED_RUNS:
@@ -63,10 +62,9 @@ def plan(experiment: Experiment, results: Path, methods: list[str] | None = None
     for block, env_id, name, seed in planned_cells(experiment, names, envs, seeds):
         method = experiment.methods[name]
         fields = {f for f, *_ in _describe(method.algo)}
-        own = {k: v for k, v in overrides.items() if k in fields}
-        spec = build_spec(method, env_id, seed, experiment.profile, overrides=own, device=device,
-                          threads=threads, checkpoint_every_s=checkpoint_every_s, viewer=viewer,
-                          env_kwargs={**block.env_kwargs, **(env_kwargs or {})}, same_versions=same_versions)
+        own = replace(request, overrides={k: v for k, v in request.overrides.items() if k in fields},
+                      env_kwargs={**block.env_kwargs, **request.env_kwargs})
+        spec = build_spec(method, env_id, seed, experiment.profile, own)
         if spec.key not in seen:
             seen.add(spec.key)
             runs.append(PlannedRun(spec, stored_state(spec, results)))

@@ -14,7 +14,7 @@ from suite.core.errors import UsageError
 from suite.envs.registry import DEFAULT_PROFILE
 from suite.run.policy import stored_run
 from suite.run.runner import build_spec
-from suite.run.spec import RunSpec
+from suite.run.spec import RunRequest, RunSpec
 
 
 def replay_spec(run_dir: Path, budget: int, unit: str) -> RunSpec:
@@ -24,8 +24,8 @@ def replay_spec(run_dir: Path, budget: int, unit: str) -> RunSpec:
         flag = "--steps" if stored["unit"] == "steps" else "--episodes"
         raise UsageError(f"{run_dir} budgets in {stored['unit']}: give its budget with {flag}")
     # any registry profile: its budget, evaluation and environment are replaced by the stored run's below
-    spec = build_spec(stored["algo"], stored["env"], stored["seed"], DEFAULT_PROFILE, overrides=stored["algo_config"],
-                      checkpoint_every_s=1e9, **{unit: budget})
+    spec = build_spec(stored["algo"], stored["env"], stored["seed"], DEFAULT_PROFILE,
+                      RunRequest(overrides=stored["algo_config"], checkpoint_every_s=1e9, **{unit: budget}))
     plan = dataclasses.replace(spec.plan, spec=env, eval_every=stored["eval_every"],
                                eval_episodes=stored["eval_episodes"], random_steps=stored["random_steps"])
     return dataclasses.replace(spec, plan=plan)

@@ -7,7 +7,6 @@ with a different configuration.
 from __future__ import annotations
 
 import dataclasses
-import math
 from pathlib import Path
 from typing import Callable
 
@@ -23,10 +22,9 @@ from suite.run import store
 from suite.run.loop import Run
 from suite.run.provenance import package_versions, provenance, version_changes
 from suite.run.rundir import RunDir
-from suite.run.spec import RunSpec, resolved_config
+from suite.run.spec import RunRequest, RunSpec, resolved_config
 from suite.run.state import FINISHED, RunState
 from suite.run.store import RunKey
-from suite.viewer.rerun_log import ViewerOptions
 
 DEVICES = ("auto", "cpu", "cuda")
 
@@ -47,39 +45,34 @@ PRECEDENCE = ("a field's value: its default here, then the profile's `set`, then
 """The one rule `build_spec` applies, as `suite list algos NAME` states it."""
 
 
-def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile | str = DEFAULT_PROFILE, *,
-               steps: int | None = None, episodes: int | None = None, overrides: dict | None = None,
-               device: str = "cpu", threads: int = 1, checkpoint_every_s: float = 60.0,
-               viewer: ViewerOptions | None = None, env_kwargs: dict | None = None,
-               same_versions: bool = False) -> RunSpec:
+def build_spec(method: Method | str, env: str, seed: int, profile_name: Profile | str = DEFAULT_PROFILE,
+               request: RunRequest = RunRequest()) -> RunSpec:
     """Validate every input and return the run it describes (writes nothing). `method` is a registered
-    algorithm's name or a `Method` (a named variant); `overrides` apply on top of the method's own."""
+    algorithm's name or a `Method` (a named variant); the request's overrides apply on top of the method's own."""
     method = registered_method(method) if isinstance(method, str) else method
     entry = algorithm(method.algo)
     prof = profile(profile_name) if isinstance(profile_name, str) else profile_name
     if seed < 0:
         raise UsageError(f"seed must be >= 0, got {seed}")
-    if threads < 1:
-        raise UsageError(f"threads must be >= 1, got {threads}")
-    if not math.isfinite(checkpoint_every_s) or checkpoint_every_s < 0:
-        raise UsageError(f"--checkpoint-every must be a finite number of seconds >= 0, got {checkpoint_every_s}")
     kind = env_spec(env).kind
     check_compatible(entry, env, kind)
-    if steps is not None and kind == "discrete":
+    if request.steps is not None and kind == "discrete":
         raise UsageError(f"{env} is discrete and budgets in episodes: use --episodes, not --steps")
-    if episodes is not None and kind == "continuous":
+    if request.episodes is not None and kind == "continuous":
         raise UsageError(f"{env} is continuous and budgets in steps: use --steps, not --episodes")
     agent_class = entry.agent_class()
     fields = {f.name for f in dataclasses.fields(agent_class.Config)}
     profile_defaults = {key: value for key, value in prof.set.items() if key in fields}
-    config = cfg.with_overrides(agent_class.Config(), {**profile_defaults, **method.overrides, **(overrides or {})})
-    plan = plan_env(env, prof, steps if steps is not None else episodes, getattr(config, "random_steps", None))
-    if env_kwargs:
-        plan = dataclasses.replace(plan, spec=with_env_kwargs(plan.spec, env_kwargs))
+    config = cfg.with_overrides(agent_class.Config(), {**profile_defaults, **method.overrides, **request.overrides})
+    budget = request.steps if request.steps is not None else request.episodes
+    plan = plan_env(env, prof, budget, getattr(config, "random_steps", None))
+    if request.env_kwargs:
+        plan = dataclasses.replace(plan, spec=with_env_kwargs(plan.spec, request.env_kwargs))
     _check_learns_within(config, plan, env)
     return RunSpec(key=RunKey(prof.name, env, method.name, seed), plan=plan, agent_class=agent_class,
-                   config=config, method=method, device=resolve_device(device), threads=threads,
-                   checkpoint_every_s=checkpoint_every_s, viewer=viewer, same_versions=same_versions)
+                   config=config, method=method, device=resolve_device(request.device), threads=request.threads,
+                   checkpoint_every_s=request.checkpoint_every_s, viewer=request.viewer,
+                   same_versions=request.same_versions)
 
 
 def _check_learns_within(config, plan, env: str) -> None:
@@ -187,10 +180,10 @@ def execute(spec: RunSpec, results: Path, on_progress: Callable[[int, int], None
     """Run (or resume) `spec` into `results`; returns the final state. Finished runs are not redone; a
     corrupt run is left alone unless `retry`; a run directory holding a link, a special file or a file with
     another hard link is never touched (`store.UnsafeRunDir`)."""
-    store.check_run_tree(results, spec.key.directory(results))
+    store.check_run_tree(results, spec.key.directory(results))      # refused: a link, a special or shared file
     state = stored_state(spec, results)
     if state == RunState.CONFLICT:
-        check_stored_config(spec, results)                  # refused, naming the fields that differ
+        raise UsageError(conflict_message(spec, results, config_differences(spec, results)))
     if state in FINISHED:
         return state
     store.check_not_shared(spec.key.directory(results))     # what it writes in place must be its own

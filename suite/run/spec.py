@@ -2,14 +2,46 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, field
+from typing import Any
 
 from suite.core import config as cfg
+from suite.core.errors import UsageError
 from suite.core.agent import Agent
 from suite.envs.registry import EnvPlan
 from suite.methods.variant import Method
 from suite.run.store import RunKey
 from suite.viewer.rerun_log import ViewerOptions
+
+
+@dataclass(frozen=True)
+class RunRequest:
+    """What a command asks of every run it names beyond which run it is (method, task, seed, profile): built once
+    at the command-line edge, validated here, and carried whole to `runner.build_spec` and `matrix.plan.plan`.
+    Its two mappings are copies of what it was given, never changed after."""
+
+    steps: int | None = None
+    """A budget in environment steps instead of the profile's (continuous tasks; single runs and tuning)."""
+    episodes: int | None = None
+    """A budget in episodes instead of the profile's (discrete tasks)."""
+    overrides: dict[str, Any] = field(default_factory=dict)
+    """Algorithm settings (`--set`), applied after the profile's and the method's (`runner.PRECEDENCE`)."""
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    """Keyword arguments for the environment's constructor (`--env-kwargs`)."""
+    device: str = "cpu"
+    threads: int = 1
+    checkpoint_every_s: float = 60.0
+    viewer: ViewerOptions | None = None
+    same_versions: bool = False
+
+    def __post_init__(self):
+        object.__setattr__(self, "overrides", dict(self.overrides))
+        object.__setattr__(self, "env_kwargs", dict(self.env_kwargs))
+        if self.threads < 1:
+            raise UsageError(f"threads must be >= 1, got {self.threads}")
+        if not math.isfinite(self.checkpoint_every_s) or self.checkpoint_every_s < 0:
+            raise UsageError(f"--checkpoint-every must be a finite number of seconds >= 0, got {self.checkpoint_every_s}")
 
 
 @dataclass(frozen=True)

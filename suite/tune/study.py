@@ -31,6 +31,7 @@ from suite.report.metrics import area_under_curve, curves_frame, max_average_ret
 from suite.run import store
 from suite.run.loop import RunPruned
 from suite.run.runner import build_spec, execute
+from suite.run.spec import RunRequest
 from suite.run.state import RunState
 from suite.tune.space import Dimension, to_overrides
 
@@ -358,9 +359,9 @@ def _run_trial(spec: TuneSpec, trial: optuna.Trial, on_progress, stop_requested)
     trial.set_user_attr("results", str(results))
     curves, x = [], None
     for index, seed in enumerate(spec.seeds):
-        run = build_spec(spec.algo, spec.env, seed, spec.profile, steps=spec.steps, episodes=spec.episodes,
-                         overrides=overrides, device=spec.device, threads=spec.threads,
-                         checkpoint_every_s=spec.checkpoint_every_s)
+        run = build_spec(spec.algo, spec.env, seed, spec.profile,
+                         RunRequest(steps=spec.steps, episodes=spec.episodes, overrides=overrides, device=spec.device,
+                                    threads=spec.threads, checkpoint_every_s=spec.checkpoint_every_s))
         x = "episode" if run.plan.unit == "episodes" else "step"
         offset = index * (run.plan.budget + 1)  # seed i reports on steps after seed i-1's last one
 

@@ -79,11 +79,12 @@ def test_bad_method_settings_are_refused(results):
     from suite.core import config as cfg
     from suite.core.errors import UsageError
     from suite.run.runner import build_spec
+    from suite.run.spec import RunRequest
     for setting, message in [("intervals=[4,0]", "out of range"), ("beta=-1", "out of range"),
                              ("lookahead=0", "out of range"), ("selection=best", "valid choices"),
                              ("schedule=per-step", "per-episode")]:
         with pytest.raises(UsageError, match=message):
-            build_spec("amtd", "Hopper-v5", 0, "quick", overrides=cfg.parse_assignments([setting]))
+            build_spec("amtd", "Hopper-v5", 0, "quick", RunRequest(overrides=cfg.parse_assignments([setting])))
     result = suite_cli("run", "--algo", "amtd", "--env", "Hopper-v5", "--results", str(results), "--set", "beta=-1")
     assert result.returncode == 2 and "out of range" in result.stderr
     assert not results.exists()

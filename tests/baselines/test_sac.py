@@ -149,11 +149,12 @@ def test_the_random_warm_up_is_the_algorithms_where_it_declares_one_and_the_prof
     profile's cap applies last; td3, which declares none, keeps the environment's."""
     from suite.envs.registry import plan_env
     from suite.run.runner import build_spec
+    from suite.run.spec import RunRequest
     environment = plan_env("Pendulum-v1", "quick").random_steps
-    assert build_spec("sac", "Pendulum-v1", 0, "quick", steps=2000).plan.random_steps == environment
-    assert build_spec("sac", "Pendulum-v1", 0, "quick", steps=2000,
-                      overrides={"random_steps": 123}).plan.random_steps == 123
-    assert build_spec("td3", "Pendulum-v1", 0, "quick", steps=2000).plan.random_steps == environment
+    assert build_spec("sac", "Pendulum-v1", 0, "quick", RunRequest(steps=2000)).plan.random_steps == environment
+    assert build_spec("sac", "Pendulum-v1", 0, "quick", RunRequest(steps=2000,
+                      overrides={"random_steps": 123})).plan.random_steps == 123
+    assert build_spec("td3", "Pendulum-v1", 0, "quick", RunRequest(steps=2000)).plan.random_steps == environment
     smoke_cap = plan_env("Pendulum-v1", "smoke").random_steps
-    assert build_spec("sac", "Pendulum-v1", 0, "smoke", steps=2000,
-                      overrides={"random_steps": smoke_cap + 500}).plan.random_steps == smoke_cap
+    assert build_spec("sac", "Pendulum-v1", 0, "smoke", RunRequest(steps=2000,
+                      overrides={"random_steps": smoke_cap + 500})).plan.random_steps == smoke_cap

@@ -191,9 +191,10 @@ def test_a_time_limit_reached_by_the_harness_stores_no_termination(tmp_path, mon
     """Pendulum never terminates and truncates at 200 steps: nothing in the buffer may say terminated."""
     from suite.run.rundir import RunDir
     from suite.run.runner import build_spec, execute
+    from suite.run.spec import RunRequest
     monkeypatch.setattr(RunDir, "drop_agent_workdir", lambda self: None)    # keep the finished run's buffer to read
-    spec = build_spec("td3", "Pendulum-v1", 0, "smoke", steps=450,
-                      overrides={"actor_hidden": [8], "critic_hidden": [8]})
+    spec = build_spec("td3", "Pendulum-v1", 0, "smoke", RunRequest(steps=450,
+                      overrides={"actor_hidden": [8], "critic_hidden": [8]}))
     execute(spec, tmp_path)
     stored = np.load(spec.key.directory(tmp_path) / "checkpoint" / "agent" / "replay" / "terminated.npy")
     assert stored.shape[0] == 450 and not stored.any()

@@ -11,6 +11,7 @@ from suite.core import config as cfg
 from suite.run.loop import Run
 from suite.run.rundir import RunDir
 from suite.run.runner import build_spec, execute
+from suite.run.spec import RunRequest
 from suite.run.state import RunState
 from suite.tune.space import DEFAULT_SPACE
 
@@ -30,7 +31,7 @@ def buffer_rows(run_dir: Path) -> int:
 @pytest.mark.parametrize("algo", sorted(SIZED))
 def test_a_buffer_sized_to_the_budget_computes_exactly_what_a_full_size_buffer_does(algo, tmp_path, monkeypatch):
     env, budget, sets = SIZED[algo]
-    spec = build_spec(algo, env, 0, "smoke", **budget, overrides=cfg.parse_assignments(sets))
+    spec = build_spec(algo, env, 0, "smoke", RunRequest(**budget, overrides=cfg.parse_assignments(sets)))
     monkeypatch.setattr(RunDir, "drop_agent_workdir", lambda self: None)    # keep the finished runs' buffers to read
     assert execute(spec, tmp_path / "sized") == RunState.DONE
     monkeypatch.setattr(Run, "_max_transitions", lambda self: None)          # the sizing before: buffer_size rows

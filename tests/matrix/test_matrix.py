@@ -184,8 +184,9 @@ def test_the_estimate_counts_only_what_a_partial_run_has_left(tmp_path):
     from suite.matrix.plan import DEFAULT_RATES, PlannedRun, estimate
     from suite.run import store
     from suite.run.runner import build_spec
+    from suite.run.spec import RunRequest
     from suite.run.state import RunState
-    spec = build_spec("td3", "Hopper-v5", 0, "smoke", steps=10_000)
+    spec = build_spec("td3", "Hopper-v5", 0, "smoke", RunRequest(steps=10_000))
     directory = spec.key.directory(tmp_path)
     directory.mkdir(parents=True)
     store.write_json(directory / "status.json", {"state": "running", "env_steps": 4_000, "episodes": 30})

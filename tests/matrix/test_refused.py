@@ -8,14 +8,15 @@ import pytest
 from conftest import SMALL_NETS, suite_cli
 from suite.core import config as cfg
 from suite.run.runner import build_spec, execute
+from suite.run.spec import RunRequest
 from suite.run.state import RunState
 
 EXPERIMENT = '[[matrix]]\nenvs = ["InvertedPendulum-v5"]\nmethods = ["td3"]\nseeds = [0]\nprofile = "smoke"\n'
 
 
 def stopped_matrix_run(results):
-    spec = build_spec("td3", "InvertedPendulum-v5", 0, "smoke", overrides=cfg.parse_assignments(SMALL_NETS),
-                      checkpoint_every_s=0.0)
+    spec = build_spec("td3", "InvertedPendulum-v5", 0, "smoke", RunRequest(overrides=cfg.parse_assignments(SMALL_NETS),
+                      checkpoint_every_s=0.0))
     asked = iter([False, True])
     assert execute(spec, results, stop_requested=lambda: next(asked, True)) == RunState.STOPPED
     return spec.key.directory(results)

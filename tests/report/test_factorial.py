@@ -73,9 +73,10 @@ def test_the_target_diagnostic_is_logged_and_changes_nothing_a_run_computes(tmp_
     from baselines.td3 import Target
     from suite.core import config as cfg
     from suite.run.runner import build_spec, execute
+    from suite.run.spec import RunRequest
 
-    spec = build_spec("amtd", "InvertedPendulum-v5", 0, "smoke", steps=1200,
-                      overrides=cfg.parse_assignments(["actor_hidden=[16]", "critic_hidden=[16]"]))
+    spec = build_spec("amtd", "InvertedPendulum-v5", 0, "smoke", RunRequest(steps=1200,
+                      overrides=cfg.parse_assignments(["actor_hidden=[16]", "critic_hidden=[16]"])))
     execute(spec, tmp_path / "with")
     original = AMTD.critic_target_values
 

@@ -16,6 +16,7 @@ from conftest import suite_cli
 from suite.run import carry
 from suite.run.locks import RunLock
 from suite.run.runner import build_spec, execute
+from suite.run.spec import RunRequest
 from suite.run.state import RunState
 
 SMALL = {"actor_hidden": [16], "critic_hidden": [16]}
@@ -24,8 +25,8 @@ SMALL = {"actor_hidden": [16], "critic_hidden": [16]}
 def stopped_run(results: Path, algo: str = "td3", steps: int = 1200, stop_after: int = 3):
     """A run stopped (checkpointed) at its `stop_after`-th episode end, and its spec."""
     overrides = {**SMALL, **({"selection": "random"} if algo == "amtd" else {})}
-    spec = build_spec(algo, "InvertedPendulum-v5", 0, "smoke", steps=steps, checkpoint_every_s=1e9,
-                      overrides=overrides)
+    spec = build_spec(algo, "InvertedPendulum-v5", 0, "smoke", RunRequest(steps=steps, checkpoint_every_s=1e9,
+                      overrides=overrides))
     polls = {"n": 0}
 
     def stop() -> bool:

@@ -18,6 +18,7 @@ from suite.envs.registry import make_env
 from suite.run import checkpoint
 from suite.run.loop import NonFiniteLoss, Run, RunPruned, check_finite, evaluate, random_action
 from suite.run.runner import build_spec, execute
+from suite.run.spec import RunRequest
 from suite.viewer.rerun_log import FRAME_EVERY
 from suite.run.state import RunState
 
@@ -26,15 +27,15 @@ DISCRETE = dict(budget=7, eval_every=3, eval_episodes=2)
 
 
 def continuous_spec(algo: str = "td3", sets: tuple[str, ...] = (), seed: int = 0, **plan):
-    spec = build_spec(algo, "InvertedPendulum-v5", seed, "smoke", steps=CONTINUOUS["budget"], checkpoint_every_s=1e9,
+    spec = build_spec(algo, "InvertedPendulum-v5", seed, "smoke", RunRequest(steps=CONTINUOUS["budget"], checkpoint_every_s=1e9,
                       overrides=cfg.parse_assignments(["actor_hidden=[16]", "critic_hidden=[16]",
-                                                       "batch_size=32", *sets]))
+                                                       "batch_size=32", *sets])))
     return dataclasses.replace(spec, plan=dataclasses.replace(spec.plan, **{**CONTINUOUS, **plan}))
 
 
 def discrete_spec(algo: str = "ac", **plan):
-    spec = build_spec(algo, "CartPole-v1", 0, "smoke", episodes=1, checkpoint_every_s=1e9,
-                      overrides=cfg.parse_assignments(["hidden=[8]"]))
+    spec = build_spec(algo, "CartPole-v1", 0, "smoke", RunRequest(episodes=1, checkpoint_every_s=1e9,
+                      overrides=cfg.parse_assignments(["hidden=[8]"])))
     return dataclasses.replace(spec, plan=dataclasses.replace(spec.plan, **{**DISCRETE, **plan}))
 
 
@@ -157,7 +158,7 @@ def test_a_replay_buffer_is_sized_to_the_most_transitions_the_run_can_produce(tm
     discrete = Run(discrete_spec("dqn"), tmp_path / "d")
     discrete._start()
     assert discrete.agent.buffer.capacity == 7 * 500                  # episodes × CartPole's time limit
-    unlimited = build_spec("dqn", "CliffWalking-v1", 0, "smoke", episodes=7, overrides={"hidden": [8]})
+    unlimited = build_spec("dqn", "CliffWalking-v1", 0, "smoke", RunRequest(episodes=7, overrides={"hidden": [8]}))
     unlimited = dataclasses.replace(unlimited, plan=dataclasses.replace(
         unlimited.plan, spec=dataclasses.replace(unlimited.plan.spec, max_episode_steps=None)))
     endless = Run(unlimited, tmp_path / "e")
@@ -166,8 +167,8 @@ def test_a_replay_buffer_is_sized_to_the_most_transitions_the_run_can_produce(tm
 
 
 def test_evaluate_averages_exploration_free_episodes_from_seeds_of_its_own(tmp_path):
-    spec = build_spec("td3", "Reacher-v5", 0, "smoke", steps=100, overrides=cfg.parse_assignments(
-        ["actor_hidden=[16]", "critic_hidden=[16]"]))
+    spec = build_spec("td3", "Reacher-v5", 0, "smoke", RunRequest(steps=100, overrides=cfg.parse_assignments(
+        ["actor_hidden=[16]", "critic_hidden=[16]"])))
     run = Run(spec, tmp_path)
     run._start()
     env = make_env(spec.plan.spec)
@@ -391,8 +392,8 @@ def test_a_continuous_run_reports_progress_within_an_episode_without_changing_wh
     from suite.run.loop import STEP_PROGRESS_EVERY, Run
     from suite.run.runner import build_spec
     import pandas as pd
-    spec = build_spec("td3", "HalfCheetah-v5", 0, "smoke", steps=600,
-                      overrides={"actor_hidden": [16], "critic_hidden": [16]})
+    spec = build_spec("td3", "HalfCheetah-v5", 0, "smoke", RunRequest(steps=600,
+                      overrides={"actor_hidden": [16], "critic_hidden": [16]}))
     seen = []
     run = Run(spec, tmp_path / "a")
     run.on_steps = seen.append

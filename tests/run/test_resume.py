@@ -10,6 +10,7 @@ from conftest import RUN, assert_kill_and_resume_is_exact, run_args, run_dir, su
 from suite.core.agent import EnvInfo
 from suite.run.loop import evaluate, make_env
 from suite.run.runner import build_spec
+from suite.run.spec import RunRequest
 
 
 @pytest.mark.parametrize("algo", ["td3", "active-ac"])
@@ -37,7 +38,7 @@ def test_a_finished_run_keeps_its_final_agent(tmp_path):
     state = torch.load(directory / "checkpoint" / "state.pt", weights_only=True)
     assert state["progress"]["env_steps"] == 3000
     stored = json.loads((directory / "config.json").read_text())["run"]
-    spec = build_spec("td3", stored["env"], 0, "smoke", steps=stored["budget"], overrides=stored["algo_config"])
+    spec = build_spec("td3", stored["env"], 0, "smoke", RunRequest(steps=stored["budget"], overrides=stored["algo_config"]))
     env = make_env(spec.plan.spec)
     info = EnvInfo(observation_space=env.observation_space, action_space=env.action_space, random_steps=0, seed=0,
                    device="cpu", workdir=tmp_path / "fresh-agent")
@@ -58,8 +59,8 @@ def test_a_finished_run_drops_its_replay_buffer_and_a_stopped_one_keeps_it(tmp_p
     from suite.run.rundir import RunDir
     from suite.run.runner import execute
     from suite.run.state import RunState
-    spec = build_spec("td3", "InvertedPendulum-v5", 0, "smoke", steps=600, checkpoint_every_s=0,
-                      overrides={"actor_hidden": [16], "critic_hidden": [16]})
+    spec = build_spec("td3", "InvertedPendulum-v5", 0, "smoke", RunRequest(steps=600, checkpoint_every_s=0,
+                      overrides={"actor_hidden": [16], "critic_hidden": [16]}))
     run_dir = RunDir(spec.key.directory(tmp_path))
     workdir = run_dir.agent_workdir
     asked = iter([False, False, True])          # checkpointed at two episode ends, then stopped
@@ -88,8 +89,8 @@ def test_a_run_stopped_at_a_chosen_episode_resumes_to_every_number_of_an_uninter
 
     env, budget, sets = RUN[algo]
     unit = "steps" if budget[0] == "--steps" else "episodes"
-    spec = build_spec(algo, env, 0, "smoke", **{unit: int(budget[1])}, overrides=cfg.parse_assignments(sets),
-                      checkpoint_every_s=1e9)
+    spec = build_spec(algo, env, 0, "smoke", RunRequest(**{unit: int(budget[1])}, overrides=cfg.parse_assignments(sets),
+                                                        checkpoint_every_s=1e9))
     progress = {"done": 0}
     straight = execute(spec, tmp_path / "straight")
     stopped = execute(spec, tmp_path / "stopped", on_progress=lambda done, total: progress.update(done=done),
@@ -109,8 +110,8 @@ def test_a_run_resumes_only_on_the_threads_it_started_with_and_once_finished_is_
     from suite.core.errors import UsageError
     from suite.run.runner import execute, stored_state
     from suite.run.state import RunState
-    spec = build_spec("td3", "InvertedPendulum-v5", 0, "smoke", steps=600, checkpoint_every_s=0, threads=2,
-                      overrides={"actor_hidden": [16], "critic_hidden": [16]})
+    spec = build_spec("td3", "InvertedPendulum-v5", 0, "smoke", RunRequest(steps=600, checkpoint_every_s=0, threads=2,
+                      overrides={"actor_hidden": [16], "critic_hidden": [16]}))
     asked = iter([True])
     assert execute(spec, tmp_path, stop_requested=lambda: next(asked, False)) == RunState.STOPPED
     other = dataclasses.replace(spec, threads=1)

@@ -10,13 +10,14 @@ from suite.core.errors import UsageError
 from suite.run import provenance
 from suite.run.rundir import RunDir
 from suite.run.runner import build_spec, execute
+from suite.run.spec import RunRequest
 from suite.run.state import RunState
 
 
 def stopped_after_one_episode(tmp_path, same_versions=False):
-    spec = build_spec("td3", "InvertedPendulum-v5", 0, "smoke", steps=600, checkpoint_every_s=0,
+    spec = build_spec("td3", "InvertedPendulum-v5", 0, "smoke", RunRequest(steps=600, checkpoint_every_s=0,
                       overrides={"actor_hidden": [16], "critic_hidden": [16]},
-                      same_versions=same_versions)
+                      same_versions=same_versions))
     asked = iter([True])
     state = execute(spec, tmp_path, stop_requested=lambda: next(asked, False))
     assert state == RunState.STOPPED
