@@ -11,6 +11,10 @@ they would run in its clean and stats passes and never for a mutant.
 
     python scripts/mutation_score.py --children 2                       # every scoped module
     python scripts/mutation_score.py --only "suite/report/*" --children 1
+    python scripts/mutation_score.py --only "suite/run/store.py" --tests tests/run/test_store_reads.py
+
+`--tests` narrows the tests too, for a module that slow end-to-end tests reach (every mutant runs each test
+that reaches its function, and a survivor runs all of them).
 """
 
 from __future__ import annotations
@@ -44,10 +48,10 @@ def scratch_copy(target: Path) -> None:
             shutil.copy2(source, target / name)
 
 
-def narrowed(pyproject: str, only: list[str]) -> str:
-    """pyproject.toml with `only_mutate` replaced by `only`."""
-    listed = "[" + ", ".join(json.dumps(o) for o in only) + "]"
-    return re.sub(r"only_mutate = \[[^\]]*\]", f"only_mutate = {listed}", pyproject, count=1)
+def narrowed(pyproject: str, key: str, values: list[str]) -> str:
+    """pyproject.toml with the `[tool.mutmut]` list `key` replaced by `values`."""
+    listed = "[" + ", ".join(json.dumps(v) for v in values) + "]"
+    return re.sub(rf"{key} = \[[^\]]*\]", lambda _: f"{key} = {listed}", pyproject, count=1)
 
 
 def mutant_changes(mutants: Path) -> dict[str, str]:
@@ -77,6 +81,8 @@ def mutant_changes(mutants: Path) -> dict[str, str]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--only", action="append", help="glob of modules to mutate (repeatable); default: all scoped")
+    parser.add_argument("--tests", action="append",
+                        help="test file or node id to run against the mutants (repeatable); default: pyproject's list")
     parser.add_argument("--children", type=int, default=1, help="mutants tested at once (default 1)")
     parser.add_argument("--keep", type=Path, help="copy the mutants/ directory (mutmut's results) here")
     args = parser.parse_args()
@@ -85,8 +91,10 @@ def main() -> int:
         scratch_copy(work)
         config = (work / "pyproject.toml").read_text()
         if args.only:
-            config = narrowed(config, args.only)
-            (work / "pyproject.toml").write_text(config)
+            config = narrowed(config, "only_mutate", args.only)
+        if args.tests:
+            config = narrowed(config, "pytest_add_cli_args_test_selection", args.tests)
+        (work / "pyproject.toml").write_text(config)
         scope = tomllib.loads(config)["tool"]["mutmut"]["only_mutate"]
         started = time.monotonic()
         run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(args.children)], cwd=work,
