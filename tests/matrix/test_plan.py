@@ -91,6 +91,14 @@ def test_a_plan_over_the_run_limit_is_refused_before_any_run_is_built_and_one_at
     assert built == []
 
 
+def test_the_run_limit_counts_the_runs_the_filters_leave(tmp_path, monkeypatch):
+    """Catches: the limit applied to the whole matrix whatever --algos, --envs or --seeds leave of it (a
+    narrowed plan refused)."""
+    monkeypatch.setattr(planner, "MAX_PLANNED_RUNS", 2)
+    narrowed = planner.plan(_experiment(), tmp_path, methods=["td3"], envs=["Pendulum-v1"], seeds=[0, 1])
+    assert _keys(narrowed) == [("Pendulum-v1", "td3", 0), ("Pendulum-v1", "td3", 1)]
+
+
 def test_a_command_line_override_reaches_the_methods_that_have_the_field_and_replaces_a_variants_own(tmp_path):
     """Catches: an override given to a method without the field (its config refuses it), or to none, or under
     a variant's own value instead of over it; a key no selected method has accepted silently."""
@@ -143,16 +151,23 @@ def test_a_field_is_the_profiles_then_the_variants_then_the_command_lines_each_r
     ("Pendulum-v1", "td3", {"state": "running", "env_steps": True}, 0),
     ("Pendulum-v1", "td3", {"state": "running", "env_steps": -40}, 0),
     ("Pendulum-v1", "td3", {"state": "running", "env_steps": "900"}, 0),
+    ("Pendulum-v1", "td3", {"state": "running", "env_steps": 10 ** 9}, 10 ** 9),    # past its budget: none left
+    ("Pendulum-v1", "td3", "{not json", 0),
 ])
 def test_the_estimate_counts_off_what_a_partial_run_has_done_in_its_budgets_unit(tmp_path, env, algo, status, left):
-    """Catches: the other unit read (episodes for a step budget), a flag or a negative count taken as
-    progress, the progress of a run that is not partial counted."""
+    """Catches: the other unit read (episodes for a step budget), a flag, a negative count or an unreadable
+    status taken as progress, more than the budget left as a negative or a 1, the progress of a run that is
+    not partial counted; a done run or one in conflict (never run) estimated as anything but nothing."""
     [run] = planner.plan(_experiment(), tmp_path, methods=[algo], envs=[env], seeds=[0],
                          request=RunRequest(overrides=SMALL if algo == "td3" else {}))
     run.key.directory(tmp_path).mkdir(parents=True)
-    store.write_json(run.key.directory(tmp_path) / "status.json", status)
+    status_file = run.key.directory(tmp_path) / "status.json"
+    status_file.write_text(status) if isinstance(status, str) else store.write_json(status_file, status)
     budget = run.spec.plan.budget
-    partial = planner.estimate([dataclasses.replace(run, state=RunState.PARTIAL)], tmp_path).iloc[0]
-    assert partial.core_seconds * partial.rate == pytest.approx(budget - left)
-    new = planner.estimate([run], tmp_path).iloc[0]
-    assert new.core_seconds * new.rate == pytest.approx(budget)
+
+    def left_of(state):
+        row = planner.estimate([dataclasses.replace(run, state=state)], tmp_path).iloc[0]
+        return row.core_seconds * row.rate
+    assert left_of(RunState.PARTIAL) == pytest.approx(max(budget - left, 0), abs=1e-9)
+    assert left_of(RunState.NEW) == pytest.approx(budget)
+    assert left_of(RunState.DONE) == 0 and left_of(RunState.CONFLICT) == 0

@@ -97,10 +97,15 @@ def test_nested_runs_are_found_at_any_depth_keyed_by_their_config_or_else_by_the
     broken = tmp_path / "tune" / "study" / "Hopper-v5" / "trial-2" / "seed-6"
     broken.mkdir(parents=True)
     (broken / "config.json").write_text("{not json")
+    shallow = tmp_path / "trial-9" / "seed-7"                  # two levels down: a copied trial
+    shallow.mkdir(parents=True)
+    store.write_json(shallow / "config.json", {"run": {"profile": "tune", "env": "Pendulum-v1", "seed": 7}})
     assert [key for key, _ in store.iter_run_dirs(tmp_path, nested=True)] == [
+        store.RunKey("tune", "Pendulum-v1", "trial-9", 7),
         store.RunKey("tune", "Hopper-v5", "trial-0", 4), store.RunKey("tune", "Hopper-v5", "trial-1", 5),
         store.RunKey("study", "Hopper-v5", "trial-2", 6)]
-    assert list(store.iter_run_dirs(tmp_path)) == []           # five levels down: not at the store's depth
+    assert list(store.iter_run_dirs(tmp_path)) == []           # none at the store's own depth
+    assert len(store.load_runs(tmp_path, nested=True)) == 4 and store.load_runs(tmp_path).empty
 
 
 @pytest.mark.parametrize("config, reason", [
@@ -129,6 +134,19 @@ def _dead_pid() -> int:
     child = subprocess.Popen(["true"])
     child.wait()
     return child.pid
+
+
+def test_a_live_runs_process_is_only_asked_whether_it_lives(tmp_path):
+    """Catches: the probe sending a real signal (SIGHUP ends a run started without nohup) instead of 0."""
+    import signal
+    child = subprocess.Popen(["sleep", "30"], preexec_fn=lambda: signal.signal(signal.SIGHUP, signal.SIG_DFL))
+    try:
+        assert store.alive_here({"host": platform.node(), "pid": child.pid})
+        with pytest.raises(subprocess.TimeoutExpired):      # it lives on: the probe did not end it
+            child.wait(timeout=0.5)
+    finally:
+        child.kill()
+        child.wait()
 
 
 @pytest.mark.parametrize("status, state", [
