@@ -202,3 +202,38 @@ def test_an_unfinished_runs_table_is_not_judged_and_an_empty_or_absent_one_is_no
     (run_dir / "eval.csv").symlink_to(tmp_path / "elsewhere.csv")
     with pytest.raises(store.UnreadableFile, match="is a symbolic link"):
         store.read_table(run_dir, "eval.csv")
+
+
+def test_the_evaluations_of_a_store_are_one_tidy_table_keyed_per_row_and_a_damaged_one_is_skipped_by_name(
+        tmp_path, capsys):
+    """Catches: a damaged table ending the read (the runs after it lost), rows keyed by the wrong run or an
+    index that repeats (pandas' concatenation keeps each frame's), the report's and `load_evaluations`' tables
+    differing."""
+    damaged = write_finished_run(tmp_path, "Hopper-v5", "td3", 0, [0, 1])
+    (damaged / "eval.csv").write_text("step,episode,return_mean\n0,0,inf\n5000,1,1\n")
+    write_finished_run(tmp_path, "Hopper-v5", "td3", 1, [10, 11])
+    write_finished_run(tmp_path, "Walker2d-v5", "ddpg", 2, [20, 21, 22])
+    evaluations = store.load_evaluations(tmp_path)
+    assert f"skipping {damaged}: {damaged / 'eval.csv'}: return_mean in row 1 is 'inf'" in capsys.readouterr().err
+    assert evaluations[["env", "algo", "seed", "step", "return_mean"]].values.tolist() == [
+        ["Hopper-v5", "td3", 1, 0, 10], ["Hopper-v5", "td3", 1, 5000, 11],
+        ["Walker2d-v5", "ddpg", 2, 0, 20], ["Walker2d-v5", "ddpg", 2, 5000, 21], ["Walker2d-v5", "ddpg", 2, 10000, 22]]
+    assert list(evaluations.index) == [0, 1, 2, 3, 4] and set(evaluations.profile) == {"quick"}
+    read = store.read_runs(tmp_path)
+    assert read.evaluations.equals(evaluations)
+    assert sorted(read.runs.state) == ["corrupt", "done", "done"]
+
+
+def test_a_config_that_names_no_algorithm_is_its_methods_and_one_without_a_budget_is_corrupt_by_that_key(tmp_path):
+    """Catches: the algorithm of an older config (no `algo`) left empty, a missing field's reason losing the
+    kind of error (`KeyError: 'budget'`); a table no reader checks read as anything but itself."""
+    run_dir = _placed(tmp_path)
+    config = json.loads((run_dir / "config.json").read_text())
+    del config["run"]["algo"]
+    (run_dir / "config.json").write_text(json.dumps(config))
+    assert _only(tmp_path)["algorithm"] == "td3"
+    del config["run"]["budget"]
+    (run_dir / "config.json").write_text(json.dumps(config))
+    assert _only(tmp_path)["reason"] == "KeyError: 'budget'"
+    (run_dir / "probe.csv").write_text("a,b\n1,x\n")
+    assert store.read_table(run_dir, "probe.csv").values.tolist() == [[1, "x"]]
