@@ -94,9 +94,9 @@ def test_a_plan_over_the_run_limit_is_refused_before_any_run_is_built_and_one_at
 def test_the_run_limit_counts_the_runs_the_filters_leave(tmp_path, monkeypatch):
     """Catches: the limit applied to the whole matrix whatever --algos, --envs or --seeds leave of it (a
     narrowed plan refused)."""
-    monkeypatch.setattr(planner, "MAX_PLANNED_RUNS", 2)
-    narrowed = planner.plan(_experiment(), tmp_path, methods=["td3"], envs=["Pendulum-v1"], seeds=[0, 1])
-    assert _keys(narrowed) == [("Pendulum-v1", "td3", 0), ("Pendulum-v1", "td3", 1)]
+    monkeypatch.setattr(planner, "MAX_PLANNED_RUNS", 1)
+    narrowed = planner.plan(_experiment(), tmp_path, methods=["td3"], envs=["Pendulum-v1"], seeds=[1])
+    assert _keys(narrowed) == [("Pendulum-v1", "td3", 1)]
 
 
 def test_a_command_line_override_reaches_the_methods_that_have_the_field_and_replaces_a_variants_own(tmp_path):

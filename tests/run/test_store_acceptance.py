@@ -106,6 +106,7 @@ def test_nested_runs_are_found_at_any_depth_keyed_by_their_config_or_else_by_the
         store.RunKey("study", "Hopper-v5", "trial-2", 6)]
     assert list(store.iter_run_dirs(tmp_path)) == []           # none at the store's own depth
     assert len(store.load_runs(tmp_path, nested=True)) == 4 and store.load_runs(tmp_path).empty
+    assert store.read_runs(tmp_path).runs.empty
 
 
 @pytest.mark.parametrize("config, reason", [
@@ -237,3 +238,11 @@ def test_a_config_that_names_no_algorithm_is_its_methods_and_one_without_a_budge
     assert _only(tmp_path)["reason"] == "KeyError: 'budget'"
     (run_dir / "probe.csv").write_text("a,b\n1,x\n")
     assert store.read_table(run_dir, "probe.csv").values.tolist() == [[1, "x"]]
+
+
+def test_a_variants_run_is_keyed_by_the_variant_and_names_its_algorithm(tmp_path):
+    """Catches: the algorithm column read from the directory (a variant's name) instead of the config."""
+    write_finished_run(tmp_path, "Hopper-v5", "td3-wide", 0, [0, 1])
+    _edit(tmp_path / "quick" / "Hopper-v5" / "td3-wide" / "seed-0" / "config.json", run={"algo": "td3"})
+    row = _only(tmp_path)
+    assert (row["algo"], row["algorithm"], row["state"]) == ("td3-wide", "td3", "done")
