@@ -169,8 +169,9 @@ def read(stores: list[Path], experiment: Experiment) -> Record:
     profile = experiment.profile.name
     runs, evaluations = _load_runs(stores)
     if (runs.profile == profile).sum() == 0:
-        raise UsageError(f"no runs of profile {profile!r} under {', '.join(map(str, stores))}; profiles there: "
-                         f"{', '.join(sorted(set(runs.profile))) or 'none'}")
+        raise UsageError(f"no runs of profile {profile!r} under {', '.join(map(str, stores))} (profiles there: "
+                         f"{', '.join(sorted(set(runs.profile))) or 'none'}): nothing to report; "
+                         f"{fill_command(experiment)} runs it (--dry-run first shows what that costs)")
     runs = runs[runs.profile == profile]
     if runs.merge(pd.DataFrame(planned_pairs(experiment), columns=["env", "algo"])).empty and \
             not (runs.state == RunState.DONE).any():

@@ -11,6 +11,8 @@ from suite.run import store
 def test_report_of_an_absent_profile_exits_2(synthetic, tmp_path):
     result = suite_cli("report", "--results", str(synthetic), "--profile", "paper", "--out", str(tmp_path / "r"))
     assert result.returncode == 2 and "no runs of profile 'paper'" in result.stderr and "quick" in result.stderr
+    assert "nothing to report; `suite run --all --profile paper` runs it" in result.stderr, result.stderr
+    assert result.stderr.count("\n") == 1 and not (tmp_path / "r").exists()
 
 
 def test_the_report_lists_the_planned_runs_not_yet_started(synthetic, tmp_path):
